@@ -1,0 +1,1 @@
+"""The six HINT-Bench reference models, registered as ``hint_bench.models`` plugins."""

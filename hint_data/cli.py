@@ -1,0 +1,27 @@
+"""``hint-data``: list, get, verify, pack and export the versioned HINT-Bench releases.
+
+This module only declares the command group; each subcommand lives beside the library code
+it calls and is imported lazily (see :class:`hint_data.clikit.LazyGroup`).
+"""
+
+from __future__ import annotations
+
+import click
+
+from hint_data.clikit import LazyGroup, run_cli
+from hint_data.errors import DataError
+
+# name -> "module:click_command"; add an entry when a command works end to end.
+COMMANDS: dict[str, str] = {}
+
+
+@click.group(cls=LazyGroup, lazy_subcommands=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="hint-bench")
+def cli() -> None:
+    """Get, verify and inspect HINT-Bench dataset releases.
+
+    Data lives under $HINT_DATA_HOME (default: the user data folder).
+    """
+
+
+main = run_cli(cli, (DataError,))

@@ -1,0 +1,25 @@
+"""``hint-eval``: describe, validate and score submissions; run, train and check models;
+build leaderboards and reports.
+
+This module only declares the command group; each subcommand lives beside the library code
+it calls and is imported lazily (see :class:`hint_data.clikit.LazyGroup`).
+"""
+
+from __future__ import annotations
+
+import click
+
+from hint_data.clikit import LazyGroup, run_cli
+from hint_eval.errors import HANDLED_ERRORS
+
+# name -> "module:click_command"; add an entry when a command works end to end.
+COMMANDS: dict[str, str] = {}
+
+
+@click.group(cls=LazyGroup, lazy_subcommands=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="hint-bench")
+def cli() -> None:
+    """Evaluate early intention recognition models on HINT-Bench."""
+
+
+main = run_cli(cli, HANDLED_ERRORS)

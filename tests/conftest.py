@@ -1,0 +1,24 @@
+"""Shared fixtures. Every test gets its own data root so nothing touches the user's cache."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def hint_data_home(tmp_path_factory, monkeypatch):
+    """Point HINT_DATA_HOME at a fresh temporary folder for each test."""
+    root = tmp_path_factory.mktemp("hint-data-home")
+    monkeypatch.setenv("HINT_DATA_HOME", str(root))
+    return root
+
+
+@pytest.fixture(scope="session")
+def fake_release(tmp_path_factory):
+    """A small synthetic release ``hint-fake`` (see tests/fakes.py); returns its folder.
+
+    Tests that need it installed in the data root copy or symlink it under HINT_DATA_HOME.
+    """
+    from tests.fakes import build_fake_release
+
+    return build_fake_release(tmp_path_factory.mktemp("fake-release"))
