@@ -1,0 +1,87 @@
+"""The ground-truth record of simulated episodes: the interface between behaviour and sensors.
+
+The recorder (``generator.recorder``) fills an :class:`EpisodeBatch` by stepping many episodes in
+lockstep with the behaviour policies; the sensors (``generator.sensors``) and the release writer
+(``generator.release``) read it. Frame ``i`` is the world state at ``t = i / rate_hz`` (frame 0
+is the state right after ``reset``); ``actions[:, i]`` is the action taken at frame ``i``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+INTENTS: tuple[str, ...] = ("adversarial", "collaborative", "neutral")  # label order, DESIGN.md section 2
+
+# Behaviour phases recorded per frame (ground truth only, in test/truth.parquet).
+PHASES: tuple[str, ...] = ("approach", "engaged", "deliver", "explore", "failed")
+
+
+def intent_label(intent: str) -> int:
+    """The integer label of ``intent`` (0 adversarial, 1 collaborative, 2 neutral)."""
+    return INTENTS.index(intent)
+
+
+@dataclass
+class EpisodeBatch:
+    """``E`` episodes of ``T`` frames each, recorded at ``rate_hz``.
+
+    Attributes:
+        labels: (E,) int8, the intent of each episode (index into ``INTENTS``).
+        seeds: (E,) int64, the seed each episode was reset with.
+        human_xy: (E, T, 2) float64, ground-truth human position in the lab frame (m).
+        human_yaw: (E, T) float64, ground-truth human heading (rad).
+        human_speed: (E, T) float64, forward speed (m/s), >= 0.
+        human_omega: (E, T) float64, yaw rate (rad/s).
+        actions: (E, T, 2) float32, the policy's (a1, a2) in [-1, 1].
+        target_xy: (E, T, 2) float64, the behaviour's current target (approach point, drop-off
+            or waypoint): where a person would look while walking to it.
+        phase: (E, T) int8, index into ``PHASES``.
+        robot_pose: (3,) float64, the stationary robot's (x, y, yaw).
+        rate_hz: frames per second.
+    """
+
+    labels: np.ndarray
+    seeds: np.ndarray
+    human_xy: np.ndarray
+    human_yaw: np.ndarray
+    human_speed: np.ndarray
+    human_omega: np.ndarray
+    actions: np.ndarray
+    target_xy: np.ndarray
+    phase: np.ndarray
+    robot_pose: np.ndarray
+    rate_hz: int = 10
+
+    @property
+    def n_episodes(self) -> int:
+        return int(self.human_xy.shape[0])
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.human_xy.shape[1])
+
+    def distance_to_robot(self) -> np.ndarray:
+        """(E, T) ground-truth distance ``d_HR`` between human and robot centres (m)."""
+        return np.linalg.norm(self.human_xy - self.robot_pose[None, None, :2], axis=-1)
+
+    def select(self, index: np.ndarray | slice) -> EpisodeBatch:
+        """A batch holding only the episodes ``index``."""
+        return EpisodeBatch(
+            labels=self.labels[index], seeds=self.seeds[index], human_xy=self.human_xy[index],
+            human_yaw=self.human_yaw[index], human_speed=self.human_speed[index],
+            human_omega=self.human_omega[index], actions=self.actions[index], target_xy=self.target_xy[index],
+            phase=self.phase[index], robot_pose=self.robot_pose, rate_hz=self.rate_hz,
+        )
+
+    @staticmethod
+    def concatenate(batches: list[EpisodeBatch]) -> EpisodeBatch:
+        """Join batches recorded with the same robot pose and rate, in order."""
+        first = batches[0]
+        return EpisodeBatch(
+            **{name: np.concatenate([getattr(b, name) for b in batches]) for name in (
+                "labels", "seeds", "human_xy", "human_yaw", "human_speed", "human_omega", "actions",
+                "target_xy", "phase")},
+            robot_pose=first.robot_pose, rate_hz=first.rate_hz,
+        )
