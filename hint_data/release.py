@@ -1,0 +1,105 @@
+"""Open a complete release folder and read its tables.
+
+A release is complete only when its ``manifest.json`` exists (it is written last). Everything
+that reads a release goes through :class:`Release`, so the file layout (``schemas/layout.json``)
+is interpreted in one place.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+import schemas
+from hint_data.errors import CorruptFileError, ReleaseNotFoundError
+from hint_data.paths import release_dir
+
+LAYOUT: dict[str, Any] = schemas.layout()
+LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
+NOISE_LEVELS: tuple[float, ...] = tuple(LAYOUT["noise_levels"])
+STATE_COLUMNS: tuple[str, ...] = tuple(LAYOUT["lidar_state_columns"])
+SKELETON_COLUMNS: tuple[str, ...] = tuple(
+    LAYOUT["skeleton_column_format"].format(i) for i in range(LAYOUT["skeleton_columns_count"])
+)
+
+
+@dataclass(frozen=True)
+class Release:
+    """A complete release folder ``hint-<version>/``."""
+
+    root: Path
+
+    @cached_property
+    def manifest(self) -> dict[str, Any]:
+        path = self.root / LAYOUT["files"]["manifest"]
+        try:
+            return json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise CorruptFileError(
+                f"{path} is not valid JSON ({exc}). The release is damaged: delete {self.root} and run "
+                f"'hint-data get <version>' again."
+            ) from None
+
+    @property
+    def version(self) -> str:
+        return str(self.manifest["version"])
+
+    @property
+    def public(self) -> bool:
+        return bool(self.manifest.get("public", False))
+
+    def path(self, key: str, **fields: Any) -> Path:
+        """The path of layout file ``key`` (see ``schemas/layout.json`` ``files``), formatted with ``fields``."""
+        return self.root / LAYOUT["files"][key].format(**fields)
+
+    def read_table(self, key: str, columns: list[str] | None = None, **fields: Any) -> pd.DataFrame:
+        """Read the Parquet file ``key`` as a pyarrow-backed DataFrame."""
+        path = self.path(key, **fields)
+        if not path.is_file():
+            raise ReleaseNotFoundError(
+                f"{path} is missing from release {self.root.name}. Run 'hint-data verify {self.root}' to see what "
+                f"else is missing, then 'hint-data get <version>' to fetch a complete copy."
+            )
+        try:
+            table = pq.read_table(path, columns=columns)
+        except (pa.ArrowException, OSError) as exc:
+            raise CorruptFileError(
+                f"{path} is not a readable Parquet file ({exc}). Run 'hint-data verify {self.root}' and then "
+                f"'hint-data get <version>' to replace the damaged release."
+            ) from None
+        return table.to_pandas(types_mapper=pd.ArrowDtype)
+
+    def read_numpy_table(self, key: str, columns: list[str] | None = None, **fields: Any) -> pd.DataFrame:
+        """Read the Parquet file ``key`` as a DataFrame with plain numpy dtypes (fast for numeric work)."""
+        path = self.path(key, **fields)
+        if not path.is_file():
+            self.read_table(key, columns=columns, **fields)  # raises the explanatory error
+        try:
+            return pq.read_table(path, columns=columns).to_pandas()
+        except (pa.ArrowException, OSError) as exc:
+            raise CorruptFileError(
+                f"{path} is not a readable Parquet file ({exc}). Run 'hint-data verify {self.root}' and then "
+                f"'hint-data get <version>' to replace the damaged release."
+            ) from None
+
+
+def open_release(version_or_path: str | Path) -> Release:
+    """Open a complete release given a version (looked up in the data root) or a folder path."""
+    candidate = Path(version_or_path)
+    looks_like_path = isinstance(version_or_path, Path) or "/" in str(version_or_path) or candidate.is_dir()
+    root = candidate if looks_like_path else release_dir(str(version_or_path))
+    if not (root / LAYOUT["files"]["manifest"]).is_file():
+        state = "is incomplete (no manifest.json)" if root.is_dir() else "is not there"
+        raise ReleaseNotFoundError(
+            f"release folder {root} {state}. Expected a complete HINT-Bench release. "
+            f"Run 'hint-data get {version_or_path if not looks_like_path else '<version>'}' to download or "
+            f"regenerate it."
+        )
+    return Release(root)
