@@ -51,3 +51,51 @@ behaviours:
 
 seeds:
   base: 0
+
+# Sensors (DESIGN.md section 4), owned by the sensors/release part; see docs/dataset.md.
+sensors:
+  lidar:
+    fov_deg: 270.0            # centred on the robot heading
+    resolution_deg: 0.5
+    range_min: 0.05           # m
+    range_max: 10.0           # m
+    range_noise: 0.01         # m, Gaussian std of every return (baseline noise)
+    height: 0.25              # m above the floor: the beam cuts the shins
+    leg_radius: 0.06          # m, shin cross-section
+    background_margin: 0.10   # m: a return this much shorter than the static wall scan is foreground
+    cluster_gap: 0.10         # m: consecutive foreground points further apart start a new cluster
+    max_cluster_width: 0.35   # m: wider clusters are not legs
+    leg_pair_distance: 0.70   # m: two leg clusters closer than this are one person
+  tracker:
+    accel_std: 1.5            # m/s^2, constant-velocity process noise
+    measurement_std: 0.10     # m, detection position std assumed by the filter (plus the level's sigma)
+    gate_chi2: 13.8           # Mahalanobis gate (99.9 % for 2 dof)
+    max_misses: 5             # frames without an associated detection before the track is lost
+    valid_misses: 2           # frames of coasting still reported as track_valid
+    confirm_hits: 2           # detections needed before a new track is reported
+    yaw_min_speed: 0.15       # m/s: below this the heading is held
+    yaw_gain: 0.5             # alpha-beta filter on the heading
+    yaw_rate_gain: 0.2
+  odometry:
+    position_noise: 0.005     # m, std of x_R, y_R (baseline noise)
+    yaw_noise: 0.002          # rad
+  camera:
+    height: 1.1               # m, on the robot's head, facing the robot heading
+    hfov_deg: 58.0
+    vfov_deg: 45.0
+    depth_min: 0.5            # m
+    depth_max: 6.0            # m
+    landmark_noise: 0.01      # m, std of landmark jitter (baseline noise)
+    min_torso_visible: 2      # of shoulders and hips; fewer visible -> no person detected, all-zero frame
+  cues:                       # behaviour cues a camera can see (never the label); see DATACARD.md
+    head_target_weight: 0.6   # head yaw = walking direction blended toward the current target by this weight
+    max_head_yaw_deg: 75.0    # head yaw relative to the torso is limited to this
+    glance_duration_s: 0.8    # a glance turns the head toward the robot for this long
+    glance_rate_per_s:        # glance onsets per second, by behaviour phase
+      approach: 0.25
+      engaged: 0.6
+      deliver: 0.25
+      explore: 0.15
+      failed: 0.25
+    wave_rate_per_s: 0.05     # wave-gesture onsets per second while the phase is 'engaged'
+    wave_duration_s: 2.0
