@@ -17,3 +17,7 @@ class UnknownModelError(EvalError, KeyError):
 
 
 HANDLED_ERRORS: tuple[type[BaseException], ...] = (EvalError, DataError)
+
+
+class ReportError(EvalError):
+    """A summary CSV or submissions folder that cannot be turned into a report or a leaderboard."""

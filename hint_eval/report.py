@@ -1,0 +1,109 @@
+"""``hint-eval report``: the paper's Tables 1-3, the figures and the side-by-side with the paper.
+
+:func:`build_report` turns a summary (CSV path, DataFrame or :class:`Summary`) into a folder::
+
+    report.md                  everything below in one page
+    table1.md table1.csv       Table 1 (modality, architecture, trainable, CPU / GPU latency)
+    table2.md table2.csv       Table 2 (reference accuracy, precision, recall, F1; spatial MTCP)
+    table3.md table3.csv       Table 3 (temporal MTCP; accuracy versus noise)
+    comparison.md comparison.csv   our numbers against the paper's
+    figures/*.png              accuracy vs distance / time, MTCP curves, accuracy vs noise,
+                               confusion matrices (only when per-snapshot predictions are given)
+
+Every file is written to a temporary name and renamed into place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hint_eval.report_data import Summary, check_summary, write_text_atomic
+from hint_eval.report_figures import all_figures
+from hint_eval.report_paper import comparison_csv, comparison_markdown
+from hint_eval.report_tables import ModelMeta, Table, all_tables
+
+FIGURE_CAPTIONS: dict[str, str] = {
+    "accuracy_vs_distance.png": "Accuracy versus distance at the spatial triggers, per model, with 95 % bands.",
+    "accuracy_vs_time.png": "Accuracy versus elapsed time at the temporal triggers, per model, with 95 % bands.",
+    "mtcp.png": "Mean time to correct prediction at each spatial and temporal trigger.",
+    "accuracy_vs_noise.png": "Reference-condition accuracy at each noise level.",
+    "confusion.png": "Confusion matrices at the reference condition.",
+}
+NO_CONFUSION_NOTE = ("The confusion-matrix figure is skipped: it needs per-snapshot predictions, which a summary "
+                     "CSV does not hold. Pass --submissions DIR (folders with predictions and meta.json) to draw it.")
+
+
+@dataclass
+class ReportOutput:
+    """What :func:`build_report` wrote."""
+
+    out_dir: Path
+    files: list[Path] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+    figures: dict[str, bytes] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+def as_summary(summary: str | Path | pd.DataFrame | Summary) -> Summary:
+    """A :class:`Summary` from a CSV path, a long-form DataFrame or a Summary."""
+    if isinstance(summary, Summary):
+        return summary
+    if isinstance(summary, pd.DataFrame):
+        return Summary(check_summary(summary))
+    return Summary.from_csv(summary)
+
+
+def report_markdown(summary: Summary, tables: list[Table], figures: Mapping[str, bytes], notes: list[str],
+                    source: str) -> str:
+    """The one-page report: tables, figure links, side-by-side with the paper, notes."""
+    parts = ["# HINT-Bench report", "",
+             f"Source: `{source}`. Models: {', '.join(summary.models())}. Every number is followed by its 95 % "
+             "bootstrap interval over episodes where the summary has one; `n/a` marks a missing number (the "
+             "footnote says why), never a zero.", ""]
+    for table in tables:
+        parts += [table.to_markdown(), ""]
+    parts += ["## Figures", ""]
+    for name in figures:
+        parts += [f"![{FIGURE_CAPTIONS.get(name, name)}](figures/{name})", "", f"*{FIGURE_CAPTIONS.get(name, name)}*",
+                  ""]
+    parts += [comparison_markdown(summary)]
+    if notes:
+        parts += ["## Notes", "", *(f"- {n}" for n in notes), ""]
+    return "\n".join(parts)
+
+
+def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Path,
+                 meta: Mapping[str, ModelMeta] | None = None,
+                 confusions: Mapping[str, np.ndarray] | None = None, source: str | None = None) -> ReportOutput:
+    """Write the report folder ``out_dir`` and return what was written.
+
+    ``meta`` fills Table 1's metadata columns (blank without it); ``confusions`` maps a model
+    to its 3x3 reference-condition confusion matrix (the figure is skipped without it).
+    """
+    src = source or (str(summary) if isinstance(summary, str | Path) else "summary")
+    summary = as_summary(summary)
+    out = ReportOutput(Path(out_dir))
+    out.tables = all_tables(summary, meta)
+    out.figures = all_figures(summary, confusions)
+    if not confusions:
+        out.notes.append(NO_CONFUSION_NOTE)
+
+    def put(name: str, content: str | bytes) -> None:
+        path = out.out_dir / name
+        write_text_atomic(path, content)
+        out.files.append(path)
+
+    for name, png in out.figures.items():
+        put(f"figures/{name}", png)
+    for table in out.tables:
+        put(f"{table.name}.md", table.to_markdown())
+        put(f"{table.name}.csv", table.to_csv())
+    put("comparison.md", comparison_markdown(summary))
+    put("comparison.csv", comparison_csv(summary))
+    put("report.md", report_markdown(summary, out.tables, out.figures, out.notes, src))
+    return out

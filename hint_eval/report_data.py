@@ -1,0 +1,198 @@
+"""Read the long-form summary CSV (DESIGN.md section 7) and look numbers up in it.
+
+The report, the leaderboard and the paper side-by-side all read scores through
+:class:`Summary`, so the CSV's columns and conventions are interpreted in one place:
+``trigger_value`` is empty on reference and latency rows, ``device`` is empty except on
+latency rows, and a value that is missing stays missing (``None``), never 0.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+import schemas
+from hint_eval.errors import ReportError
+
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low", "ci_high", "n",
+)
+TRIGGER_TYPES: tuple[str, ...] = ("spatial", "temporal", "reference", "all")
+PERCENT_METRICS: frozenset[str] = frozenset(
+    {"accuracy", "precision", "recall", "f1", "accuracy_drop", "never_correct_rate"}
+)
+"""Metrics stored as fractions in [0, 1] and shown in percent."""
+
+LAYOUT = schemas.layout()
+NOISE_LEVELS: tuple[float, ...] = tuple(LAYOUT["noise_levels"])
+REFERENCE_NOISE: float = float(LAYOUT["reference_noise"])
+SPATIAL: tuple[int, ...] = tuple(LAYOUT["triggers"]["spatial"])
+TEMPORAL: tuple[int, ...] = tuple(LAYOUT["triggers"]["temporal"])
+PAPER_ORDER: tuple[str, ...] = ("geo", "trans", "lstm", "stgcnn", "simlpe", "fusion")
+GPU_DEVICES: tuple[str, ...] = ("gpu", "cuda")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One number of the summary with its 95 % interval (``None`` where there is none) and count."""
+
+    value: float
+    ci_low: float | None = None
+    ci_high: float | None = None
+    n: int | None = None
+
+    @property
+    def has_interval(self) -> bool:
+        """True when both interval ends are known."""
+        return self.ci_low is not None and self.ci_high is not None
+
+    def contains(self, x: float) -> bool:
+        """True when ``x`` lies inside the closed interval (False when there is no interval)."""
+        return self.has_interval and self.ci_low <= x <= self.ci_high  # type: ignore[operator]
+
+
+def _num(x: object) -> float | None:
+    try:
+        f = float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return None if math.isnan(f) else f
+
+
+def normalise_device(device: object) -> str:
+    """``"cpu"`` or ``"gpu"`` for the usual spellings (``cuda``, ``cuda:0``, ``GPU``); other names unchanged."""
+    name = "" if device is None or (isinstance(device, float) and math.isnan(device)) else str(device).strip()
+    low = name.lower()
+    if low.startswith(GPU_DEVICES):
+        return "gpu"
+    return low
+
+
+def _bad(path: Path, what: str, fix: str) -> ReportError:
+    return ReportError(
+        f"{path}: {what}. Expected the long-form summary CSV of DESIGN.md section 7 with columns "
+        f"{', '.join(SUMMARY_COLUMNS)} (as written by 'hint-eval score' or 'hint-eval run'). {fix}"
+    )
+
+
+def read_summary(path: str | Path) -> pd.DataFrame:
+    """Read and check a summary CSV; return it with typed columns (trigger_value and numbers as float)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ReportError(
+            f"summary CSV {path} does not exist. Expected a file written by 'hint-eval score SUBMISSION --out "
+            f"{path}' or 'hint-eval run ... --out {path}'. Check the path or produce the file first."
+        )
+    try:
+        df = pd.read_csv(path, dtype={"model": str, "trigger_type": str, "device": str, "metric": str},
+                         keep_default_na=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise _bad(path, f"cannot be read as CSV ({exc})", "Regenerate it with 'hint-eval score'.") from None
+    return check_summary(df, source=path)
+
+
+def check_summary(df: pd.DataFrame, source: str | Path = "summary") -> pd.DataFrame:
+    """Check a summary table (from a file or ``Results.summary``) and normalise its dtypes."""
+    source = Path(str(source))
+    missing = [c for c in SUMMARY_COLUMNS if c not in df.columns]
+    if missing:
+        raise _bad(source, f"column(s) {', '.join(missing)} are missing (found {', '.join(map(str, df.columns))})",
+                   "Regenerate it with 'hint-eval score'; do not rename its columns.")
+    if df.empty:
+        raise _bad(source, "has no rows", "Score at least one submission first.")
+    out = df.copy()
+    out["model"] = out["model"].astype(str)
+    out["trigger_type"] = out["trigger_type"].astype(str).str.strip()
+    unknown = sorted(set(out["trigger_type"]) - set(TRIGGER_TYPES))
+    if unknown:
+        line = int(out.index[out["trigger_type"].isin(unknown)][0]) + 2
+        raise _bad(source, f"line {line}: trigger_type {unknown[0]!r} is not one of {', '.join(TRIGGER_TYPES)}",
+                   "Fix or drop that row.")
+    for col in ("trigger_value", "noise", "value", "ci_low", "ci_high", "n"):
+        numeric = pd.to_numeric(out[col], errors="coerce")
+        bad = numeric.isna() & out[col].notna() & (out[col].astype(str).str.strip() != "")
+        if bad.any():
+            line = int(out.index[bad][0]) + 2
+            raise _bad(source, f"line {line}: column {col} should be a number, found {out.loc[bad, col].iloc[0]!r}",
+                       "Fix that cell or regenerate the file.")
+        out[col] = numeric.astype(float)
+    out["device"] = out["device"].map(normalise_device)
+    out["metric"] = out["metric"].astype(str).str.strip()
+    return out
+
+
+def write_text_atomic(path: Path, text: str | bytes) -> None:
+    """Write ``text`` to a temporary file beside ``path`` and rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(text.encode("utf-8") if isinstance(text, str) else text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class Summary:
+    """Lookups into a checked summary table."""
+
+    def __init__(self, df: pd.DataFrame):
+        self.df = df
+        self._index: dict[tuple, Estimate] = {}
+        for row in df.itertuples(index=False):
+            value = _num(row.value)
+            if value is None:
+                continue
+            key = self._key(row.model, row.metric, row.trigger_type, row.trigger_value, row.noise, row.device)
+            n = _num(row.n)
+            self._index[key] = Estimate(value, _num(row.ci_low), _num(row.ci_high), None if n is None else int(n))
+
+    @staticmethod
+    def _key(model: str, metric: str, trigger_type: str, trigger_value: object, noise: object, device: object):
+        tv = _num(trigger_value)
+        nz = _num(noise)
+        return (str(model), metric, trigger_type, None if tv is None else round(tv, 6),
+                None if nz is None else round(nz, 6), normalise_device(device))
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Summary:
+        """Read, check and index a summary CSV."""
+        return cls(read_summary(path))
+
+    def models(self) -> list[str]:
+        """Model names, the paper's six first in its order, then the others in order of appearance."""
+        seen = list(dict.fromkeys(self.df["model"]))
+        return [m for m in PAPER_ORDER if m in seen] + [m for m in seen if m not in PAPER_ORDER]
+
+    def get(self, model: str, metric: str, trigger_type: str, trigger_value: float | None = None,
+            noise: float | None = REFERENCE_NOISE, device: str = "") -> Estimate | None:
+        """The estimate for one cell, or ``None`` when the summary has no (finite) value for it."""
+        return self._index.get(self._key(model, metric, trigger_type, trigger_value, noise, device))
+
+    def reference(self, model: str, metric: str, noise: float = REFERENCE_NOISE) -> Estimate | None:
+        """A reference-condition metric (spatial 3 m with temporal 5 s) at ``noise``."""
+        return self.get(model, metric, "reference", None, noise)
+
+    def latency(self, model: str, device: str, metric: str = "latency_ms_mean") -> Estimate | None:
+        """A latency row (trigger_type ``all``); the noise column of latency rows is ignored."""
+        dev = normalise_device(device)
+        for key, est in self._index.items():
+            if key[0] == model and key[1] == metric and key[2] == "all" and key[5] == dev:
+                return est
+        return None
+
+    def devices(self) -> list[str]:
+        """Devices that have latency rows."""
+        return sorted({d for d in self.df.loc[self.df["trigger_type"] == "all", "device"] if d})
+
+    def has_metric(self, metric: str, models: Iterable[str] | None = None) -> bool:
+        """True when any (selected) model has a value for ``metric``."""
+        wanted = set(models) if models is not None else None
+        return any(k[1] == metric and (wanted is None or k[0] in wanted) for k in self._index)

@@ -1,0 +1,176 @@
+"""The report's figures (matplotlib, Agg backend, PNG bytes).
+
+Each function draws one figure from a :class:`~hint_eval.report_data.Summary` and returns PNG
+bytes, so the report writes them to files and the leaderboard page inlines them as base64.
+Missing points are gaps in a curve, never zeros; intervals are shaded bands (or error bars on
+the noise axis).
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from hint_eval.report_data import (
+    LAYOUT,
+    NOISE_LEVELS,
+    REFERENCE_NOISE,
+    SPATIAL,
+    TEMPORAL,
+    Estimate,
+    Summary,
+)
+
+LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
+AXIS = {"spatial": ("distance to the robot at the trigger (m)", SPATIAL),
+        "temporal": ("elapsed time at the trigger (s)", TEMPORAL)}
+DPI = 110
+
+
+def _colour(i: int) -> tuple[float, ...]:
+    return plt.get_cmap("tab10")(i % 10)
+
+
+def _png(fig: Figure) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _series(estimates: Sequence[Estimate | None], scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    value = np.array([np.nan if e is None else e.value * scale for e in estimates])
+    low = np.array([np.nan if e is None or e.ci_low is None else e.ci_low * scale for e in estimates])
+    high = np.array([np.nan if e is None or e.ci_high is None else e.ci_high * scale for e in estimates])
+    return value, low, high
+
+
+def _band(ax, x, estimates: Sequence[Estimate | None], scale: float, label: str, colour) -> bool:
+    value, low, high = _series(estimates, scale)
+    if np.isnan(value).all():
+        return False
+    ax.plot(x, value, marker="o", color=colour, label=label, linewidth=1.8)
+    ax.fill_between(x, low, high, color=colour, alpha=0.15, linewidth=0)
+    return True
+
+
+def _legend_or_note(ax, drawn: bool) -> None:
+    if drawn:
+        ax.legend(fontsize=8, frameon=False)
+    else:
+        ax.text(0.5, 0.5, "no values in the summary", ha="center", va="center", transform=ax.transAxes)
+
+
+def accuracy_vs_trigger(summary: Summary, trigger_type: str, noise: float = REFERENCE_NOISE) -> bytes:
+    """Accuracy (%) against trigger distance or elapsed time, one curve per model with its 95 % band."""
+    xlabel, values = AXIS[trigger_type]
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    drawn = False
+    for i, model in enumerate(summary.models()):
+        ests = [summary.get(model, "accuracy", trigger_type, v, noise) for v in values]
+        drawn |= _band(ax, list(values), ests, 100.0, model, _colour(i))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("accuracy (%)")
+    ax.set_xticks(list(values))
+    ax.set_ylim(0, 100)
+    ax.axhline(100 / 3, color="grey", linestyle=":", linewidth=1)
+    ax.set_title(f"Accuracy versus {'distance' if trigger_type == 'spatial' else 'elapsed time'} "
+                 f"(sigma = {noise:g}; 95 % bands; dotted: chance)", fontsize=10)
+    ax.grid(alpha=0.3)
+    _legend_or_note(ax, drawn)
+    return _png(fig)
+
+
+def mtcp_curves(summary: Summary, noise: float = REFERENCE_NOISE) -> bytes:
+    """MTCP (s) at each spatial and temporal trigger, one curve per model with its 95 % band."""
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.0), sharey=True)
+    for ax, trigger_type in zip(axes, ("spatial", "temporal"), strict=True):
+        xlabel, values = AXIS[trigger_type]
+        drawn = False
+        for i, model in enumerate(summary.models()):
+            ests = [summary.get(model, "mtcp", trigger_type, v, noise) for v in values]
+            drawn |= _band(ax, list(values), ests, 1.0, model, _colour(i))
+        ax.set_xlabel(xlabel)
+        ax.set_xticks(list(values))
+        ax.set_title(f"{trigger_type} triggers", fontsize=10)
+        ax.grid(alpha=0.3)
+        _legend_or_note(ax, drawn)
+    axes[0].set_ylabel("MTCP (s), lower is better")
+    axes[0].set_ylim(bottom=0)
+    fig.suptitle(f"Mean time to correct prediction (sigma = {noise:g}; censored delays included; 95 % bands)",
+                 fontsize=10)
+    return _png(fig)
+
+
+def accuracy_vs_noise(summary: Summary) -> bytes:
+    """Reference-condition accuracy (%) at each noise sigma, one line per model with 95 % error bars."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    drawn = False
+    models = summary.models()
+    width = 0.004
+    for i, model in enumerate(models):
+        value, low, high = _series([summary.reference(model, "accuracy", s) for s in NOISE_LEVELS], 100.0)
+        if np.isnan(value).all():
+            continue
+        x = np.array(NOISE_LEVELS) + (i - (len(models) - 1) / 2) * width  # dodge so bars do not overlap
+        err = np.vstack([value - low, high - value])
+        err = np.where(np.isnan(err), 0.0, err)
+        ax.errorbar(x, value, yerr=err, marker="o", capsize=3, color=_colour(i), label=model, linewidth=1.5)
+        drawn = True
+    ax.set_xlabel("noise sigma (m)")
+    ax.set_ylabel("accuracy at the reference condition (%)")
+    ax.set_xticks(list(NOISE_LEVELS))
+    ax.set_ylim(0, 100)
+    ax.set_title("Accuracy versus noise (3 m and 5 s triggers; 95 % intervals)", fontsize=10)
+    ax.grid(alpha=0.3)
+    _legend_or_note(ax, drawn)
+    return _png(fig)
+
+
+def confusion_matrices(confusions: Mapping[str, np.ndarray]) -> bytes:
+    """One confusion matrix per model (rows: true class, columns: predicted), counts and row percent."""
+    names = list(confusions)
+    cols = min(3, max(1, len(names)))
+    rows = int(np.ceil(len(names) / cols)) if names else 1
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.4 * rows), squeeze=False)
+    short = [label[:5] + "." for label in LABELS]
+    for k, ax in enumerate(axes.flat):
+        if k >= len(names):
+            ax.axis("off")
+            continue
+        matrix = np.asarray(confusions[names[k]], dtype=float)
+        totals = matrix.sum(axis=1, keepdims=True)
+        share = np.divide(matrix, totals, out=np.zeros_like(matrix), where=totals > 0)
+        ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
+        for (r, c), count in np.ndenumerate(matrix):
+            ax.text(c, r, f"{int(count)}\n{100 * share[r, c]:.0f}%", ha="center", va="center", fontsize=8,
+                    color="white" if share[r, c] > 0.6 else "black")
+        ax.set_xticks(range(3), short, fontsize=8)
+        ax.set_yticks(range(3), short, fontsize=8)
+        ax.set_xlabel("predicted", fontsize=8)
+        ax.set_ylabel("true", fontsize=8)
+        ax.set_title(names[k], fontsize=10)
+    fig.suptitle("Confusion at the reference condition (3 m and 5 s, sigma = 0)", fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def all_figures(summary: Summary, confusions: Mapping[str, np.ndarray] | None = None) -> dict[str, bytes]:
+    """Every figure of the report: file name -> PNG bytes (the confusion figure only with ``confusions``)."""
+    figures = {
+        "accuracy_vs_distance.png": accuracy_vs_trigger(summary, "spatial"),
+        "accuracy_vs_time.png": accuracy_vs_trigger(summary, "temporal"),
+        "mtcp.png": mtcp_curves(summary),
+        "accuracy_vs_noise.png": accuracy_vs_noise(summary),
+    }
+    if confusions:
+        figures["confusion.png"] = confusion_matrices(confusions)
+    return figures

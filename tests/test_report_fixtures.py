@@ -1,0 +1,68 @@
+"""A synthetic long-form summary (DESIGN.md section 7) for report tests, and checks of it.
+
+``synthetic_summary`` writes rows in the exact format of ``hint-eval score``: reference rows
+with an empty trigger_value, latency rows with trigger_type ``all`` and a device. Some cells
+are left out on purpose (fusion has no MTCP at 1 m, lstm no GPU latency and no sigma 0.1) so
+tests can check that missing numbers show as ``n/a`` with a footnote.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hint_eval.report_data import NOISE_LEVELS, SPATIAL, SUMMARY_COLUMNS, TEMPORAL, Summary, read_summary
+
+MODELS = {"geo": 0.58, "lstm": 0.745, "fusion": 0.894}
+
+
+def _row(model, ttype, tval, noise, metric, value, half=None, n=300, device=""):
+    low, high = (value - half, value + half) if half is not None else (np.nan, np.nan)
+    return {"model": model, "trigger_type": ttype, "trigger_value": tval, "noise": noise, "device": device,
+            "metric": metric, "value": value, "ci_low": low, "ci_high": high, "n": n}
+
+
+def synthetic_rows() -> list[dict]:
+    """Rows for geo, lstm and fusion with a few cells deliberately missing."""
+    rows = []
+    for k, (model, acc) in enumerate(MODELS.items()):
+        noises = NOISE_LEVELS if model != "lstm" else NOISE_LEVELS[:2]
+        for noise in noises:
+            a = acc - 0.4 * noise * (3 - k)
+            for metric, offset in (("accuracy", 0.0), ("precision", 0.01), ("recall", -0.01), ("f1", 0.0)):
+                rows.append(_row(model, "reference", np.nan, noise, metric, a + offset, 0.03, 600))
+            rows.append(_row(model, "reference", np.nan, noise, "accuracy_drop", acc - a, 0.02, 600))
+            for r in SPATIAL:
+                rows.append(_row(model, "spatial", r, noise, "accuracy", a - 0.02 * r, 0.05))
+                if not (model == "fusion" and r == 1):
+                    rows.append(_row(model, "spatial", r, noise, "mtcp", 6 - 4 * acc + 0.3 * r, 0.2))
+            for tau in TEMPORAL:
+                rows.append(_row(model, "temporal", tau, noise, "accuracy", a - 0.1 + 0.02 * tau, 0.05))
+                rows.append(_row(model, "temporal", tau, noise, "mtcp", 7 - 4 * acc - 0.2 * tau, 0.2))
+        for stat, f in (("latency_ms_mean", 1.0), ("latency_ms_p50", 0.9), ("latency_ms_p95", 1.5)):
+            rows.append(_row(model, "all", np.nan, np.nan, stat, f * (0.01 + k * 0.9), None, 2000, "cpu"))
+            if model != "lstm":
+                rows.append(_row(model, "all", np.nan, np.nan, stat, f * (0.005 + k * 0.1), None, 2000, "gpu"))
+    return rows
+
+
+def synthetic_summary(path: Path) -> Path:
+    """Write the synthetic summary CSV to ``path`` and return it."""
+    pd.DataFrame(synthetic_rows(), columns=list(SUMMARY_COLUMNS)).to_csv(path, index=False)
+    return path
+
+
+def test_synthetic_summary_reads_back_with_empty_trigger_values(tmp_path):
+    path = synthetic_summary(tmp_path / "summary.csv")
+    text = path.read_text().splitlines()
+    assert text[0] == ",".join(SUMMARY_COLUMNS)
+    assert any(line.startswith("geo,reference,,0.0,,accuracy,") for line in text)
+    df = read_summary(path)
+    assert set(df["trigger_type"]) == {"reference", "spatial", "temporal", "all"}
+    summary = Summary(df)
+    assert summary.models() == ["geo", "lstm", "fusion"]
+    assert summary.get("fusion", "mtcp", "spatial", 1) is None
+    assert summary.latency("lstm", "gpu") is None
+    assert summary.latency("geo", "cuda:0").value == 0.005
