@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from hint_data.errors import DataError
 
 
@@ -21,3 +23,50 @@ HANDLED_ERRORS: tuple[type[BaseException], ...] = (EvalError, DataError)
 
 class ReportError(EvalError):
     """A summary CSV or submissions folder that cannot be turned into a report or a leaderboard."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with a submission: where it is, what was expected, what was found, the fix.
+
+    ``line`` is the 1-based line a user sees in the CSV (the header is line 1, the first data row
+    line 2); None for a problem of the whole file or a row that is missing. ``rule`` names the
+    schema rule that was broken (``properties.<column>.<keyword>``, ``required``, ``x-hint.<rule>``).
+    """
+
+    line: int | None
+    column: str | None
+    expected: str
+    found: str
+    fix: str
+    rule: str
+
+    def __str__(self) -> str:
+        where = f"line {self.line}" if self.line is not None else "file"
+        if self.column:
+            where += f", column {self.column}"
+        return f"{where}: expected {self.expected}, found {self.found}. Fix: {self.fix}."
+
+
+class SubmissionError(EvalError):
+    """A submission (predictions file or meta.json) that breaks the submission schema; carries every Problem."""
+
+    def __init__(self, source: str, problems: list[Problem], total: int | None = None, cap: int = 50) -> None:
+        self.source = source
+        self.problems = list(problems)
+        self.total = len(self.problems) if total is None else total
+        self.cap = cap
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        shown = self.problems[: self.cap]
+        head = f"{self.source} is not a valid HINT-Bench submission: {self.total} problem(s)."
+        lines = [head, *(f"  {p}" for p in shown)]
+        if self.total > len(shown):
+            lines.append(f"  ... and {self.total - len(shown)} more.")
+        lines.append("Nothing was scored or written. 'hint-eval describe' shows the expected format.")
+        return "\n".join(lines)
+
+
+class ScoringError(EvalError):
+    """A valid submission that cannot be scored against the named release (e.g. a public one without labels)."""
