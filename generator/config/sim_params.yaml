@@ -19,7 +19,7 @@ human:
   mass: 70.0                # kg
   v_max: 1.4                # m/s
   omega_max: 1.1            # rad/s
-  accel_max: 1.5            # m/s^2, bounded linear acceleration
+  accel_max: 2.5            # m/s^2, bounded linear acceleration (stops from 1.4 m/s within 0.4 m)
   alpha_max: 4.0            # rad/s^2, bounded angular acceleration
   height: 1.75              # m, used by the skeleton
 

@@ -1,0 +1,104 @@
+"""Save and load the behaviour policies: an SB3 zip, a sidecar JSON and the training curves.
+
+For intent ``I`` the folder holds ``I.zip`` (the SAC model, no replay buffer), ``I.json``
+(training config, steps, seed, demonstration count, training time, library versions, config
+digest, sha256 of the zip) and ``I-curves.csv`` (step, episode return, actor loss, critic Q).
+Every file is written to a temporary name and renamed into place. Loading refuses a missing,
+corrupt or foreign file with a :class:`~generator.errors.PolicyError` that says how to fix it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from generator.errors import PolicyError
+
+POLICY_DIR = Path(__file__).resolve().parent / "policies"
+FORMAT = "hint-bench-policy/1"
+_RETRAIN = "Retrain it with `hint-gen agents train --intent {intent}` or restore the shipped file from git."
+
+
+def policy_paths(intent: str, directory: str | Path | None = None) -> dict[str, Path]:
+    """Paths of the model zip, sidecar JSON and curves CSV of ``intent``."""
+    folder = Path(directory) if directory is not None else POLICY_DIR
+    return {"zip": folder / f"{intent}.zip", "meta": folder / f"{intent}.json",
+            "curves": folder / f"{intent}-curves.csv"}
+
+
+def sha256_file(path: Path) -> str:
+    """Hex sha256 of a file."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _replace_atomically(write: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def save_policy(model: Any, intent: str, meta: dict[str, Any], curves: Any,
+                directory: str | Path | None = None) -> dict[str, Path]:
+    """Write ``model`` (SB3), its sidecar ``meta`` and ``curves`` (a pandas DataFrame) for ``intent``."""
+    paths = policy_paths(intent, directory)
+    paths["zip"].parent.mkdir(parents=True, exist_ok=True)
+    _replace_atomically(lambda tmp: model.save(tmp), paths["zip"])
+    _replace_atomically(lambda tmp: curves.to_csv(tmp, index=False, float_format="%.6g"), paths["curves"])
+    full = {"format": FORMAT, "intent": intent, **meta, "zip_sha256": sha256_file(paths["zip"])}
+    _replace_atomically(lambda tmp: tmp.write_text(json.dumps(full, indent=2, sort_keys=True) + "\n"), paths["meta"])
+    return paths
+
+
+def read_meta(intent: str, directory: str | Path | None = None) -> dict[str, Any]:
+    """The sidecar JSON of ``intent``'s policy."""
+    path = policy_paths(intent, directory)["meta"]
+    fix = _RETRAIN.format(intent=intent)
+    if not path.exists():
+        raise PolicyError(f"policy sidecar {path} is missing: expected the JSON written beside {intent}.zip by "
+                          f"training. {fix}")
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise PolicyError(f"policy sidecar {path} is not valid JSON ({exc}). {fix}") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+        raise PolicyError(f"policy sidecar {path} has format {found!r}; this version reads {FORMAT!r}. {fix}")
+    return meta
+
+
+def load_policy(intent: str, directory: str | Path | None = None, check_digest: bool = True) -> Any:
+    """Load ``intent``'s SAC policy (on CPU), refusing a missing, corrupt or mismatched file."""
+    paths = policy_paths(intent, directory)
+    fix = _RETRAIN.format(intent=intent)
+    if not paths["zip"].exists():
+        raise PolicyError(f"policy file {paths['zip']} is missing: expected the SAC model of the {intent} agent. {fix}")
+    meta = read_meta(intent, directory)
+    if check_digest:
+        found = sha256_file(paths["zip"])
+        if found != meta.get("zip_sha256"):
+            raise PolicyError(f"policy file {paths['zip']} is corrupt or was replaced: its sha256 is {found}, the "
+                              f"sidecar {paths['meta'].name} expects {meta.get('zip_sha256')}. {fix}")
+    if not zipfile.is_zipfile(paths["zip"]):
+        raise PolicyError(f"policy file {paths['zip']} is not a zip archive (expected an SB3 SAC model). {fix}")
+    import torch
+    from stable_baselines3 import SAC
+
+    try:
+        model = SAC.load(paths["zip"], device="cpu")
+    except Exception as exc:  # SB3 raises many kinds on a damaged archive
+        raise PolicyError(f"policy file {paths['zip']} could not be read as an SB3 SAC model "
+                          f"({type(exc).__name__}: {exc}). {fix}") from None
+    torch.set_num_threads(max(1, min(torch.get_num_threads(), 1)))
+    return model

@@ -1,0 +1,193 @@
+"""Lockstep stepping of many episodes: one pymunk space, vectorized behaviour, one policy call.
+
+:class:`LabBatch` is the one implementation of the lab's dynamics; the gymnasium environment
+(:mod:`generator.env`) is a batch of one and the recorder (:mod:`generator.recorder`) a batch of
+many, so the two cannot disagree.
+
+Observation (12-D, float32), the same layout for every intent; ``S = 0.2`` scales metres:
+
+====  =====================================================================
+0-1   current target in the body frame (x forward, y left) times ``S``
+2-3   robot centre in the body frame times ``S``
+4     forward speed ``v / v_max``
+5     yaw rate ``omega / omega_max``
+6-9   clearance to the walls at x = 0, x = W, y = 0, y = L (lab frame) times ``S``
+10-11 ``cos(yaw)``, ``sin(yaw)`` (lab heading, so the wall clearances can be read)
+====  =====================================================================
+
+Actions ``(a1, a2)`` in [-1, 1] command ``v = (a1 + 1) / 2 * v_max`` and
+``omega = a2 * omega_max``; the person's actual speed and yaw rate move toward the command by at
+most ``accel_max * dt`` and ``alpha_max * dt`` per step.
+
+Modes: ``"record"`` (data generation) runs ``episode.duration_s`` and continues after every goal
+(collaborators hold engaged, adversaries alternate drop-offs, neutrals re-target); nothing
+terminates except leaving the lab. ``"train"`` (agent training) ends an episode at its first goal,
+failed delivery or exit, truncates at ``duration_s``, and draws varied start states so that one
+go-to-target policy covers every leg it will walk in data generation (see :func:`_train_start`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from generator import behaviours as bh
+from generator.errors import GeneratorError
+from generator.world import LabWorld
+
+OBS_DIM = 12
+OBS_SCALE = 0.2
+OBS_BOUND = 5.0
+MODES = ("record", "train")
+
+
+@dataclass
+class StepResult:
+    """One lockstep step of ``E`` episodes."""
+
+    obs: np.ndarray          # (E, 12) float32
+    reward: np.ndarray       # (E,) float64
+    terminated: np.ndarray   # (E,) bool
+    truncated: np.ndarray    # (E,) bool
+    actions: np.ndarray      # (E, 2) float32, the actions applied (engaged hold included)
+    outcome: bh.StepOutcome
+
+
+def episode_rngs(seeds: np.ndarray) -> tuple[list[np.random.Generator], list[np.random.Generator]]:
+    """Per-episode (world, action-noise) generators derived from each episode's seed only."""
+    world, noise = [], []
+    for seed in np.asarray(seeds, dtype=np.int64):
+        a, b = np.random.SeedSequence(int(seed)).spawn(2)
+        world.append(np.random.default_rng(a))
+        noise.append(np.random.default_rng(b))
+    return world, noise
+
+
+class LabBatch:
+    """``n`` episodes of the lab stepped in lockstep.
+
+    Args:
+        config: validated config (:func:`generator.config.load_config`).
+        n: number of episodes.
+        mode: ``"record"`` or ``"train"`` (see the module docstring).
+        duration_s: episode length; defaults to the config's ``episode.duration_s``.
+    """
+
+    def __init__(self, config: dict[str, Any], n: int, mode: str = "record", duration_s: float | None = None) -> None:
+        if mode not in MODES:
+            raise GeneratorError(f"unknown batch mode {mode!r}; expected one of {', '.join(MODES)}.")
+        self.config = config
+        self.n = int(n)
+        self.mode = mode
+        self.world = LabWorld(config, self.n)
+        human = config["human"]
+        self.v_max, self.omega_max = float(human["v_max"]), float(human["omega_max"])
+        self.dv = float(human["accel_max"]) * self.world.dt
+        self.domega = float(human["alpha_max"]) * self.world.dt
+        self.rate_hz = int(config["rates"]["control_hz"])
+        self.max_steps = round((duration_s or config["episode"]["duration_s"]) * self.rate_hz)
+        self.v = np.zeros(self.n)
+        self.omega = np.zeros(self.n)
+        self.xy = np.zeros((self.n, 2))
+        self.steps = 0
+        self.state: bh.BehaviourState | None = None
+
+    @property
+    def yaw(self) -> np.ndarray:
+        """(n,) current headings (rad)."""
+        return self.world.yaw
+
+    def reset(self, labels: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+        """Start every episode: label ``labels[i]`` seeded with ``seeds[i]``; return the (n, 12) observation."""
+        labels = np.asarray(labels, dtype=np.int8)
+        if labels.shape != (self.n,) or np.asarray(seeds).shape != (self.n,):
+            raise GeneratorError(f"reset needs {self.n} labels and {self.n} seeds, got shapes "
+                                 f"{labels.shape} and {np.asarray(seeds).shape}.")
+        rngs, _ = episode_rngs(seeds)
+        spawn = self.config["spawn"]
+        xy = np.zeros((self.n, 2))
+        yaw = np.zeros(self.n)
+        for i, rng in enumerate(rngs):
+            xy[i] = rng.uniform(spawn["x_min"], spawn["x_max"]), rng.uniform(spawn["y_min"], spawn["y_max"])
+            yaw[i] = rng.uniform(-np.pi, np.pi)
+        state = bh.initial_state(labels, rngs, xy, self.config)
+        if self.mode == "train":
+            for i, rng in enumerate(rngs):
+                _train_start(i, rng, xy, state, self.config)
+        self.world.place(np.arange(self.n), xy, yaw)
+        self.xy = self.world.positions()
+        self.v[:] = 0.0
+        self.omega[:] = 0.0
+        self.steps = 0
+        state.min_robot_distance = np.linalg.norm(self.xy - self.world.robot_xy, axis=1)
+        self.state = state
+        return self.observe()
+
+    def observe(self) -> np.ndarray:
+        """(n, 12) float32 observation of the current state (layout in the module docstring)."""
+        assert self.state is not None, "reset() first"
+        xy, yaw = self.xy, self.world.yaw
+        c, s = np.cos(yaw), np.sin(yaw)
+
+        def body(point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            d = point - xy
+            return c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
+
+        tx, ty = body(self.state.target)
+        rx, ry = body(np.broadcast_to(self.world.robot_xy, xy.shape))
+        w, length = self.world.width, self.world.length
+        obs = np.stack([
+            tx * OBS_SCALE, ty * OBS_SCALE, rx * OBS_SCALE, ry * OBS_SCALE,
+            self.v / self.v_max, self.omega / self.omega_max,
+            xy[:, 0] * OBS_SCALE, (w - xy[:, 0]) * OBS_SCALE, xy[:, 1] * OBS_SCALE, (length - xy[:, 1]) * OBS_SCALE,
+            c, s,
+        ], axis=1)
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """Apply ``actions`` (n, 2) in [-1, 1] for one control step."""
+        assert self.state is not None, "reset() first"
+        actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.n, 2), -1.0, 1.0)
+        if self.mode == "record":
+            hold = self.state.phase == bh.P_ENGAGED
+            if hold.any():
+                actions[hold] = bh.engaged_actions(self.world.yaw[hold], self.xy[hold], self.config)
+        v_cmd = (actions[:, 0] + 1.0) * 0.5 * self.v_max
+        omega_cmd = actions[:, 1] * self.omega_max
+        self.v = self.v + np.clip(v_cmd - self.v, -self.dv, self.dv)
+        self.omega = self.omega + np.clip(omega_cmd - self.omega, -self.domega, self.domega)
+        prev = self.xy
+        self.xy = self.world.step(self.v, self.omega)
+        self.steps += 1
+        outcome = bh.update(self.state, prev, self.xy, self.v, self.omega, self.steps / self.rate_hz,
+                            self.world.in_bounds(self.xy), self.config)
+        if self.mode == "train":
+            terminated = outcome.goal | outcome.failed | outcome.left
+        else:
+            terminated = self.state.out_of_bounds.copy()
+        truncated = np.full(self.n, self.steps >= self.max_steps) & ~terminated
+        return StepResult(obs=self.observe(), reward=outcome.reward, terminated=terminated, truncated=truncated,
+                          actions=actions.astype(np.float32), outcome=outcome)
+
+
+def _train_start(i: int, rng: np.random.Generator, xy: np.ndarray, state: bh.BehaviourState,
+                 config: dict[str, Any]) -> None:
+    """Training start states: every leg the policy walks in data generation, not only the first.
+
+    Adversarial: 30 % start at a drop-off (with 0.2 m jitter) heading for the other one (the
+    alternation legs). Neutral: 50 % start anywhere in the room (later waypoints start there).
+    Collaborative: the spawn region only.
+    """
+    label = state.labels[i]
+    if label == bh.ADV and rng.random() < 0.3:
+        drops = bh.dropoffs(config)
+        start = int(rng.integers(len(drops)))
+        xy[i] = drops[start] + rng.uniform(-0.2, 0.2, size=2)
+        state.dropoff_index[i] = (start + 1) % len(drops)
+        state.target[i] = drops[state.dropoff_index[i]]
+    elif label == bh.NEU and rng.random() < 0.5:
+        here = bh.sample_waypoint(rng, config, np.array([-10.0, -10.0]))
+        xy[i] = here
+        state.target[i] = bh.sample_waypoint(rng, config, here)
