@@ -12,7 +12,14 @@ from hint_data.clikit import LazyGroup, run_cli
 from hint_data.errors import DataError
 
 # name -> "module:click_command"; add an entry when a command works end to end.
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {
+    "list": "hint_data.commands:list_command",
+    "info": "hint_data.commands:info_command",
+    "verify": "hint_data.commands:verify_command",
+    "get": "hint_data.commands:get_command",
+    "pack": "hint_data.commands:pack_command",
+    "export-public": "hint_data.commands:export_public_command",
+}
 
 
 @click.group(cls=LazyGroup, lazy_subcommands=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})

@@ -32,3 +32,15 @@ class UnsafeFileError(DataError):
 
 class CorruptFileError(DataError):
     """A file that exists but cannot be read as what it should be (Parquet, JSON)."""
+
+
+class InvalidParameterError(DataError, ValueError):
+    """A bad argument to a public function ("The 'split' parameter of load_train must be ...")."""
+
+
+class RegenerateError(DataError):
+    """Regenerating a release with the generator failed."""
+
+
+class LabelsHiddenError(DataError):
+    """Labels or ground truth asked of a public export, which leaves them out."""

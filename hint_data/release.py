@@ -20,6 +20,7 @@ import pyarrow.parquet as pq
 import schemas
 from hint_data.errors import CorruptFileError, ReleaseNotFoundError
 from hint_data.paths import release_dir
+from hint_data.registry import is_registered, unknown_version_error
 
 LAYOUT: dict[str, Any] = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
@@ -55,12 +56,19 @@ class Release:
     def public(self) -> bool:
         return bool(self.manifest.get("public", False))
 
+    @cached_property
+    def file_index(self) -> dict[str, dict[str, Any]]:
+        """The manifest's file entries by POSIX path relative to the release folder."""
+        return {entry["path"]: entry for entry in self.manifest.get("files", [])}
+
     def path(self, key: str, **fields: Any) -> Path:
         """The path of layout file ``key`` (see ``schemas/layout.json`` ``files``), formatted with ``fields``."""
         return self.root / LAYOUT["files"][key].format(**fields)
 
-    def read_table(self, key: str, columns: list[str] | None = None, **fields: Any) -> pd.DataFrame:
-        """Read the Parquet file ``key`` as a pyarrow-backed DataFrame."""
+    def read_table(
+        self, key: str, columns: list[str] | None = None, filters: list[tuple] | None = None, **fields: Any
+    ) -> pd.DataFrame:
+        """Read the Parquet file ``key`` as a pyarrow-backed DataFrame (``filters``: pyarrow row filters)."""
         path = self.path(key, **fields)
         if not path.is_file():
             raise ReleaseNotFoundError(
@@ -68,7 +76,7 @@ class Release:
                 f"else is missing, then 'hint-data get <version>' to fetch a complete copy."
             )
         try:
-            table = pq.read_table(path, columns=columns)
+            table = pq.read_table(path, columns=columns, filters=filters)
         except (pa.ArrowException, OSError) as exc:
             raise CorruptFileError(
                 f"{path} is not a readable Parquet file ({exc}). Run 'hint-data verify {self.root}' and then "
@@ -95,6 +103,8 @@ def open_release(version_or_path: str | Path) -> Release:
     candidate = Path(version_or_path)
     looks_like_path = isinstance(version_or_path, Path) or "/" in str(version_or_path) or candidate.is_dir()
     root = candidate if looks_like_path else release_dir(str(version_or_path))
+    if not looks_like_path and not root.is_dir() and not is_registered(str(version_or_path)):
+        raise unknown_version_error(str(version_or_path))
     if not (root / LAYOUT["files"]["manifest"]).is_file():
         state = "is incomplete (no manifest.json)" if root.is_dir() else "is not there"
         raise ReleaseNotFoundError(

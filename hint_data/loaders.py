@@ -1,0 +1,105 @@
+"""Load the tables of a release as pyarrow-backed pandas DataFrames.
+
+``version`` is a registered version in the data root (``"mini"``, ``"1.0"``) or the path of a
+release folder. Every function reads through :func:`hint_data.release.open_release`.
+
+Example::
+
+    import hint_data
+    train = hint_data.load_train("mini", modality="both", split="train")
+    inputs = hint_data.load_test_inputs("mini", noise=0.05, modality="lidar")
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from hint_data.errors import CorruptFileError, LabelsHiddenError
+from hint_data.params import MODALITIES, SPLITS, check_choice, check_noise
+from hint_data.release import Release, open_release
+
+KEYS: tuple[str, ...] = ("episode_id", "frame")
+
+
+def _join(lidar: pd.DataFrame, skeleton: pd.DataFrame, where: str) -> pd.DataFrame:
+    """Join the LiDAR and skeleton tables on (episode_id, frame), keeping LiDAR's shared columns."""
+    shared = [c for c in skeleton.columns if c in lidar.columns and c not in KEYS]
+    skeleton = skeleton.drop(columns=shared)
+    if len(lidar) != len(skeleton):
+        raise CorruptFileError(
+            f"{where}: the LiDAR table has {len(lidar)} rows but the skeleton table {len(skeleton)}; they must hold "
+            f"the same frames. Run 'hint-data verify' on the release and 'hint-data get' to replace it."
+        )
+    same_order = all(lidar[k].reset_index(drop=True).equals(skeleton[k].reset_index(drop=True)) for k in KEYS)
+    if same_order:  # the writer emits both tables in the same row order: a column concat is exact and fast
+        right = skeleton.drop(columns=list(KEYS)).reset_index(drop=True)
+        return pd.concat([lidar.reset_index(drop=True), right], axis=1)
+    joined = lidar.merge(skeleton, on=list(KEYS), how="inner", validate="one_to_one")
+    if len(joined) != len(lidar):
+        raise CorruptFileError(
+            f"{where}: the LiDAR and skeleton tables do not hold the same (episode_id, frame) pairs. "
+            f"Run 'hint-data verify' on the release and 'hint-data get' to replace it."
+        )
+    return joined
+
+
+def _modality_tables(release: Release, modality: str, lidar_key: str, skeleton_key: str, **kw) -> pd.DataFrame:
+    if modality == "lidar":
+        return release.read_table(lidar_key, **kw)
+    if modality == "skeleton":
+        return release.read_table(skeleton_key, **kw)
+    return _join(release.read_table(lidar_key, **kw), release.read_table(skeleton_key, **kw), str(release.root))
+
+
+def load_train(version: str | Path, modality: str = "lidar", split: str = "train") -> pd.DataFrame:
+    """The training-corpus rows of one split (60/20/20 by episode) as a pyarrow-backed DataFrame.
+
+    ``modality="lidar"`` gives episode_id, frame, t, split, label, the 9 state columns,
+    track_valid, a1, a2; ``"skeleton"`` gives k000..k134 instead of the state; ``"both"`` joins the
+    two on (episode_id, frame).
+    """
+    check_choice(modality, "modality", "load_train", MODALITIES)
+    check_choice(split, "split", "load_train", SPLITS)
+    release = open_release(version)
+    return _modality_tables(
+        release, modality, "train_lidar", "train_skeleton", filters=[("split", "==", split)]
+    ).reset_index(drop=True)
+
+
+def load_test_inputs(version: str | Path, noise: float = 0.0, modality: str = "lidar") -> pd.DataFrame:
+    """The model inputs of every test episode at noise level ``noise`` (no label columns)."""
+    check_choice(modality, "modality", "load_test_inputs", MODALITIES)
+    level = check_noise(noise, "load_test_inputs")
+    return _modality_tables(open_release(version), modality, "test_lidar", "test_skeleton", noise=level)
+
+
+def _hidden_guard(release: Release, what: str) -> None:
+    if release.public:
+        raise LabelsHiddenError(
+            f"release {release.root} is a public export: {what} is left out so that a leaderboard can keep the "
+            f"test labels hidden. Use the full release ('hint-data get {release.version}') to read it."
+        )
+
+
+def load_test_labels(version: str | Path) -> pd.DataFrame:
+    """The label (0 adversarial, 1 collaborative, 2 neutral) of every test episode: episode_id, label."""
+    release = open_release(version)
+    _hidden_guard(release, "test/labels.parquet")
+    return release.read_table("test_labels")
+
+
+def load_truth(version: str | Path) -> pd.DataFrame:
+    """Per-frame ground truth of the test episodes (robot and human pose, d_HR, behaviour phase)."""
+    release = open_release(version)
+    _hidden_guard(release, "test/truth.parquet")
+    return release.read_table("test_truth")
+
+
+def load_triggers(version: str | Path) -> pd.DataFrame:
+    """The trigger index: snapshot_id, episode_id, trigger_type, trigger_value, frame, t (and label).
+
+    A public export has no ``label`` column.
+    """
+    return open_release(version).read_table("test_triggers")
