@@ -18,6 +18,14 @@ class UnknownModelError(EvalError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class ModelLoadError(EvalError):
+    """A model whose plugin cannot be imported or whose weights are missing or unreadable."""
+
+
+class ModelCheckError(EvalError):
+    """A model that fails one of the ``hint-eval check-model`` conformance checks."""
+
+
 HANDLED_ERRORS: tuple[type[BaseException], ...] = (EvalError, DataError)
 
 

@@ -1,0 +1,87 @@
+"""``fusion``: late fusion, the average of the ``lstm`` (LiDAR) and ``stgcnn`` (skeleton) probabilities.
+
+It has no weights of its own: ``pretrained()`` loads the shipped ``lstm`` and ``stgcnn``
+weights, ``fit`` trains both components, ``save`` writes them into ``lstm/`` and ``stgcnn/``
+sub-folders.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from baselines.lstm import LSTMModel
+from baselines.stgcnn import STGCNNModel
+from baselines.torch_base import CODE_URL, atomic_write_text
+from hint_eval.api import Batch, Model, ModelLoadError
+
+
+class FusionModel(Model):
+    """Mean of LSTM-on-LiDAR and ST-GCN-on-skeleton probabilities."""
+
+    name: ClassVar[str] = "fusion"
+    modality: ClassVar[str] = "both"
+    window: ClassVar[int] = max(LSTMModel.window, STGCNNModel.window)
+    code_url: ClassVar[str] = CODE_URL
+    devices: ClassVar[tuple[str, ...]] = ("cpu", "gpu")
+
+    def __init__(self, lidar: Model | None = None, skeleton: Model | None = None) -> None:
+        self.lidar_model = lidar if lidar is not None else LSTMModel()
+        self.skeleton_model = skeleton if skeleton is not None else STGCNNModel()
+        self.training_info: dict[str, Any] = {}
+
+    @property
+    def components(self) -> tuple[Model, Model]:
+        return self.lidar_model, self.skeleton_model
+
+    def fit(self, train: Any, val: Any = None, seed: int = 0, progress: bool = False) -> FusionModel:
+        """Train both components (same data and seed)."""
+        for model in self.components:
+            model.fit(train, val, seed=seed, progress=progress)
+        self.training_info = {"components": {m.name: m.training_info for m in self.components}}
+        return self
+
+    def predict_proba(self, batch: Batch) -> np.ndarray:
+        a = self.lidar_model.predict_proba(batch)
+        b = self.skeleton_model.predict_proba(batch)
+        return (np.asarray(a, np.float32) + np.asarray(b, np.float32)) / 2.0
+
+    def eager_reference(self):
+        refs = [m.eager_reference() for m in self.components]
+        if any(r is None for r in refs):
+            return None
+        return lambda batch: (refs[0](batch) + refs[1](batch)) / 2.0
+
+    def to(self, device: str) -> FusionModel:
+        for model in self.components:
+            model.to(device)
+        return self
+
+    def n_parameters(self) -> int:
+        return sum(m.n_parameters() for m in self.components)
+
+    def config(self) -> dict[str, Any]:
+        return {"components": {m.name: m.config() for m in self.components}, "combination": "mean of probabilities"}
+
+    def save(self, path: str | Path) -> None:
+        folder = Path(path)
+        for model in self.components:
+            model.save(folder / model.name)
+        atomic_write_text(folder / "fusion.json", json.dumps(
+            {"format_version": 1, "name": self.name, "components": [m.name for m in self.components]}, indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> FusionModel:
+        folder = Path(path)
+        if not (folder / "fusion.json").is_file():
+            raise ModelLoadError(f"{folder / 'fusion.json'} is missing: expected a folder written by "
+                                 f"FusionModel.save(). Train it with 'hint-eval train --models fusion'.")
+        return cls(LSTMModel.load(folder / LSTMModel.name), STGCNNModel.load(folder / STGCNNModel.name))
+
+    @classmethod
+    def pretrained(cls) -> FusionModel:
+        """The shipped ``lstm`` and ``stgcnn`` weights."""
+        return cls(LSTMModel.pretrained(), STGCNNModel.pretrained())

@@ -1,0 +1,120 @@
+"""``simlpe``: DCT + MLP blocks on 20 past skeleton frames, a future-pose and an intent head (after siMLPe).
+
+As in siMLPe (Guo et al.): an orthonormal DCT-II along time (all ``T`` coefficients kept), a
+feature-wise linear layer in, ``blocks`` blocks of ``Linear(T -> T)`` + LayerNorm (over the
+feature axis) with residuals and no other nonlinearity, the block layers initialised near zero,
+a feature-wise linear layer out, the inverse DCT and a residual from the last observed frame.
+The future head predicts the next ``future`` standardised frames (L2 loss on frames that exist);
+the intent head pools the block output over time and classifies (cross-entropy). siMLPe's
+time-reversal augmentation is deliberately off: reversed, an approach becomes a retreat.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import torch
+from torch import nn
+
+from baselines.features import JOINT_CHANNELS, JOINTS, SkeletonInput
+from baselines.torch_base import TorchBaseline
+from baselines.training import present_frames
+
+FEATURES = JOINTS * JOINT_CHANNELS
+
+
+def dct_matrix(n: int) -> torch.Tensor:
+    """(n, n) orthonormal DCT-II matrix ``D`` (``D @ x`` transforms along time; ``D.T`` inverts)."""
+    k = torch.arange(n, dtype=torch.float64)[:, None]
+    i = torch.arange(n, dtype=torch.float64)[None, :]
+    d = torch.cos(math.pi * (2 * i + 1) * k / (2 * n)) * math.sqrt(2.0 / n)
+    d[0] /= math.sqrt(2.0)
+    return d.float()
+
+
+class FeatureNorm(nn.Module):
+    """LayerNorm over the feature axis of (B, D, T), as siMLPe's spatial LN."""
+
+    def __init__(self, dim: int, eps: float = 1e-5) -> None:
+        super().__init__()
+        self.alpha = nn.Parameter(torch.ones(1, dim, 1))
+        self.beta = nn.Parameter(torch.zeros(1, dim, 1))
+        self.eps = eps
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        mean = x.mean(dim=1, keepdim=True)
+        var = ((x - mean) ** 2).mean(dim=1, keepdim=True)
+        return (x - mean) / torch.sqrt(var + self.eps) * self.alpha + self.beta
+
+
+class MLPBlock(nn.Module):
+    """``x + LN(Linear_T(x))`` on (B, D, T), the linear layer initialised near zero."""
+
+    def __init__(self, frames: int, dim: int) -> None:
+        super().__init__()
+        self.fc = nn.Linear(frames, frames)
+        nn.init.xavier_uniform_(self.fc.weight, gain=1e-8)
+        nn.init.zeros_(self.fc.bias)
+        self.norm = FeatureNorm(dim)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.norm(self.fc(x))
+
+
+class SiMLPeNet(nn.Module):
+    """DCT -> fc in -> MLP blocks -> (fc out -> IDCT -> future pose) and (time pool -> intent)."""
+
+    def __init__(self, frames: int, blocks: int, future: int, hidden: int) -> None:
+        super().__init__()
+        self.inp = SkeletonInput()
+        self.register_buffer("dct", dct_matrix(frames))
+        self.fc_in = nn.Linear(FEATURES, FEATURES)
+        self.blocks = nn.Sequential(*[MLPBlock(frames, FEATURES) for _ in range(blocks)])
+        self.fc_out = nn.Linear(FEATURES, FEATURES)
+        self.time_pool = nn.Linear(frames, 1)
+        self.intent = nn.Sequential(nn.LayerNorm(FEATURES), nn.Linear(FEATURES, hidden), nn.GELU(),
+                                    nn.Linear(hidden, 3))
+        self.future = future
+
+    def set_stats(self, train) -> None:
+        self.inp.set_stats(present_frames(train, "skeleton"))
+
+    def encode(self, skeleton: torch.Tensor, valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        x = self.inp(skeleton, valid).flatten(2)  # (B, T, 132) standardised
+        h = self.fc_in(torch.matmul(self.dct, x)).transpose(1, 2)  # (B, D, T) in the DCT domain
+        return x, self.blocks(h)
+
+    def logits(self, skeleton: torch.Tensor, valid: torch.Tensor) -> dict[str, torch.Tensor]:
+        x, h = self.encode(skeleton, valid)
+        intent = self.intent(self.time_pool(h)[..., 0])
+        motion = torch.matmul(self.dct.t(), self.fc_out(h.transpose(1, 2)))  # (B, T, D) back in time
+        future = x[:, -1:, :] + motion[:, : self.future]
+        return {"intent": intent, "future": future}
+
+    def forward(self, skeleton: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        _, h = self.encode(skeleton, valid)
+        return torch.softmax(self.intent(self.time_pool(h)[..., 0]), dim=-1)
+
+
+class SiMLPeModel(TorchBaseline):
+    """siMLPe-style DCT + MLP on 20 skeleton frames, future-pose (L2) + intent (CE) heads."""
+
+    name: ClassVar[str] = "simlpe"
+    modality: ClassVar[str] = "skeleton"
+    window: ClassVar[int] = 20
+    defaults: ClassVar[dict] = {"blocks": 12, "future": 5, "hidden": 64, "pose_weight": 0.1}
+
+    def build_net(self) -> nn.Module:
+        return SiMLPeNet(self.window, self.cfg["blocks"], self.cfg["future"], self.cfg["hidden"])
+
+    def loss(self, net: nn.Module, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        out = net.logits(*self.torch_inputs(batch))
+        ce = nn.functional.cross_entropy(out["intent"], batch["label"])
+        if "future" not in batch:
+            return ce
+        mask = batch["future_valid"].float()
+        target = net.inp(batch["future"].float(), mask).flatten(2)
+        err = ((out["future"] - target) ** 2).mean(dim=-1)
+        l2 = (err * mask).sum() / mask.sum().clamp_min(1.0)
+        return ce + self.cfg["pose_weight"] * l2

@@ -1,0 +1,277 @@
+"""What the learned baselines share: saving, loading, shipped weights and fast inference.
+
+A :class:`TorchBaseline` wraps a network whose ``forward(*inputs)`` maps the raw windows
+(``lidar`` and/or ``skeleton`` float32, then ``valid`` as float32) to class probabilities.
+Inference runs through ONNX Runtime (the network is exported in memory on first use) and
+falls back to a frozen TorchScript trace when onnxruntime is not installed; ``eager_reference``
+runs the same weights in plain eager PyTorch, the reference of the latency ratios.
+Training lives in :mod:`baselines.training`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import platform
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+
+from baselines.training import TRAIN_DEFAULTS
+from hint_eval.api import Batch, Model, ModelLoadError, last_frames
+
+FORMAT_VERSION = 1
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+CODE_URL = "https://github.com/valerio-bo/HINT-Bench"
+BACKENDS = ("onnx", "jit", "eager")
+
+
+def _atomic_torch_save(obj: Any, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+class TorchBaseline(Model):
+    """Base of the five learned baselines. Subclasses set ``name``, ``modality``, ``window``,
+    ``defaults`` (hyper-parameters) and implement :meth:`build_net` and :meth:`loss`."""
+
+    defaults: ClassVar[dict[str, Any]] = {}
+    backend: ClassVar[str] = "onnx"
+    code_url: ClassVar[str] = CODE_URL
+    devices: ClassVar[tuple[str, ...]] = ("cpu", "gpu")
+
+    def __init__(self, **config: Any) -> None:
+        unknown = sorted(set(config) - set(self.defaults) - set(TRAIN_DEFAULTS))
+        if unknown:
+            raise ValueError(f"unknown hyper-parameter(s) for {self.name}: {', '.join(unknown)}; "
+                             f"known: {', '.join(sorted({*self.defaults, *TRAIN_DEFAULTS}))}")
+        self.cfg: dict[str, Any] = {**self.defaults, **config}
+        torch.manual_seed(int(self.cfg.get("init_seed", 0)))
+        self.net: nn.Module = self.build_net().eval()
+        self.fitted = False
+        self.training_info: dict[str, Any] = {}
+        self.device = "cpu"
+        self._backend = self.backend
+        self._compiled: dict[Any, Any] = {}
+
+    # ---- subclass hooks ---------------------------------------------------------------------
+    def build_net(self) -> nn.Module:
+        """A fresh network for ``self.cfg``."""
+        raise NotImplementedError
+
+    def loss(self, net: nn.Module, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The training loss of one batch (``batch`` from :class:`hint_data.torch_data.WindowDataset`)."""
+        logits = net.logits(*self.torch_inputs(batch))["intent"]
+        return nn.functional.cross_entropy(logits, batch["label"])
+
+    def fit_stats(self, train: Any) -> None:
+        """Fit the network's input standardisation on the training split (``net.set_stats``)."""
+        self.net.set_stats(train)
+
+    # ---- inputs -----------------------------------------------------------------------------
+    @property
+    def input_keys(self) -> tuple[str, ...]:
+        return {"lidar": ("lidar",), "skeleton": ("skeleton",), "both": ("lidar", "skeleton")}[self.modality]
+
+    def numpy_inputs(self, batch: Batch) -> list[np.ndarray]:
+        """The network's inputs for a prediction batch: the last ``window`` frames, float32, valid as float."""
+        cut = last_frames(batch, self.window, (*self.input_keys, "valid"))
+        arrays = [np.ascontiguousarray(cut[k], dtype=np.float32) for k in self.input_keys]
+        arrays.append(np.ascontiguousarray(cut["valid"], dtype=np.float32))
+        return arrays
+
+    def torch_inputs(self, batch: dict[str, torch.Tensor]) -> list[torch.Tensor]:
+        """The network's inputs for a training batch (already ``window`` frames long)."""
+        return [batch[k].float() for k in self.input_keys] + [batch["valid"].float()]
+
+    # ---- Model interface --------------------------------------------------------------------
+    def fit(self, train: Any, val: Any = None, seed: int = 0, progress: bool = False) -> TorchBaseline:
+        """Train on ``train`` episodes with early stopping on ``val`` (see :mod:`baselines.training`)."""
+        from baselines.training import train_model
+
+        train_model(self, train, val, seed=seed, progress=progress)
+        self.fitted = True
+        self._compiled.clear()
+        return self
+
+    def predict_proba(self, batch: Batch) -> np.ndarray:
+        """Probabilities (B, 3) for windows ending at the predicted frames."""
+        inputs = self.numpy_inputs(batch)
+        if inputs[0].shape[0] == 0:
+            return np.zeros((0, 3), np.float32)
+        if self.device == "gpu":
+            return self._predict_torch(inputs, torch.device("cuda"))
+        backend = self._backend
+        if backend == "eager":
+            return self._predict_torch(inputs, torch.device("cpu"))
+        runner = self._compile(backend, torch.get_num_threads())
+        return runner(inputs)
+
+    def eager_reference(self):
+        """Plain eager PyTorch (autograd on, no inference mode) on the same weights: the latency reference."""
+        net = self.net
+
+        def run(batch: Batch) -> np.ndarray:
+            tensors = [torch.from_numpy(a) for a in self.numpy_inputs(batch)]
+            return net(*tensors).detach().numpy()
+
+        return run
+
+    def set_backend(self, backend: str) -> TorchBaseline:
+        """Choose the CPU inference path: 'onnx' (ONNX Runtime), 'jit' (TorchScript trace+freeze) or 'eager'."""
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+        self._backend = backend
+        return self
+
+    def to(self, device: str) -> TorchBaseline:
+        """Run on 'cpu' or 'gpu' (CUDA, eager PyTorch in inference mode)."""
+        if device == "gpu" and not torch.cuda.is_available():
+            raise ValueError("no CUDA device is available")
+        if device not in ("cpu", "gpu"):
+            raise ValueError(f"device must be 'cpu' or 'gpu', got {device!r}")
+        self.device = device
+        self.net.to("cuda" if device == "gpu" else "cpu")
+        return self
+
+    def n_parameters(self) -> int:
+        return int(sum(p.numel() for p in self.net.parameters() if p.requires_grad))
+
+    def config(self) -> dict[str, Any]:
+        return dict(self.cfg)
+
+    # ---- inference back-ends ----------------------------------------------------------------
+    def _predict_torch(self, inputs: list[np.ndarray], device: torch.device) -> np.ndarray:
+        with torch.inference_mode():
+            out = self.net(*[torch.from_numpy(a).to(device) for a in inputs])
+        return out.float().cpu().numpy()
+
+    def _example(self) -> list[torch.Tensor]:
+        shapes = {"lidar": (2, self.window, 9), "skeleton": (2, self.window, 135)}
+        return [torch.zeros(shapes[k]) for k in self.input_keys] + [torch.ones(2, self.window)]
+
+    def _compile(self, backend: str, threads: int):
+        key = (backend, threads)
+        if key in self._compiled:
+            return self._compiled[key]
+        runner = None
+        if backend == "onnx":
+            runner = self._onnx_runner(threads)
+            if runner is None:
+                backend = "jit"
+        if runner is None:
+            with torch.no_grad():
+                traced = torch.jit.freeze(torch.jit.trace(self.net.eval(), tuple(self._example())))
+
+            def runner(inputs: list[np.ndarray], _m=traced) -> np.ndarray:
+                with torch.inference_mode():
+                    return _m(*[torch.from_numpy(a) for a in inputs]).numpy()
+
+        self._compiled[key] = runner
+        return runner
+
+    def _onnx_runner(self, threads: int):
+        try:
+            import onnxruntime as ort
+        except ImportError:
+            return None
+        names = [*self.input_keys, "valid"]
+        buffer = io.BytesIO()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                torch.onnx.export(
+                    self.net.eval(), tuple(self._example()), buffer, dynamo=False, input_names=names,
+                    output_names=["proba"], dynamic_axes={n: {0: "batch"} for n in [*names, "proba"]},
+                    opset_version=17,
+                )
+            except Exception as exc:  # the exporter needs the 'onnx' package; fall back to TorchScript
+                warnings.warn(f"ONNX export of {self.name} failed ({exc}); using TorchScript", stacklevel=2)
+                return None
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = max(1, threads)
+        options.inter_op_num_threads = 1
+        options.log_severity_level = 3
+        session = ort.InferenceSession(buffer.getvalue(), options, providers=["CPUExecutionProvider"])
+
+        def runner(inputs: list[np.ndarray]) -> np.ndarray:
+            return session.run(None, dict(zip(names, inputs, strict=True)))[0]
+
+        return runner
+
+    # ---- persistence ------------------------------------------------------------------------
+    def save(self, path: str | Path) -> None:
+        """Write ``model.pt`` (weights, config, versions) and ``training.json`` into the folder ``path``."""
+        folder = Path(path)
+        folder.mkdir(parents=True, exist_ok=True)
+        payload = {
+            "format_version": FORMAT_VERSION, "name": self.name, "config": self.cfg,
+            "state_dict": {k: v.detach().cpu() for k, v in self.net.state_dict().items()},
+            "versions": {"torch": torch.__version__, "hint_bench": _package_version(),
+                         "python": platform.python_version()},
+        }
+        _atomic_torch_save(payload, folder / "model.pt")
+        atomic_write_text(folder / "training.json", json.dumps(self.training_info, indent=2, sort_keys=True) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> TorchBaseline:
+        """Read a folder written by :meth:`save`; refuse another model's or an unknown format's file."""
+        file = Path(path) / "model.pt"
+        if not file.is_file():
+            raise ModelLoadError(
+                f"{file} is missing: expected the weights of model {cls.name!r} written by save(). "
+                f"Train them with 'hint-eval train --models {cls.name}' (or restore baselines/weights/ from git)."
+            )
+        try:
+            payload = torch.load(file, map_location="cpu", weights_only=True)
+        except Exception as exc:
+            raise ModelLoadError(f"{file} is not a readable {cls.name} weights file ({exc}). "
+                                 f"Retrain with 'hint-eval train --models {cls.name}'.") from None
+        if payload.get("format_version") != FORMAT_VERSION or payload.get("name") != cls.name:
+            raise ModelLoadError(
+                f"{file} holds format {payload.get('format_version')!r} of model {payload.get('name')!r}; expected "
+                f"format {FORMAT_VERSION} of {cls.name!r}. Retrain with 'hint-eval train --models {cls.name}'."
+            )
+        known = {*cls.defaults, *TRAIN_DEFAULTS}
+        model = cls(**{k: v for k, v in payload["config"].items() if k in known})
+        model.net.load_state_dict(payload["state_dict"])
+        model.net.eval()
+        info = Path(path) / "training.json"
+        model.training_info = json.loads(info.read_text(encoding="utf-8")) if info.is_file() else {}
+        model.fitted = True
+        return model
+
+    @classmethod
+    def pretrained(cls) -> TorchBaseline:
+        """The weights shipped under ``baselines/weights/<name>/``."""
+        return cls.load(WEIGHTS_DIR / cls.name)
+
+
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hint-bench")
+    except PackageNotFoundError:
+        return "unknown"

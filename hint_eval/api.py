@@ -1,0 +1,151 @@
+"""The model plugin interface (DESIGN.md section 8): what every HINT-Bench model implements.
+
+A model is a class with three class attributes and five methods::
+
+    class MyModel(Model):
+        name = "mine"           # the name users type: hint-eval run --models mine
+        modality = "lidar"      # "lidar" | "skeleton" | "both": the inputs it reads
+        window = 10             # frames of history used, the current frame included
+
+        def fit(self, train, val=None, seed=0): ...      # -> self
+        def predict_proba(self, batch): ...              # -> (B, 3) float array
+        def save(self, path): ...
+        @classmethod
+        def load(cls, path): ...                         # -> a fitted model
+
+and registers it in the entry-point group ``hint_bench.models`` of its own package
+(``docs/adding-a-model.md``). The six baselines in ``baselines/`` use exactly this interface.
+
+``batch`` is a dict of numpy arrays whose window ends at the frame being predicted (so a model
+sees only the past): ``lidar`` (B, W, 9) float32 and/or ``skeleton`` (B, W, 135) float32 (the
+runner passes the keys of the model's ``modality``; ``both`` gets both), and ``valid`` (B, W)
+bool, False on front padding (frames before the episode started, whose values are zeros).
+``W`` may differ from ``window`` (snapshots hold 30 frames): use :func:`last_frames`.
+
+The probability columns are in the label order of DESIGN.md section 2:
+0 adversarial, 1 collaborative, 2 neutral.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from hint_eval.errors import ModelLoadError
+from schemas import layout
+
+__all__ = [
+    "LABELS", "MODALITIES", "Batch", "Model", "ModelLoadError", "batch_keys", "last_frames", "validate_model_class",
+]
+
+LABELS: tuple[str, ...] = tuple(layout()["labels"])
+MODALITIES: tuple[str, ...] = ("lidar", "skeleton", "both")
+LIDAR_DIM: int = len(layout()["lidar_state_columns"])
+SKELETON_DIM: int = int(layout()["skeleton_columns_count"])
+Modality = Literal["lidar", "skeleton", "both"]
+Batch = dict[str, np.ndarray]
+
+
+def batch_keys(modality: str) -> tuple[str, ...]:
+    """The input arrays a model of ``modality`` receives (``valid`` always comes too)."""
+    return {"lidar": ("lidar",), "skeleton": ("skeleton",), "both": ("lidar", "skeleton")}[modality] + ("valid",)
+
+
+class Model(ABC):
+    """Base class of every HINT-Bench model; subclass it and register the subclass as a plugin.
+
+    Optional extras the toolkit uses when present: ``trainable`` (False for heuristics),
+    ``code_url``, :meth:`n_parameters`, :meth:`pretrained` (load shipped weights),
+    :meth:`to` (move to another device) and :meth:`eager_reference` (for latency ratios).
+    """
+
+    name: ClassVar[str]
+    modality: ClassVar[Modality]
+    window: ClassVar[int]
+    trainable: ClassVar[bool] = True
+    code_url: ClassVar[str] = ""
+    devices: ClassVar[tuple[str, ...]] = ("cpu",)
+
+    @abstractmethod
+    def fit(self, train: Any, val: Any = None, seed: int = 0) -> Model:
+        """Fit on the training tables and return ``self``.
+
+        ``train`` and ``val`` are :class:`hint_data.windows.Episodes` (per-episode arrays of the
+        release's ``train/`` tables, one split each); ``seed`` makes the fit reproducible.
+        """
+
+    @abstractmethod
+    def predict_proba(self, batch: Batch) -> np.ndarray:
+        """Class probabilities (B, 3), rows summing to 1, for windows ending at the predicted frames."""
+
+    @abstractmethod
+    def save(self, path: str | Path) -> None:
+        """Write everything :meth:`load` needs into the folder ``path`` (temporary name, then rename)."""
+
+    @classmethod
+    @abstractmethod
+    def load(cls, path: str | Path) -> Model:
+        """Read a model written by :meth:`save` from the folder ``path``."""
+
+    # ---- optional extras with defaults -------------------------------------------------------
+    def n_parameters(self) -> int:
+        """Number of trainable parameters (0 for a heuristic)."""
+        return 0
+
+    @classmethod
+    def pretrained(cls) -> Model:
+        """The model with its shipped weights; models that ship none raise :class:`NotImplementedError`."""
+        raise NotImplementedError(f"model {getattr(cls, 'name', cls.__name__)!r} ships no pretrained weights")
+
+    def to(self, device: str) -> Model:
+        """Run on ``device`` ('cpu' or 'gpu'); the default supports only 'cpu'."""
+        if device != "cpu":
+            raise ValueError(f"model {self.name!r} runs only on cpu, not {device!r}")
+        return self
+
+    def eager_reference(self) -> Any:
+        """A callable ``batch -> probabilities`` running the same weights in plain eager PyTorch, or None."""
+        return None
+
+    def config(self) -> dict[str, Any]:
+        """Hyper-parameters worth recording in meta.json (JSON-serialisable)."""
+        return {}
+
+
+def last_frames(batch: Batch, window: int, keys: tuple[str, ...] = ("lidar", "skeleton", "valid")) -> Batch:
+    """The last ``window`` frames of every array of ``batch`` (front-padded with zeros / False if shorter)."""
+    out: Batch = {}
+    for key in keys:
+        if key not in batch:
+            continue
+        arr = np.asarray(batch[key])
+        w = arr.shape[1]
+        if w >= window:
+            out[key] = arr[:, w - window :]
+        else:
+            pad = np.zeros((arr.shape[0], window - w, *arr.shape[2:]), dtype=arr.dtype)
+            out[key] = np.concatenate([pad, arr], axis=1)
+    return out
+
+
+def validate_model_class(cls: type) -> None:
+    """Raise ``TypeError`` naming what is wrong if ``cls`` does not follow the interface."""
+    problems = []
+    if not (isinstance(cls, type) and issubclass(cls, Model)):
+        problems.append("it must subclass hint_eval.api.Model")
+    else:
+        if not isinstance(getattr(cls, "name", None), str) or not cls.name:
+            problems.append("class attribute 'name' must be a non-empty string")
+        if getattr(cls, "modality", None) not in MODALITIES:
+            problems.append(f"class attribute 'modality' must be one of {', '.join(MODALITIES)}")
+        window = getattr(cls, "window", None)
+        if not isinstance(window, int) or isinstance(window, bool) or window < 1:
+            problems.append("class attribute 'window' must be an int >= 1")
+        abstract = sorted(getattr(cls, "__abstractmethods__", ()))
+        if abstract:
+            problems.append(f"it leaves abstract methods unimplemented: {', '.join(abstract)}")
+    if problems:
+        raise TypeError(f"{cls!r} is not a HINT-Bench model: " + "; ".join(problems) + ".")
