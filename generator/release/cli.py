@@ -1,0 +1,27 @@
+"""``hint-gen dataset``: write a versioned release folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command("dataset")
+@click.option("--version", "version", required=True, help="Dataset version of schemas/versions.json: 1.0 or mini.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Parent folder; the release is written to OUT/hint-<version>/.")
+@click.option("--episodes-per-class", type=click.IntRange(min=1), default=None,
+              help="Override the training and test episodes per class of the preset.")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes (default: all cores).")
+@click.option("--seed", type=click.IntRange(min=0, max=2**32 - 1), default=None,
+              help="Override the version's base seed.")
+@click.option("--quiet", is_flag=True, help="No progress bars.")
+def dataset(version: str, out_dir: Path, episodes_per_class: int | None, workers: int | None, seed: int | None,
+            quiet: bool) -> None:
+    """Generate dataset release VERSION (train, test, triggers at three noise levels, data card, manifest)."""
+    from generator.release.writer import build_release
+
+    path = build_release(version, out_dir, episodes_per_class=episodes_per_class, seed=seed, workers=workers,
+                         progress=not quiet)
+    click.echo(str(path))

@@ -1,0 +1,222 @@
+"""``DATACARD.md``: what a release holds, computed from the data itself, plus every modelling choice."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+import generator
+import schemas
+
+LAYOUT = schemas.layout()
+LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
+FACE, ARMS, LEGS = range(0, 11), range(11, 23), range(23, 33)
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _rms(err: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(err**2))) if err.size else float("nan")
+
+
+def tracker_error(lidar: np.ndarray, valid: np.ndarray, human_xy: np.ndarray) -> dict[str, float]:
+    """Position RMS error (m) on valid frames and the valid rate."""
+    err = np.linalg.norm(lidar[..., 3:5].astype(np.float64) - human_xy, axis=-1)
+    return {"rms_m": _rms(err[valid]), "p95_m": float(np.quantile(err[valid], 0.95)) if valid.any() else float("nan"),
+            "valid_rate": float(valid.mean())}
+
+
+def skeleton_rates(skeleton: np.ndarray) -> dict[str, float]:
+    """Share of frames with a person in view and landmark visibility rates on those frames."""
+    vis = skeleton[..., 3:132:4]  # (E, T, 33)
+    person = vis.max(axis=-1) > 0
+    seen = vis[person] > 0
+    out = {"person_in_view": float(person.mean())}
+    for name, group in (("face", FACE), ("arms", ARMS), ("legs", LEGS), ("all", range(33))):
+        out[f"visible_{name}"] = float(seen[:, list(group)].mean()) if seen.size else 0.0
+    return out
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
+
+
+def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """Return the data card text and a summary for the manifest's ``counts``."""
+    p, config, rate = inputs["preset"], inputs["config"], inputs["rate_hz"]
+    train, test, triggers = inputs["train"], inputs["test"], inputs["triggers"]
+    n_frames = train["d_hr"].shape[1] if train["d_hr"].size else test["d_hr"].shape[1]
+    noise_levels = list(test["levels"])
+    out: list[str] = []
+    out.append(f"# HINT-Bench dataset release {p.version}\n")
+    out.append(f"{p.description}\n")
+    out.append(_table(["field", "value"], [
+        ["dataset version", p.version], ["format version", LAYOUT["format_version"]],
+        ["generator version", generator.__version__], ["config digest", f"`{inputs['digest']}`"],
+        ["base seed", p.seed], ["episodes per class", f"{p.train_per_class} training, {p.test_per_class} test"],
+        ["episode length", f"{n_frames} frames at {rate} Hz ({n_frames / rate:g} s), never cut short"],
+        ["noise levels (test)", ", ".join(f"{s:g} m" for s in noise_levels)],
+    ]))
+    out.append("\nThe training corpus (`train/`) is split 60/20/20 by episode within each class into "
+               "`split` = train / val / test: its `test` split is the paper's 20 % hold-out of the training "
+               "corpus. The `test/` folder is the separate test set of "
+               f"{3 * p.test_per_class} episodes with its trigger snapshots; its episode ids are opaque and its rows "
+               "are sorted by id, not by class.\n")
+
+    # frames per class and split
+    out.append("## Frames per class and split\n")
+    splits = np.array(train["splits"])
+    rows, frames_summary = [], {"train": {}, "val": {}, "test": {}, "test_set": {}}
+    for lab, name in enumerate(LABELS):
+        row = [name]
+        for split in ("train", "val", "test"):
+            n = int(np.sum((train["labels"] == lab) & (splits == split))) * n_frames
+            frames_summary[split][name] = n
+            row.append(n)
+        n_test = int(np.sum(test["labels"] == lab)) * n_frames
+        frames_summary["test_set"][name] = n_test
+        rows.append([*row, n_test])
+    rows.append(["total", *(sum(frames_summary[s].values()) for s in ("train", "val", "test", "test_set"))])
+    out.append(_table(["class", "train", "val", "hold-out (split=test)", "test set (test/)"], rows))
+
+    # snapshots per trigger and class
+    out.append("\n## Snapshots per trigger and class\n")
+    out.append(f"Each count is per noise level (the same frames at every level: {len(triggers)} snapshots, "
+               f"{len(triggers) * len(noise_levels)} files). Test episodes per class: {p.test_per_class}.\n")
+    counts: dict[str, dict[str, dict[str, int]]] = {}
+    rows, notes = [], []
+    clearance = config["behaviours"]["adversarial"]["clearance"]
+    for ttype, values in LAYOUT["triggers"].items():
+        counts[ttype] = {}
+        for v in values:
+            cell = {name: sum(1 for t in triggers if t.trigger_type == ttype and t.trigger_value == v and
+                              t.label == lab) for lab, name in enumerate(LABELS)}
+            counts[ttype][str(v)] = cell
+            rows.append([f"{ttype} {v} {'m' if ttype == 'spatial' else 's'}", *cell.values(), sum(cell.values())])
+            for name in LABELS:
+                missing = p.test_per_class - cell[name]
+                if missing:
+                    why = (f"{missing} of {p.test_per_class} {name} episodes never came within {v} m of the robot"
+                           if ttype == "spatial" else f"{missing} {name} episodes are shorter than {v} s")
+                    if ttype == "spatial" and name == "adversarial" and v <= clearance:
+                        why += f" (adversarial agents keep at least {clearance:g} m from the robot by design)"
+                    if ttype == "spatial" and name == "neutral":
+                        why += " (neutral agents wander and ignore the robot)"
+                    notes.append(f"- {ttype} {v}: {why}.")
+    out.append(_table(["trigger", *LABELS, "total"], rows))
+    if notes:
+        out.append("\nEmpty or short cells, and why:\n")
+        out.append("\n".join(notes))
+
+    # behaviour statistics
+    out.append("\n\n## Behaviour statistics per class (ground truth, training and test episodes)\n")
+    rows = []
+    labels_all = np.concatenate([train["labels"], test["labels"]])
+    speed_all = np.concatenate([train["speed"], test["speed"]]).astype(np.float64)
+    d_all = np.concatenate([train["d_hr"], test["d_hr"]])
+    for lab, name in enumerate(LABELS):
+        m = labels_all == lab
+        if not m.any():
+            continue
+        sp, d = speed_all[m], d_all[m]
+        min_d = d.min(axis=1)
+        rows.append([name, int(m.sum()), _fmt(sp.mean(), 2), _fmt(np.median(sp), 2), _fmt((sp > 0.2).mean(), 2),
+                     _fmt(np.median(d[:, 0]), 2), _fmt(np.median(min_d), 2), _fmt(min_d.min(), 2), _fmt(d.mean(), 2),
+                     *(_fmt((min_d <= r).mean(), 2) for r in (1, 2, 3))])
+    out.append(_table(["class", "episodes", "mean speed m/s", "median speed", "share moving (>0.2 m/s)",
+                       "median start d_HR m", "median min d_HR", "lowest min d_HR", "mean d_HR",
+                       "reach 1 m", "reach 2 m", "reach 3 m"], rows))
+
+    # sensors
+    out.append("\n\n## Sensor quality\n")
+    out.append("Tracker position error is the distance between the tracked `x_H, y_H` and the ground truth on "
+               "frames with `track_valid` true; `valid` is the share of frames with a valid track.\n")
+    rows = []
+    tracker_summary: dict[str, Any] = {}
+    sets = [("train (sigma 0)", train["labels"], train["lidar"], train["valid"], train["human_xy"])]
+    sets += [(f"test sigma {s:g}", test["labels"], lv["lidar"], lv["valid"], test["human_xy"])
+             for s, lv in test["levels"].items()]
+    for title, labels, lidar, valid, xy in sets:
+        row = [title]
+        allv = tracker_error(lidar, valid, xy)
+        tracker_summary[title] = allv
+        row += [_fmt(allv["rms_m"]), _fmt(allv["p95_m"]), _fmt(allv["valid_rate"])]
+        for lab in range(3):
+            m = labels == lab
+            stats = tracker_error(lidar[m], valid[m], xy[m]) if m.any() else {"rms_m": np.nan, "valid_rate": np.nan}
+            row += [f"{_fmt(stats['rms_m'])} / {_fmt(stats['valid_rate'], 2)}"]
+        rows.append(row)
+    out.append(_table(["data", "RMS m", "p95 m", "valid", *(f"{n} RMS / valid" for n in LABELS)], rows))
+    out.append("\nSkeleton visibility: share of frames with a person in view (non-zero frame) and, on those frames, "
+               "the share of landmarks with visibility > 0 (face 0-10, arms 11-22, legs 23-32).\n")
+    rows = []
+    sk_sets = [("train", train["labels"], train["skeleton"])]
+    first = next(iter(test["levels"].values()))
+    sk_sets.append(("test", test["labels"], first["skeleton"]))
+    skeleton_summary = {}
+    for title, labels, skel in sk_sets:
+        for lab, name in enumerate(LABELS):
+            m = labels == lab
+            if not m.any():
+                continue
+            r = skeleton_rates(skel[m])
+            skeleton_summary[f"{title}/{name}"] = r
+            rows.append([title, name, *(_fmt(r[k], 2) for k in ("person_in_view", "visible_face", "visible_arms",
+                                                                "visible_legs", "visible_all"))])
+    out.append(_table(["set", "class", "person in view", "face", "arms", "legs", "all"], rows))
+
+    s = config["sensors"]
+    out.append("\n\n## Sensor and cue settings\n")
+    cues = s["cues"]
+    out.append(_table(["setting", "value"], [
+        ["LiDAR", f"{s['lidar']['fov_deg']:g} deg field of view, {s['lidar']['resolution_deg']:g} deg steps, "
+                  f"{s['lidar']['range_min']:g}-{s['lidar']['range_max']:g} m, range noise "
+                  f"{s['lidar']['range_noise']:g} m, legs of radius {s['lidar']['leg_radius']:g} m cut at "
+                  f"{s['lidar']['height']:g} m"],
+        ["tracker", f"constant-velocity Kalman, accel std {s['tracker']['accel_std']:g} m/s^2, gate chi2 "
+                    f"{s['tracker']['gate_chi2']:g}, lost after {s['tracker']['max_misses']} missed frames"],
+        ["odometry noise", f"{s['odometry']['position_noise']:g} m, {s['odometry']['yaw_noise']:g} rad"],
+        ["camera", f"{s['camera']['height']:g} m high, {s['camera']['hfov_deg']:g} x {s['camera']['vfov_deg']:g} deg,"
+                   f" {s['camera']['depth_min']:g}-{s['camera']['depth_max']:g} m, jitter "
+                   f"{s['camera']['landmark_noise']:g} m"],
+        ["head toward target", f"weight {cues['head_target_weight']:g} (0 = walking direction, 1 = target), "
+                               f"at most {cues['max_head_yaw_deg']:g} deg from the torso"],
+        ["glances at the robot", ", ".join(f"{k} {v:g}/s" for k, v in cues["glance_rate_per_s"].items())
+         + f"; {cues['glance_duration_s']:g} s each"],
+        ["wave gesture", f"{cues['wave_rate_per_s']:g}/s while engaged, {cues['wave_duration_s']:g} s each"],
+    ]))
+    out.append("\n\n## Modelling choices and deviations from the paper\n")
+    out.append("\n".join(f"- {line}" for line in MODELLING_NOTES))
+    out.append("")
+    summary = {"frames": frames_summary, "snapshots_per_trigger": counts,
+               "tracker_rms_m": {k: v["rms_m"] for k, v in tracker_summary.items()}}
+    return "\n".join(out) + "\n", summary
+
+
+MODELLING_NOTES = (
+    "A 2-D pymunk simulation replaces Gazebo/ROS; the behaviour agents are SAC policies (stable-baselines3) "
+    "sampled stochastically, as in their evaluation.",
+    "LiDAR: ray-cast against the static walls (precomputed once: the robot never moves) and two shin circles "
+    "that swing with a Boulic gait; only the beams within the legs' angular span are cast.",
+    "Person detection replaces SPENCER: background subtraction against the static wall scan, clustering of "
+    "consecutive foreground beams, leg pairing; a constant-velocity Kalman filter with Mahalanobis gating tracks "
+    "the person; heading and yaw rate come from an alpha-beta filter on the velocity direction.",
+    "While `track_valid` is false (before the first confirmed detection, out of the laser's 270 deg view, or "
+    "after the track is lost) the six human state columns are 0; the robot columns are always odometry.",
+    "Skeleton: a kinematic body with Boulic segment lengths and gait, MediaPipe landmark order; coordinates "
+    "of landmarks with visibility 0 but a person in view are kept (as MediaPipe does); visibility is a "
+    "deterministic score of how squarely the landmark faces the camera (0.55-1), not a learned confidence.",
+    "Intent cues come only from behaviour: head yaw toward the current target and glances at the robot with "
+    "phase-dependent rates, waving while engaged; never from the label directly.",
+    "Noise levels add Gaussian noise of std sigma to every person detection before tracking, to odometry x, y "
+    "and to every landmark x, y, z, on top of the baseline noise; trajectories, scans and gait are the same at "
+    "every level (paired).",
+    "The paper's 1 m spatial trigger cannot be reached by adversarial agents that keep 1 m away: those cells "
+    "are empty or nearly so and are reported, not filled.",
+    "Test actions (a1, a2) are not released with the test inputs: they are the agent's commands, not a sensor.",
+)

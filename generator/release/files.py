@@ -1,0 +1,43 @@
+"""Atomic file writes that also record each file's size and sha256 for the manifest."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+
+@dataclass
+class FileLog:
+    """Files written into a release folder: ``{relative path: manifest entry}``."""
+
+    root: Path
+    entries: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def write_bytes(self, relative: str, data: bytes, rows: int | None = None) -> None:
+        """Write ``data`` to ``root/relative`` through a temporary name and record it."""
+        path = self.root / relative
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+        self.entries[relative] = {"path": relative, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
+                                  "rows": rows}
+
+    def write_table(self, relative: str, table: pa.Table, metadata: dict[str, str]) -> None:
+        """Write ``table`` as Parquet with ``metadata`` merged into its key-value metadata."""
+        meta = dict(table.schema.metadata or {})
+        meta.update({k.encode(): v.encode() for k, v in metadata.items()})
+        sink = pa.BufferOutputStream()
+        pq.write_table(table.replace_schema_metadata(meta), sink, compression="snappy")
+        self.write_bytes(relative, sink.getvalue().to_pybytes(), rows=table.num_rows)
+
+    def manifest_files(self) -> list[dict[str, Any]]:
+        """Manifest ``files`` entries, sorted by path."""
+        return [self.entries[k] for k in sorted(self.entries)]

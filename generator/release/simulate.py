@@ -1,0 +1,100 @@
+"""Simulate a release's episodes in fixed chunks, in parallel worker processes.
+
+Chunks hold up to ``CHUNK`` episodes of one class and split; they are the same whatever the
+number of workers, and every random draw depends only on an episode's seed, so the output does
+not depend on ``--workers``. Each chunk is recorded with the behaviour policies (batched across
+its episodes) and observed by the sensors at the split's noise levels.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from generator.episodes import EpisodeBatch
+from generator.sensors.pipeline import observe
+
+CHUNK = 25
+Recorder = Callable[..., EpisodeBatch]
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Episodes ``ks`` of class ``label`` in ``split``, observed at ``sigmas``."""
+
+    split: str
+    label: int
+    ks: tuple[int, ...]
+    seeds: tuple[int, ...]
+    sigmas: tuple[float, ...]
+
+
+def make_chunks(split: str, per_class: int, seed_of: Callable[[int, int], int],
+                sigmas: tuple[float, ...]) -> list[Chunk]:
+    """The chunks of one split: per class, ``per_class`` episodes in runs of ``CHUNK``."""
+    chunks = []
+    for label in range(3):
+        for lo in range(0, per_class, CHUNK):
+            ks = tuple(range(lo, min(per_class, lo + CHUNK)))
+            chunks.append(Chunk(split, label, ks, tuple(seed_of(label, k) for k in ks), sigmas))
+    return chunks
+
+
+def default_recorder() -> Recorder:
+    """The behaviour recorder with the shipped SAC policies (imported lazily: it loads torch)."""
+    from generator.recorder import record_episodes
+
+    return record_episodes
+
+
+def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any]) -> dict[str, Any]:
+    """Record and observe one chunk; return plain arrays (picklable, compact dtypes)."""
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+    record = recorder or default_recorder()
+    labels = np.full(len(chunk.ks), chunk.label, np.int8)
+    batch = record(labels, np.array(chunk.seeds, np.int64), config=config, deterministic=False, progress=False)
+    observations = observe(batch, config, chunk.sigmas)
+    return {
+        "chunk": chunk,
+        "robot_pose": batch.robot_pose, "rate_hz": batch.rate_hz,
+        "human_xy": batch.human_xy.astype(np.float64), "human_yaw": batch.human_yaw.astype(np.float64),
+        "human_speed": batch.human_speed.astype(np.float32), "phase": batch.phase.astype(np.int8),
+        "d_hr": batch.distance_to_robot(), "actions": batch.actions.astype(np.float32),
+        "obs": [{"sigma": o.sigma, "lidar": o.lidar, "valid": o.track_valid, "skeleton": o.skeleton}
+                for o in observations],
+    }
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def run_chunks(chunks: list[Chunk], recorder: Recorder | None, config: dict[str, Any], workers: int
+               ) -> Iterator[tuple[int, dict[str, Any]]]:
+    """Yield ``(index, result)`` for every chunk as it completes (in-process when ``workers == 1``)."""
+    if workers <= 1 or len(chunks) <= 1:
+        for i, chunk in enumerate(chunks):
+            yield i, run_chunk(chunk, recorder, config)
+        return
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context, initializer=_init_worker)
+    try:
+        futures = {pool.submit(run_chunk, chunk, recorder, config): i for i, chunk in enumerate(chunks)}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    except BaseException:
+        # Ctrl-C or a failed chunk: stop the workers now rather than after their current chunk.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)

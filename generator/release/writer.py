@@ -1,0 +1,248 @@
+"""Write a versioned dataset release ``hint-<version>/`` (DESIGN.md section 5).
+
+The release is built in a temporary sibling folder ``.hint-<version>.partial-<pid>``; every file
+is written through a temporary name and recorded with its size and sha256; ``manifest.json`` is
+written last and only then is the folder renamed to ``hint-<version>``. An interrupted or failed
+run (Ctrl-C, full disk, a crash) removes its partial folder and never leaves a folder that looks
+complete.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import generator
+import schemas
+from generator.config import config_digest, load_config
+from generator.errors import ReleaseError
+from generator.release import tables
+from generator.release.datacard import render_datacard
+from generator.release.files import FileLog
+from generator.release.simulate import Chunk, Recorder, make_chunks, run_chunks
+from generator.release.triggers import find_triggers, snapshot_bytes, trigger_table
+from generator.release.versions import (
+    SEED_RULE,
+    SPLIT_OFFSET,
+    Preset,
+    episode_seed,
+    preset,
+    split_of,
+    test_episode_id,
+    train_episode_id,
+)
+
+LAYOUT = schemas.layout()
+LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
+NOISE_LEVELS: tuple[float, ...] = tuple(float(s) for s in LAYOUT["noise_levels"])
+FILES = LAYOUT["files"]
+
+
+def _identity(p: Preset, digest: str) -> dict[str, Any]:
+    return {"format_version": LAYOUT["format_version"], "version": p.version,
+            "generator_version": generator.__version__, "config_digest": digest,
+            "seeds": {"base": p.seed, "rule": SEED_RULE, "split_offset": dict(SPLIT_OFFSET)},
+            "episodes_per_class": {"train": p.train_per_class, "test": p.test_per_class}}
+
+
+def _check_existing(final: Path, identity: dict[str, Any]) -> bool:
+    """True if ``final`` already holds this very release; raise if it holds something else."""
+    if not final.exists():
+        return False
+    manifest_path = final / FILES["manifest"]
+    if not manifest_path.is_file():
+        if final.is_dir() and not any(final.iterdir()):
+            final.rmdir()
+            return False
+        raise ReleaseError(f"{final} exists but is not a complete release (no manifest.json). Expected an empty "
+                           f"or absent folder. Delete it (or choose another --out) and run again.")
+    try:
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ReleaseError(f"{manifest_path} is unreadable ({exc}). Delete {final} and run again.") from None
+    differs = [k for k, v in identity.items() if manifest.get(k) != v]
+    if differs:
+        shown = "; ".join(f"{k}: found {manifest.get(k)!r}, asked for {identity[k]!r}" for k in differs)
+        raise ReleaseError(f"{final} already holds a different release ({shown}). Delete it or choose another "
+                           f"--out to write this one.")
+    return True
+
+
+def _remove_stale_partials(out_dir: Path, version: str) -> None:
+    for partial in out_dir.glob(f".hint-{version}.partial-*"):
+        try:
+            pid = int(partial.name.rsplit("-", 1)[1])
+            os.kill(pid, 0)
+        except (ValueError, ProcessLookupError):
+            shutil.rmtree(partial, ignore_errors=True)
+        except PermissionError:
+            pass
+
+
+def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None = None, seed: int | None = None,
+                  workers: int | None = None, progress: bool = True, recorder: Recorder | None = None) -> Path:
+    """Generate release ``version`` into ``out_dir/hint-<version>/`` and return that folder.
+
+    Args:
+        version: a version of ``schemas/versions.json`` (``"1.0"``, ``"mini"``).
+        out_dir: the parent folder (for example the data root ``$HINT_DATA_HOME``).
+        episodes_per_class: override both the training and the test episodes per class.
+        seed: override the version's base seed.
+        workers: worker processes (default: all cores).
+        progress: show progress bars on stderr.
+        recorder: the episode source (default: :func:`generator.recorder.record_episodes` with the
+            shipped SAC policies); tests pass :func:`generator.release.scripted.scripted_episodes`.
+
+    If the folder already holds this exact release (same version, generator, config digest, seeds
+    and counts) it is returned untouched; if it holds anything else, :class:`ReleaseError`.
+    """
+    p = preset(version, episodes_per_class, seed)
+    if p.config != "default":
+        raise ReleaseError(f"version {version!r} names config {p.config!r}; only 'default' is shipped. Fix "
+                           f"schemas/versions.json.")
+    config = load_config()
+    digest = config_digest(config)
+    identity = _identity(p, digest)
+    out_dir = Path(out_dir).expanduser()
+    final = out_dir / f"hint-{version}"
+    if _check_existing(final, identity):
+        if progress:
+            print(f"{final} already holds this complete release; nothing to do.", file=sys.stderr)
+        return final
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if n_workers < 1:
+        raise ReleaseError(f"--workers must be at least 1, got {workers}. Leave it out to use all cores.")
+    partial = out_dir / f".hint-{version}.partial-{os.getpid()}"
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _remove_stale_partials(out_dir, version)
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir()
+        _write(p, config, digest, identity, partial, n_workers, progress, recorder)
+        os.rename(partial, final)
+    except BaseException as exc:
+        shutil.rmtree(partial, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise ReleaseError(f"the disk is full while writing {final} ({exc.strerror}: {exc.filename or out_dir})."
+                               f" The partial release was removed. Free space (release 1.0 needs about 1 GB) or "
+                               f"choose another --out.") from None
+        if isinstance(exc, OSError):
+            raise ReleaseError(f"cannot write the release into {out_dir}: {exc}. The partial release was removed. "
+                               f"Check the folder's permissions or choose another --out.") from None
+        raise
+    return final
+
+
+def _collect(chunks: list[Chunk], config: dict[str, Any], workers: int, recorder: Recorder | None,
+             bar: Any) -> list[dict[str, Any]]:
+    results: list[dict[str, Any] | None] = [None] * len(chunks)
+    for i, result in run_chunks(chunks, recorder, config, workers):
+        results[i] = result
+        bar.update(len(chunks[i].ks))
+    return [r for r in results if r is not None]
+
+
+def _stack(results: list[dict[str, Any]], key: str, level: int | None = None) -> np.ndarray:
+    if level is None:
+        return np.concatenate([r[key] for r in results])
+    return np.concatenate([r["obs"][level][key] for r in results])
+
+
+def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, Any], root: Path, workers: int,
+           progress: bool, recorder: Recorder | None) -> None:
+    from tqdm import tqdm
+
+    train_chunks = make_chunks("train", p.train_per_class, lambda lab, k: episode_seed(p.seed, "train", lab, k),
+                               (0.0,))
+    test_chunks = make_chunks("test", p.test_per_class, lambda lab, k: episode_seed(p.seed, "test", lab, k),
+                              NOISE_LEVELS)
+    chunks = train_chunks + test_chunks
+    total = 3 * (p.train_per_class + p.test_per_class)
+    with tqdm(total=total, desc=f"hint-{p.version}: episodes", unit="ep", disable=not progress,
+              file=sys.stderr) as bar:
+        results = _collect(chunks, config, workers, recorder, bar)
+    train, test = results[: len(train_chunks)], results[len(train_chunks):]
+    rate = int(train[0]["rate_hz"] if train else test[0]["rate_hz"])
+    robot_pose = (train or test)[0]["robot_pose"]
+    log = FileLog(root)
+    meta = {"hint.dataset_version": p.version, "hint.format_version": LAYOUT["format_version"],
+            "hint.config_digest": digest, "hint.generator_version": generator.__version__}
+
+    # training corpus: 60/20/20 split by episode within each class
+    train_labels = np.concatenate([np.full(len(r["chunk"].ks), r["chunk"].label, np.int8) for r in train])
+    train_ks = [k for r in train for k in r["chunk"].ks]
+    train_ids = [train_episode_id(LABELS[lab], k) for lab, k in zip(train_labels, train_ks, strict=True)]
+    splits = [split_of(k, p.train_per_class) for k in train_ks]
+    log.write_table(FILES["train_lidar"], tables.lidar_table(
+        train_ids, _stack(train, "lidar", 0), _stack(train, "valid", 0), rate, splits, train_labels,
+        _stack(train, "actions")), meta)
+    log.write_table(FILES["train_skeleton"], tables.skeleton_table(
+        train_ids, _stack(train, "skeleton", 0), rate, splits, train_labels), meta)
+
+    # test set: opaque ids, rows sorted by id (not grouped by class)
+    test_labels = np.concatenate([np.full(len(r["chunk"].ks), r["chunk"].label, np.int8) for r in test])
+    test_ks = [k for r in test for k in r["chunk"].ks]
+    ids = [test_episode_id(p.version, p.seed, int(lab), k) for lab, k in zip(test_labels, test_ks, strict=True)]
+    if len(set(ids)) != len(ids):
+        raise ReleaseError("two test episodes got the same opaque id; choose another --seed.")
+    order = np.argsort(np.array(ids))
+    test_ids = [ids[i] for i in order]
+    test_labels = test_labels[order]
+    human_xy, human_yaw = _stack(test, "human_xy")[order], _stack(test, "human_yaw")[order]
+    d_hr, phase = _stack(test, "d_hr")[order], _stack(test, "phase")[order]
+    log.write_table(FILES["test_labels"], tables.labels_table(test_ids, test_labels), meta)
+    log.write_table(FILES["test_truth"], tables.truth_table(test_ids, robot_pose, human_xy, human_yaw, d_hr, phase,
+                                                           rate), meta)
+    triggers = find_triggers(test_ids, test_labels, d_hr, rate)
+    log.write_table(FILES["test_triggers"], trigger_table(triggers, rate), meta)
+    levels = {}
+    with tqdm(total=len(triggers) * len(NOISE_LEVELS), desc=f"hint-{p.version}: snapshots", unit="snap",
+              disable=not progress, file=sys.stderr) as bar:
+        for level, sigma in enumerate(NOISE_LEVELS):
+            lidar, valid = _stack(test, "lidar", level)[order], _stack(test, "valid", level)[order]
+            skeleton = _stack(test, "skeleton", level)[order]
+            log.write_table(FILES["test_lidar"].format(noise=sigma), tables.lidar_table(test_ids, lidar, valid, rate),
+                            meta)
+            log.write_table(FILES["test_skeleton"].format(noise=sigma), tables.skeleton_table(test_ids, skeleton, rate),
+                            meta)
+            for trig in triggers:
+                data = snapshot_bytes(trig, lidar[trig.episode], skeleton[trig.episode], sigma, p.version, rate)
+                log.write_bytes(FILES["snapshot"].format(noise=sigma, trigger_type=trig.trigger_type,
+                                                         snapshot_id=trig.snapshot_id), data)
+                bar.update(1)
+            levels[sigma] = {"lidar": lidar, "valid": valid, "skeleton": skeleton}
+            del lidar, valid, skeleton
+
+    card_inputs = {
+        "preset": p, "config": config, "digest": digest, "rate_hz": rate, "robot_pose": robot_pose,
+        "train": {"labels": train_labels, "splits": splits, "human_xy": _stack(train, "human_xy"),
+                  "speed": _stack(train, "human_speed"), "d_hr": _stack(train, "d_hr"),
+                  "lidar": _stack(train, "lidar", 0), "valid": _stack(train, "valid", 0),
+                  "skeleton": _stack(train, "skeleton", 0)},
+        "test": {"labels": test_labels, "human_xy": human_xy, "speed": _stack(test, "human_speed")[order],
+                 "d_hr": d_hr, "levels": levels},
+        "triggers": triggers,
+    }
+    card, summary = render_datacard(card_inputs)
+    log.write_bytes(FILES["datacard"], card.encode("utf-8"))
+
+    manifest = dict(identity)
+    manifest.update({
+        "public": False,
+        "description": p.description,
+        "counts": {"snapshots": len(triggers), "snapshot_files": len(triggers) * len(NOISE_LEVELS),
+                   "rows": {e["path"]: e["rows"] for e in log.manifest_files() if e["rows"] is not None},
+                   **summary},
+        "files": log.manifest_files(),
+    })
+    text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    tmp = root / f".{FILES['manifest']}.tmp"
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, root / FILES["manifest"])

@@ -1,0 +1,66 @@
+"""The whole sensor chain for one :class:`EpisodeBatch`: LiDAR state, track flag and skeleton per noise level."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from generator.episodes import EpisodeBatch
+from generator.sensors import noise
+from generator.sensors.detection import detect_people
+from generator.sensors.gait import gait
+from generator.sensors.lidar import leg_positions, lidar_geometry, scan_legs, window_size
+from generator.sensors.skeleton import BodyMotion, behaviour_cues, observe_skeleton
+from generator.sensors.tracker import track_people
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the robot perceives at one noise level, for ``E`` episodes of ``T`` frames.
+
+    Attributes:
+        sigma: the noise level (m).
+        lidar: (E, T, 9) float32 ``x_R, y_R, yaw_R, x_H, y_H, yaw_H, vx_H, vy_H, wz_H``.
+        track_valid: (E, T) bool.
+        skeleton: (E, T, 135) float32, 33 landmarks x (x, y, z, visibility) then 3 zeros.
+    """
+
+    sigma: float
+    lidar: np.ndarray
+    track_valid: np.ndarray
+    skeleton: np.ndarray
+
+
+def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ...] = (0.0,)) -> list[Observation]:
+    """Run the sensors on ``batch`` at every noise level in ``sigmas`` (same trajectories, paired)."""
+    _e, t = batch.n_episodes, batch.n_frames
+    seeds = batch.seeds
+    height = config["human"]["height"]
+    phase0 = noise.uniforms(seeds, noise.STREAMS["gait"], ()) * 2 * np.pi
+    g = gait(batch.human_speed, height, batch.rate_hz, phase0)
+
+    geometry = lidar_geometry(config, batch.robot_pose)
+    legs = leg_positions(batch.human_xy, batch.human_yaw, g, config)
+    scan = scan_legs(geometry, legs, noise.normals(seeds, noise.STREAMS["range"], (t, window_size(geometry))))
+    detections = detect_people(geometry, scan)
+
+    head_yaw, wave = behaviour_cues(
+        batch.human_xy, batch.human_yaw, batch.target_xy, batch.phase.astype(np.int64), batch.robot_pose[:2],
+        config, batch.rate_hz, noise.uniforms(seeds, noise.STREAMS["cues"], (2, t)).transpose(1, 0, 2))
+    motion = BodyMotion(xy=batch.human_xy, yaw=batch.human_yaw, head_yaw=head_yaw, wave=wave, gait=g,
+                        t=np.arange(t) / batch.rate_hz)
+    jitter = np.concatenate(
+        [noise.normals(seeds, noise.STREAMS["landmarks"], (1, t, 33, 3)).transpose(1, 0, 2, 3, 4)]
+        + [noise.normals(seeds, noise.level_stream(s, 3), (1, t, 33, 3)).transpose(1, 0, 2, 3, 4)
+           for s in sigmas])
+    skeletons = observe_skeleton(motion, batch.robot_pose, config, height, jitter, sigmas)
+
+    out = []
+    for sigma, skeleton in zip(sigmas, skeletons, strict=True):
+        track = track_people(noise.detection_noise(detections, seeds, sigma), config, batch.rate_hz, sigma)
+        lidar = np.concatenate([noise.odometry(batch.robot_pose, seeds, t, config, sigma), track.state], -1)
+        out.append(Observation(sigma=float(sigma), lidar=lidar.astype(np.float32), track_valid=track.valid,
+                               skeleton=skeleton))
+    return out

@@ -1,0 +1,211 @@
+"""Synthesize the 33 MediaPipe BlazePose landmarks of a walking person, seen by the robot's head camera.
+
+The body is a kinematic skeleton with Boulic segment lengths (fractions of the height) whose
+legs and arms swing with the gait phase of :mod:`generator.sensors.gait`. The head turns toward
+where the person walks to (``target_xy``, blended with the walking direction) and glances at the
+robot now and then, with onset rates that depend on the behaviour phase; while a collaborative
+person is engaged it may wave. These cues come from behaviour and configuration, never from the
+label. The camera (x right, y down, z forward, metres) sits on the robot's head; a landmark has
+visibility 0 outside the field of view or depth range or when the body hides it; a frame where
+fewer than ``min_torso_visible`` of the shoulders and hips are in view has no person: all zeros.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from generator.episodes import PHASES
+from generator.sensors import gait as gm
+
+N_LANDMARKS = 33
+TORSO = (11, 12, 23, 24)
+NAMES: tuple[str, ...] = (
+    "nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye", "right_eye_outer",
+    "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder", "right_shoulder", "left_elbow",
+    "right_elbow", "left_wrist", "right_wrist", "left_pinky", "right_pinky", "left_index", "right_index",
+    "left_thumb", "right_thumb", "left_hip", "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle",
+    "left_heel", "right_heel", "left_foot_index", "right_foot_index",
+)
+
+# Face landmarks in the head frame (forward, left, up) for a 1.75 m person, and the yaw of each
+# landmark's outward normal relative to the face direction (rad).
+_FACE = {
+    0: ((0.10, 0.0, 0.0), 0.0),
+    1: ((0.085, 0.015, 0.03), 0.2), 2: ((0.085, 0.03, 0.03), 0.4), 3: ((0.08, 0.045, 0.03), 0.6),
+    4: ((0.085, -0.015, 0.03), -0.2), 5: ((0.085, -0.03, 0.03), -0.4), 6: ((0.08, -0.045, 0.03), -0.6),
+    7: ((0.0, 0.075, 0.01), math.pi / 2), 8: ((0.0, -0.075, 0.01), -math.pi / 2),
+    9: ((0.09, 0.025, -0.04), 0.3), 10: ((0.09, -0.025, -0.04), -0.3),
+}
+_LEFT_BODY = (11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31)
+_RIGHT_BODY = (12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32)
+
+
+@dataclass(frozen=True)
+class BodyMotion:
+    """Behaviour-driven inputs of the skeleton for ``E`` episodes of ``T`` frames."""
+
+    xy: np.ndarray  # (E, T, 2) body centre on the floor, lab frame
+    yaw: np.ndarray  # (E, T) torso heading
+    head_yaw: np.ndarray  # (E, T) head heading (lab frame)
+    wave: np.ndarray  # (E, T) bool, right-arm wave gesture
+    gait: gm.Gait
+    t: np.ndarray  # (T,) seconds
+
+
+def _events(onset: np.ndarray, duration: int) -> np.ndarray:
+    """True for ``duration`` frames after each onset (E, T)."""
+    cs = np.cumsum(onset, axis=1)
+    shifted = np.zeros_like(cs)
+    if duration < cs.shape[1]:
+        shifted[:, duration:] = cs[:, :-duration]
+    return (cs - shifted) > 0
+
+
+def behaviour_cues(human_xy: np.ndarray, human_yaw: np.ndarray, target_xy: np.ndarray, phase: np.ndarray,
+                   robot_xy: np.ndarray, config: dict[str, Any], rate_hz: int, uniforms: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Head heading (E, T) and wave flags (E, T) from behaviour; ``uniforms`` (2, E, T) in [0, 1)."""
+    cues = config["sensors"]["cues"]
+    dt = 1.0 / rate_hz
+    rates = np.array([cues["glance_rate_per_s"].get(name, 0.0) for name in PHASES])
+    glance = _events(uniforms[0] < rates[phase] * dt, max(1, round(cues["glance_duration_s"] * rate_hz)))
+    engaged = phase == PHASES.index("engaged")
+    wave = _events(engaged & (uniforms[1] < cues["wave_rate_per_s"] * dt),
+                   max(1, round(cues["wave_duration_s"] * rate_hz))) & engaged
+
+    def rel(point: np.ndarray) -> np.ndarray:
+        d = point - human_xy
+        ang = np.arctan2(d[..., 1], d[..., 0]) - human_yaw
+        return (ang + np.pi) % (2 * np.pi) - np.pi
+
+    to_target = rel(target_xy)
+    to_robot = rel(np.broadcast_to(robot_xy, human_xy.shape))
+    command = np.where(glance, to_robot, cues["head_target_weight"] * to_target)
+    limit = math.radians(cues["max_head_yaw_deg"])
+    command = np.clip(command, -limit, limit)
+    # The head turns at a finite rate: a first-order lag of 0.2 s.
+    alpha = 1.0 - math.exp(-dt / 0.2)
+    head = np.empty_like(command)
+    current = command[:, 0]
+    for i in range(command.shape[1]):
+        current = current + alpha * (command[:, i] - current)
+        head[:, i] = current
+    return human_yaw + head, wave
+
+
+def body_landmarks(motion: BodyMotion, height: float) -> np.ndarray:
+    """(E, T, 33, 3) lab-frame landmark positions (x, y, z up) in MediaPipe order."""
+    g = motion.gait
+    scale = height / 1.75
+    e, t = g.phase.shape
+    amp = g.amplitude
+    ph = g.phase
+    body = np.zeros((e, t, N_LANDMARKS, 3))  # (forward, left, up) in the torso frame
+
+    hip_h = gm.LEG_LENGTH * height - 0.015 * height * amp * (1 + np.cos(2 * ph)) / 2
+    shoulder_h = gm.SHOULDER_HEIGHT * height - 0.015 * height * amp * (1 + np.cos(2 * ph)) / 2
+    hw, sw = gm.HIP_WIDTH * height / 2, gm.SHOULDER_WIDTH * height / 2
+    thigh, shank = gm.THIGH * height, gm.SHANK * height
+    upper, fore = gm.UPPER_ARM * height, gm.FOREARM * height
+    for side, sign, offset in ((0, 1.0, 0.0), (1, -1.0, math.pi)):
+        p = ph + offset
+        hip_flex = 0.45 * amp * np.sin(p)
+        knee_flex = 0.1 + amp * (0.15 + 0.55 * np.clip(np.cos(p), 0.0, None))
+        hip = np.stack([np.zeros_like(amp), np.full_like(amp, sign * hw), hip_h], -1)
+        knee = hip + thigh * np.stack([np.sin(hip_flex), np.zeros_like(amp), -np.cos(hip_flex)], -1)
+        shin = hip_flex - knee_flex
+        ankle = knee + shank * np.stack([np.sin(shin), np.zeros_like(amp), -np.cos(shin)], -1)
+        heel = ankle + scale * np.array([-0.05, 0.0, -0.05])
+        toe = ankle + scale * np.array([0.14, 0.0, -0.06])
+        shoulder = np.stack([np.zeros_like(amp), np.full_like(amp, sign * sw), shoulder_h], -1)
+        swing = -0.35 * amp * np.sin(p)
+        elbow_flex = 0.2 + 0.3 * amp
+        elbow = shoulder + upper * np.stack([np.sin(swing), np.zeros_like(amp), -np.cos(swing)], -1)
+        fa = swing + elbow_flex
+        fdir = np.stack([np.sin(fa), np.zeros_like(amp), -np.cos(fa)], -1)
+        if side == 1:  # right arm: the wave gesture raises it beside the head
+            up = np.array([0.15, -0.55, 0.82])
+            up = up / np.linalg.norm(up)
+            wav = motion.wave[..., None]
+            elbow = np.where(wav, shoulder + upper * up, elbow)
+            sway = 0.35 * np.sin(2 * np.pi * 1.5 * motion.t)[None, :]
+            wdir = np.stack([np.full_like(amp, 0.1), np.broadcast_to(-0.1 + sway, amp.shape), np.ones_like(amp)], -1)
+            wdir = wdir / np.linalg.norm(wdir, axis=-1, keepdims=True)
+            fdir = np.where(wav, wdir, fdir)
+        wrist = elbow + fore * fdir
+        hand = 0.08 * scale * fdir
+        lat = np.array([0.0, sign * 0.02 * scale, 0.0])
+        ids = (11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31) if side == 0 else _RIGHT_BODY
+        parts = (shoulder, elbow, wrist, wrist + hand + lat, wrist + hand - 0.3 * lat, wrist + 0.5 * hand - lat,
+                 hip, knee, ankle, heel, toe)
+        for idx, part in zip(ids, parts, strict=True):
+            body[:, :, idx] = part
+
+    yaw = motion.yaw
+    fwd = np.stack([np.cos(yaw), np.sin(yaw)], -1)
+    left = np.stack([-np.sin(yaw), np.cos(yaw)], -1)
+    lab = np.empty_like(body)
+    lab[..., :2] = (motion.xy[:, :, None, :] + body[..., 0:1] * fwd[:, :, None, :]
+                    + body[..., 1:2] * left[:, :, None, :])
+    lab[..., 2] = body[..., 2]
+    head_z = gm.HEAD_HEIGHT * height - 0.06 * scale - 0.015 * height * amp * (1 + np.cos(2 * ph)) / 2
+    hyaw = motion.head_yaw
+    hf = np.stack([np.cos(hyaw), np.sin(hyaw)], -1)
+    hl = np.stack([-np.sin(hyaw), np.cos(hyaw)], -1)
+    for idx, ((a, b, c), _) in _FACE.items():
+        lab[:, :, idx, :2] = motion.xy + scale * (a * hf + b * hl)
+        lab[:, :, idx, 2] = head_z + scale * c
+    return lab
+
+
+def _normals(motion: BodyMotion) -> np.ndarray:
+    """(E, T, 33) yaw (lab frame) of each landmark's outward normal, for self-occlusion."""
+    normals = np.empty((*motion.yaw.shape, N_LANDMARKS))
+    for idx, (_, rel) in _FACE.items():
+        normals[..., idx] = motion.head_yaw + rel
+    for idx in _LEFT_BODY:
+        normals[..., idx] = motion.yaw + math.pi / 2
+    for idx in _RIGHT_BODY:
+        normals[..., idx] = motion.yaw - math.pi / 2
+    return normals
+
+
+def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[str, Any], height: float,
+                     jitter: np.ndarray, sigmas: tuple[float, ...]) -> list[np.ndarray]:
+    """Camera-frame landmarks, one (E, T, 135) float32 array per noise level in ``sigmas``.
+
+    ``jitter`` (1 + len(sigmas), E, T, 33, 3) holds standard-normal draws: the first set scaled by
+    the config's baseline landmark noise, one further set per noise level.
+    """
+    cam = config["sensors"]["camera"]
+    lab = body_landmarks(motion, height)
+    yaw_r = robot_pose[2]
+    fwd = np.array([math.cos(yaw_r), math.sin(yaw_r)])
+    right = np.array([math.sin(yaw_r), -math.cos(yaw_r)])
+    rel = lab[..., :2] - robot_pose[:2]
+    xyz = np.stack([rel @ right, cam["height"] - lab[..., 2], rel @ fwd], -1)  # (E, T, 33, 3)
+    z = xyz[..., 2]
+    tan_h, tan_v = math.tan(math.radians(cam["hfov_deg"]) / 2), math.tan(math.radians(cam["vfov_deg"]) / 2)
+    in_view = ((z >= cam["depth_min"]) & (z <= cam["depth_max"])
+               & (np.abs(xyz[..., 0]) <= tan_h * z) & (np.abs(xyz[..., 1]) <= tan_v * z))
+    # Self-occlusion: a landmark whose outward normal points away from the camera is hidden.
+    to_cam = robot_pose[:2] - lab[..., :2]
+    to_cam_yaw = np.arctan2(to_cam[..., 1], to_cam[..., 0])
+    facing = np.cos(to_cam_yaw - _normals(motion))
+    threshold = np.where(np.arange(N_LANDMARKS) <= 10, 0.0, -0.5)
+    seen = facing > threshold
+    vis = np.where(in_view & seen, np.clip(0.55 + 0.45 * (facing - threshold) / (1 - threshold), 0.55, 1.0), 0.0)
+    person = in_view[..., list(TORSO)].sum(-1) >= cam["min_torso_visible"]  # (E, T)
+    base = xyz + cam["landmark_noise"] * jitter[0]
+    outputs = []
+    for k, sigma in enumerate(sigmas):
+        noisy = base + sigma * jitter[1 + k] if sigma > 0 else base
+        frame = np.zeros((*person.shape, 135), np.float32)
+        flat = np.concatenate([noisy, vis[..., None]], -1).reshape(*person.shape, 132)
+        frame[..., :132] = np.where(person[..., None], flat, 0.0)
+        outputs.append(frame)
+    return outputs
