@@ -147,10 +147,8 @@ def _regenerate(version: str, info: VersionInfo, notes: list[str], progress: boo
     staging = _staging(version)
     try:
         try:
-            built = build_release(
-                version, staging / f"hint-{version}", episodes_per_class=dict(info.episodes_per_class),
-                seed=info.seed, workers=workers, progress=progress,
-            )
+            # counts and seeds come from the same schemas/versions.json entry (the generator reads it too)
+            built = build_release(version, staging / f"hint-{version}", workers=workers, progress=progress)
         except GeneratorError as exc:
             raise RegenerateError(f"regenerating release {version!r} failed: {exc}") from None
         built = Path(built)
