@@ -37,3 +37,8 @@ def main() -> None:
     except GeneratorError as exc:
         click.echo(f"Error: {exc}", err=True)
         sys.exit(1)
+
+
+from generator.release.cli import dataset  # noqa: E402  (the writer is imported inside the command)
+
+cli.add_command(dataset)
