@@ -27,6 +27,7 @@ class FusionModel(Model):
     window: ClassVar[int] = max(LSTMModel.window, STGCNNModel.window)
     code_url: ClassVar[str] = CODE_URL
     devices: ClassVar[tuple[str, ...]] = ("cpu", "gpu")
+    components: ClassVar[tuple[str, ...]] = (LSTMModel.name, STGCNNModel.name)
 
     def __init__(self, lidar: Model | None = None, skeleton: Model | None = None) -> None:
         self.lidar_model = lidar if lidar is not None else LSTMModel()
@@ -34,14 +35,14 @@ class FusionModel(Model):
         self.training_info: dict[str, Any] = {}
 
     @property
-    def components(self) -> tuple[Model, Model]:
+    def parts(self) -> tuple[Model, Model]:
         return self.lidar_model, self.skeleton_model
 
     def fit(self, train: Any, val: Any = None, seed: int = 0, progress: bool = False) -> FusionModel:
         """Train both components (same data and seed)."""
-        for model in self.components:
+        for model in self.parts:
             model.fit(train, val, seed=seed, progress=progress)
-        self.training_info = {"components": {m.name: m.training_info for m in self.components}}
+        self.training_info = {"components": {m.name: m.training_info for m in self.parts}}
         return self
 
     def predict_proba(self, batch: Batch) -> np.ndarray:
@@ -49,29 +50,38 @@ class FusionModel(Model):
         b = self.skeleton_model.predict_proba(batch)
         return (np.asarray(a, np.float32) + np.asarray(b, np.float32)) / 2.0
 
+    @classmethod
+    def from_components(cls, trained: dict[str, Model]) -> FusionModel:
+        """Fuse already trained ``lstm`` and ``stgcnn`` models (what ``hint-eval train`` does)."""
+        return cls(trained[LSTMModel.name], trained[STGCNNModel.name])
+
+    @classmethod
+    def for_checks(cls) -> FusionModel:
+        return cls(LSTMModel.for_checks(), STGCNNModel.for_checks())
+
     def eager_reference(self):
-        refs = [m.eager_reference() for m in self.components]
+        refs = [m.eager_reference() for m in self.parts]
         if any(r is None for r in refs):
             return None
         return lambda batch: (refs[0](batch) + refs[1](batch)) / 2.0
 
     def to(self, device: str) -> FusionModel:
-        for model in self.components:
+        for model in self.parts:
             model.to(device)
         return self
 
     def n_parameters(self) -> int:
-        return sum(m.n_parameters() for m in self.components)
+        return sum(m.n_parameters() for m in self.parts)
 
     def config(self) -> dict[str, Any]:
-        return {"components": {m.name: m.config() for m in self.components}, "combination": "mean of probabilities"}
+        return {"components": {m.name: m.config() for m in self.parts}, "combination": "mean of probabilities"}
 
     def save(self, path: str | Path) -> None:
         folder = Path(path)
-        for model in self.components:
+        for model in self.parts:
             model.save(folder / model.name)
         atomic_write_text(folder / "fusion.json", json.dumps(
-            {"format_version": 1, "name": self.name, "components": [m.name for m in self.components]}, indent=2) + "\n")
+            {"format_version": 1, "name": self.name, "components": [m.name for m in self.parts]}, indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> FusionModel:

@@ -169,6 +169,10 @@ class GeoModel(Model):
         return model
 
     @classmethod
+    def default_weights_path(cls) -> Path:
+        return WEIGHTS
+
+    @classmethod
     def pretrained(cls) -> GeoModel:
         """The thresholds shipped under ``baselines/weights/geo/``."""
         return cls.load(WEIGHTS)

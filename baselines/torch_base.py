@@ -155,6 +155,15 @@ class TorchBaseline(Model):
         self.net.to("cuda" if device == "gpu" else "cpu")
         return self
 
+    @classmethod
+    def default_weights_path(cls) -> Path:
+        return WEIGHTS_DIR / cls.name
+
+    @classmethod
+    def for_checks(cls) -> TorchBaseline:
+        """A small training budget so the conformance checks fit in seconds."""
+        return cls(max_epochs=1, samples_per_epoch=512, max_seconds=30.0, batch_size=128)
+
     def n_parameters(self) -> int:
         return int(sum(p.numel() for p in self.net.parameters() if p.requires_grad))
 
@@ -228,7 +237,7 @@ class TorchBaseline(Model):
         payload = {
             "format_version": FORMAT_VERSION, "name": self.name, "config": self.cfg,
             "state_dict": {k: v.detach().cpu() for k, v in self.net.state_dict().items()},
-            "versions": {"torch": torch.__version__, "hint_bench": _package_version(),
+            "versions": {"torch": str(torch.__version__), "hint_bench": _package_version(),
                          "python": platform.python_version()},
         }
         _atomic_torch_save(payload, folder / "model.pt")
@@ -246,7 +255,8 @@ class TorchBaseline(Model):
         try:
             payload = torch.load(file, map_location="cpu", weights_only=True)
         except Exception as exc:
-            raise ModelLoadError(f"{file} is not a readable {cls.name} weights file ({exc}). "
+            reason = str(exc).strip().splitlines()[0][:200]
+            raise ModelLoadError(f"{file} is not a readable {cls.name} weights file ({type(exc).__name__}: {reason}). "
                                  f"Retrain with 'hint-eval train --models {cls.name}'.") from None
         if payload.get("format_version") != FORMAT_VERSION or payload.get("name") != cls.name:
             raise ModelLoadError(

@@ -58,8 +58,9 @@ class Model(ABC):
     """Base class of every HINT-Bench model; subclass it and register the subclass as a plugin.
 
     Optional extras the toolkit uses when present: ``trainable`` (False for heuristics),
-    ``code_url``, :meth:`n_parameters`, :meth:`pretrained` (load shipped weights),
-    :meth:`to` (move to another device) and :meth:`eager_reference` (for latency ratios).
+    ``code_url``, ``devices``, ``components`` (models it is built from), :meth:`n_parameters`,
+    :meth:`pretrained` (load shipped weights), :meth:`default_weights_path`, :meth:`to` (move to
+    another device), :meth:`eager_reference` (for latency ratios) and :meth:`for_checks`.
     """
 
     name: ClassVar[str]
@@ -68,6 +69,7 @@ class Model(ABC):
     trainable: ClassVar[bool] = True
     code_url: ClassVar[str] = ""
     devices: ClassVar[tuple[str, ...]] = ("cpu",)
+    components: ClassVar[tuple[str, ...]] = ()
 
     @abstractmethod
     def fit(self, train: Any, val: Any = None, seed: int = 0) -> Model:
@@ -113,6 +115,21 @@ class Model(ABC):
     def config(self) -> dict[str, Any]:
         """Hyper-parameters worth recording in meta.json (JSON-serialisable)."""
         return {}
+
+    @classmethod
+    def default_weights_path(cls) -> Path | None:
+        """Where ``hint-eval train`` writes this model's weights when no ``--out`` is given (None: nowhere)."""
+        return None
+
+    @classmethod
+    def from_components(cls, trained: dict[str, Model]) -> Model:
+        """Build a model from already trained models named in ``components`` (late fusion); see FusionModel."""
+        raise NotImplementedError(f"model {getattr(cls, 'name', cls.__name__)!r} has no components")
+
+    @classmethod
+    def for_checks(cls) -> Model:
+        """A fresh instance that fits in seconds on tiny data, used by ``hint-eval check-model``."""
+        return cls()
 
 
 def last_frames(batch: Batch, window: int, keys: tuple[str, ...] = ("lidar", "skeleton", "valid")) -> Batch:

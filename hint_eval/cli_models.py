@@ -1,0 +1,152 @@
+"""``hint-eval run``, ``hint-eval train`` and ``hint-eval check-model``: argument parsing only.
+
+The work is done by :func:`hint_eval.runner.run`, :func:`hint_eval.train.train_models` and
+:mod:`hint_eval.checks`, which tests call directly.
+"""
+
+from __future__ import annotations
+
+import click
+
+from hint_eval.errors import EvalError, ModelCheckError
+
+MODEL_HELP = "model names (registered plugins; aliases tran stg mlp fuse work too), space separated"
+
+
+def _split(values: tuple[str, ...]) -> list[str]:
+    return [v for item in values for v in item.replace(",", " ").split()]
+
+
+class _Many(click.Option):
+    """An option taking several space-separated values: ``--models geo trans lstm``."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._previous_parser_process = None
+
+    def add_to_parser(self, parser, ctx):
+        super().add_to_parser(parser, ctx)
+        option = parser._long_opt.get(self.opts[0]) or parser._short_opt.get(self.opts[0])
+        if option is None:  # pragma: no cover - click internals changed
+            return
+        previous = option.process
+
+        def process(value, state):
+            values = [value]
+            while state.rargs and not state.rargs[0].startswith("-"):
+                values.append(state.rargs.pop(0))
+            previous(" ".join(values), state)
+
+        option.process = process
+
+
+def _weights(values: tuple[str, ...]) -> dict[str, str]:
+    out = {}
+    for item in values:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise click.BadParameter(f"expected NAME=FOLDER, got {item!r}", param_hint="--weights")
+        out[name] = path
+    return out
+
+
+@click.command("run")
+@click.option("--models", "models", cls=_Many, required=True, help=MODEL_HELP)
+@click.option("--noise", "noise", cls=_Many, default="0.0 0.05 0.1", show_default=True,
+              help="noise levels to predict (space separated)")
+@click.option("--devices", "devices", cls=_Many, default="cpu", show_default=True,
+              help="devices to time: cpu and/or gpu (an absent one is reported)")
+@click.option("--data", default="1.0", show_default=True, help="dataset version or release folder")
+@click.option("--out", default="results/summary.csv", show_default=True, type=click.Path(dir_okay=False),
+              help="summary CSV of all models (a .json twin is written beside it)")
+@click.option("--submissions", default="submissions", show_default=True, type=click.Path(file_okay=False),
+              help="folder receiving <model>/predictions.parquet + meta.json")
+@click.option("--latency-runs", default=10_000, show_default=True, type=click.IntRange(1),
+              help="timed forward passes per model and device (batch 1)")
+@click.option("--latency-warmup", default=500, show_default=True, type=click.IntRange(0))
+@click.option("--bootstrap", default=1000, show_default=True, type=click.IntRange(0), help="bootstrap resamples")
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--weights", multiple=True, help="NAME=FOLDER: use these weights instead of the shipped ones")
+@click.option("--threads", default=2, show_default=True, type=click.IntRange(1),
+              help="torch / ONNX Runtime threads for the batched predictions")
+def run_command(models, noise, devices, data, out, submissions, latency_runs, latency_warmup, bootstrap, seed,
+                weights, threads) -> None:
+    """Predict every test frame with each model, time it, write its submission, score all, write one summary."""
+    import torch
+
+    from hint_eval.runner import run
+
+    try:
+        levels = [float(v) for v in _split((noise,))]
+    except ValueError:
+        raise click.BadParameter(f"expected numbers, got {noise!r}", param_hint="--noise") from None
+    torch.set_num_threads(threads)
+    result = run(_split((models,)), data=data, noise=levels, devices=_split((devices,)), out=out,
+                 submissions=submissions, latency_runs=latency_runs, latency_warmup=latency_warmup,
+                 bootstrap=bootstrap, seed=seed, weights=_weights(weights), echo=click.echo)
+    if result.summary is not None:
+        _print_leaderboard(result.summary)
+
+
+def _print_leaderboard(summary) -> None:
+    ref = summary[(summary["trigger_type"] == "reference") & (summary["metric"] == "accuracy")
+                  & (summary["noise"].astype(float) == 0.0)]
+    cpu = summary[(summary["metric"] == "latency_ms_mean") & (summary["device"] == "cpu")]
+    click.echo("\nreference condition (spatial 3 m + temporal 5 s, sigma 0): accuracy [95% CI], cpu latency")
+    for _, row in ref.sort_values("value", ascending=False).iterrows():
+        lat = cpu.loc[cpu["model"] == row["model"], "value"]
+        lat_text = f"{float(lat.iloc[0]):.4f} ms" if len(lat) else "n/a"
+        click.echo(f"  {row['model']:<10} {100 * row['value']:5.1f} % [{100 * row['ci_low']:.1f}, "
+                   f"{100 * row['ci_high']:.1f}]  {lat_text}")
+
+
+@click.command("train")
+@click.option("--models", "models", cls=_Many, required=True, help=MODEL_HELP)
+@click.option("--data", default="1.0", show_default=True, help="dataset version or release folder")
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--out", default=None, type=click.Path(file_okay=False),
+              help="folder for <model>/ weights (default: each model's shipped weights folder)")
+@click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="torch threads")
+def train_command(models, data, seed, out, threads) -> None:
+    """Train models on the train split with early stopping on the val split, and save their weights."""
+    from hint_eval.train import train_models
+
+    train_models(_split((models,)), data=data, seed=seed, out=out, threads=threads, echo=click.echo)
+
+
+@click.command("check-model")
+@click.argument("name")
+@click.option("--weights", default=None, type=click.Path(), help="weights folder (default: shipped or a quick fit)")
+@click.option("--fresh", is_flag=True, help="check a quick fit on synthetic data, ignoring shipped weights")
+def check_model_command(name, weights, fresh) -> None:
+    """Run the conformance checks on model NAME (shapes, probabilities, determinism, causality, save/load)."""
+    from hint_eval.checks import make_context, run_checks
+    from hint_eval.errors import ModelLoadError
+    from hint_eval.models import create, model_class
+
+    cls = model_class(name)
+    model = None
+    if weights is not None:
+        model = create(name, weights=weights)
+    elif not fresh:
+        try:
+            model = cls.pretrained()
+        except NotImplementedError:
+            pass
+        except ModelLoadError as exc:
+            click.echo(f"note: no usable shipped weights ({exc})")
+    ctx = make_context(cls, model)
+    click.echo(f"checking {cls.name} ({cls.__module__}:{cls.__qualname__}), "
+               f"{'a quick fit on synthetic data' if model is None else 'its loaded weights'}")
+    results = run_checks(ctx)
+    for r in results:
+        click.echo(f"  {'PASS' if r.passed else 'FAIL'}  {r.name:<28} {r.seconds:6.2f} s"
+                   + ("" if r.passed else f"\n        {r.message}"))
+    failed = [r.name for r in results if not r.passed]
+    if failed:
+        raise ModelCheckError(f"model {cls.name!r} failed {len(failed)} of {len(results)} checks: "
+                              f"{', '.join(failed)}. See the messages above and docs/adding-a-model.md.")
+    click.echo(f"all {len(results)} checks passed")
+
+
+__all__ = ["EvalError", "check_model_command", "run_command", "train_command"]

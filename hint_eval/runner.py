@@ -1,0 +1,235 @@
+"""The runner: turn registered models into scored submissions (``hint-eval run``).
+
+For each model: predict every frame of every test episode at each noise level from causal
+windows (batched, :func:`hint_data.windows.causal_windows`), measure per-frame latency on each
+requested device, write ``submissions/<model>/predictions.parquet`` + ``meta.json`` through
+:func:`hint_eval.write_submission`, score it with :func:`hint_eval.score`, and finally write one
+summary CSV (+ JSON) for all models. A requested device that is absent is reported on the
+console and as a row with an empty value and the reason in the JSON notes, never dropped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hint_data.release import NOISE_LEVELS, open_release
+from hint_data.windows import Episodes, causal_windows, load_test_inputs
+from hint_eval import latency as lat
+from hint_eval.api import Model, batch_keys
+from hint_eval.errors import EvalError, ModelLoadError
+from hint_eval.models import canonical_name, create
+
+PROBA_DECIMALS = 4  # rows still sum to 1 within 2e-4; keeps each submission a few MB
+PREDICTIONS_FILE = "predictions.parquet"
+
+
+@dataclass
+class ModelRun:
+    """What the runner produced for one model."""
+
+    name: str
+    submission: Path
+    latency: list[lat.Latency]
+    results: Any = None
+    predict_seconds: float = 0.0
+    rows: int = 0
+
+
+@dataclass
+class RunResult:
+    """All models of one ``run``: their runs and the combined summary."""
+
+    runs: list[ModelRun] = field(default_factory=list)
+    summary: pd.DataFrame | None = None
+    out: Path | None = None
+
+
+def predict_episodes(model: Model, episodes: Episodes, batch_size: int = 4096,
+                     progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(episode index, frame, probabilities) for every present frame of ``episodes``, from causal windows."""
+    keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
+    es, fs, ps = [], [], []
+    for e, f, batch in causal_windows(episodes, model.window, keys, batch_size=batch_size):
+        p = np.asarray(model.predict_proba(batch), np.float64)
+        if p.shape != (len(e), 3):
+            raise EvalError(f"model {model.name!r} returned probabilities of shape {p.shape} for a batch of {len(e)} "
+                            f"windows; expected ({len(e)}, 3). Run 'hint-eval check-model {model.name}'.")
+        es.append(e)
+        fs.append(f)
+        ps.append(p)
+        if progress is not None:
+            progress(len(e))
+    return np.concatenate(es), np.concatenate(fs), np.concatenate(ps)
+
+
+def round_probabilities(p: np.ndarray, decimals: int = PROBA_DECIMALS) -> np.ndarray:
+    """Round to ``decimals`` and renormalise so rows still sum to 1 (float32)."""
+    p = np.clip(np.nan_to_num(p, nan=1 / 3), 0.0, 1.0)
+    p = p / np.maximum(p.sum(axis=1, keepdims=True), 1e-12)
+    r = np.round(p, decimals)
+    r[:, 2] = np.round(1.0 - r[:, 0] - r[:, 1], decimals)  # absorb the rounding in the last column
+    bad = r[:, 2] < 0
+    r[bad, 2] = 0.0
+    return r.astype(np.float32)
+
+
+def build_meta(model: Model, version: str, latencies: Sequence[lat.Latency], seeds: Sequence[int]) -> dict[str, Any]:
+    """meta.json of a runner submission (schemas/submission-meta.schema.json)."""
+    from hint_eval.results import toolkit_version
+
+    absent = [f"{x.device}: absent ({x.reason})" for x in latencies if not x.available]
+    info = getattr(model, "training_info", {}) or {}
+    description = f"{type(model).__doc__.strip().splitlines()[0] if type(model).__doc__ else model.name}"
+    meta: dict[str, Any] = {
+        "model": model.name, "modality": model.modality, "dataset_version": version,
+        "trainable": bool(getattr(model, "trainable", True)), "parameters": int(model.n_parameters()),
+        "window": int(model.window), "seeds": [int(s) for s in seeds], "hardware": lat.hardware(),
+        "latency": [x.meta_entry() for x in latencies if x.available], "toolkit_version": toolkit_version(),
+        "description": description,
+    }
+    if getattr(model, "code_url", ""):
+        meta["code_url"] = model.code_url
+    notes = []
+    if absent:
+        notes.append("latency not measured on " + "; ".join(absent))
+    if info.get("data_version"):
+        notes.append(f"trained on dataset {info['data_version']}")
+    if notes:
+        meta["notes"] = ". ".join(notes) + "."
+    return meta
+
+
+def _absent_rows(name: str, latencies: Sequence[lat.Latency]) -> pd.DataFrame:
+    rows = []
+    for x in latencies:
+        if not x.available:
+            for metric in ("latency_ms_mean", "latency_ms_p50", "latency_ms_p95"):
+                rows.append({"model": name, "trigger_type": "all", "trigger_value": np.nan, "noise": np.nan,
+                             "device": x.device, "metric": metric, "value": np.nan, "ci_low": np.nan,
+                             "ci_high": np.nan, "n": pd.NA})
+    return pd.DataFrame(rows)
+
+
+def _measured_rows(name: str, latencies: Sequence[lat.Latency]) -> pd.DataFrame:
+    rows = []
+    for x in latencies:
+        if x.available:
+            for metric, value in (("latency_ms_mean", x.mean_ms), ("latency_ms_p50", x.p50_ms),
+                                  ("latency_ms_p95", x.p95_ms)):
+                rows.append({"model": name, "trigger_type": "all", "trigger_value": np.nan, "noise": np.nan,
+                             "device": x.device, "metric": metric, "value": value,
+                             "ci_low": np.nan, "ci_high": np.nan, "n": x.runs})
+    return pd.DataFrame(rows)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any]) -> Path:
+    """Write the combined summary CSV and its JSON twin (temporary names renamed into place)."""
+    csv = summary.copy()
+    csv["trigger_value"] = pd.to_numeric(csv["trigger_value"], errors="coerce").round().astype("Int64")
+    _atomic_write(out, csv.to_csv(index=False, na_rep="").encode("utf-8"))
+    records = json.loads(summary.to_json(orient="records"))
+    _atomic_write(out.with_suffix(".json"), (json.dumps({**extra, "results": records}, indent=2) + "\n").encode())
+    return out
+
+
+def run(
+    models: Sequence[str], data: str | Path = "1.0", noise: Sequence[float] = NOISE_LEVELS,
+    devices: Sequence[str] = ("cpu",), out: str | Path | None = "results/summary.csv",
+    submissions: str | Path = "submissions", latency_runs: int = 10_000, latency_warmup: int = 500,
+    batch_size: int = 4096, bootstrap: int = 1000, seed: int = 0, weights: dict[str, str | Path] | None = None,
+    echo: Callable[[str], None] = print, progress: bool = True, score: bool = True,
+) -> RunResult:
+    """Predict, time, write and score each of ``models`` on release ``data``; write one summary to ``out``."""
+    import hint_eval
+
+    release = open_release(data)
+    names = list(dict.fromkeys(canonical_name(m) for m in models))  # aliases resolved, duplicates dropped
+    levels = [float(s) for s in noise]
+    for s in levels:
+        if not any(abs(s - n) < 1e-9 for n in NOISE_LEVELS):
+            raise EvalError(f"noise level {s!r} is not released; expected some of {', '.join(map(str, NOISE_LEVELS))}.")
+    bad = [d for d in devices if d not in lat.DEVICES]
+    if bad:
+        raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
+    result = RunResult()
+    summaries = []
+    for name in names:
+        model = create(name, weights=(weights or {}).get(name))
+        if getattr(model, "trainable", True) and getattr(model, "fitted", True) is False:
+            raise ModelLoadError(f"model {name!r} has no trained weights. Train it with 'hint-eval train --models "
+                                 f"{name}' or pass --weights {name}=FOLDER.")
+        keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
+        frames, started = [], time.perf_counter()
+        bar = None
+        for level in levels:
+            episodes = load_test_inputs(release, level, keys)
+            if progress and bar is None:
+                from tqdm import tqdm
+
+                bar = tqdm(total=int(episodes.present.sum()) * len(levels), desc=f"predict {name}", unit="frame",
+                           unit_scale=True, leave=False)
+            e, f, p = predict_episodes(model, episodes, batch_size, bar.update if bar is not None else None)
+            p = round_probabilities(p)
+            frames.append(pd.DataFrame({
+                "episode_id": episodes.episode_id[e], "frame": f.astype(np.int32), "noise": np.float64(level),
+                "p_adversarial": p[:, 0], "p_collaborative": p[:, 1], "p_neutral": p[:, 2],
+            }))
+            window_batch = next(causal_windows(episodes, model.window, keys, batch_size=64))[2]
+            probe = {k: v[-1:] for k, v in window_batch.items()}  # a full window (frame 63), not front padding
+        if bar is not None:
+            bar.close()
+        predictions = pd.concat(frames, ignore_index=True)
+        predict_seconds = time.perf_counter() - started
+        latencies = []
+        for device in devices:
+            x = lat.measure(model, probe, device, runs=latency_runs, warmup=latency_warmup)
+            latencies.append(x)
+            if x.available:
+                echo(f"{name}: {device} latency mean {x.mean_ms:.4f} ms, p50 {x.p50_ms:.4f}, p95 {x.p95_ms:.4f} "
+                     f"({x.runs} calls, batch 1)")
+            else:
+                echo(f"{name}: {device} absent ({x.reason}); no {device} latency measured")
+        meta = build_meta(model, release.version, latencies, [seed])
+        path = Path(submissions) / name / PREDICTIONS_FILE
+        hint_eval.write_submission(predictions, path, meta=meta)
+        echo(f"{name}: {len(predictions)} predictions in {predict_seconds:.1f} s -> {path}")
+        run_ = ModelRun(name, path, latencies, predict_seconds=predict_seconds, rows=len(predictions))
+        if score:
+            results = hint_eval.score(path, data=release.root, meta=path.parent / "meta.json", bootstrap=bootstrap,
+                                      seed=seed, model=name)
+            run_.results = results
+            summary = results.summary
+            has_latency = summary["metric"].str.startswith("latency_").any()
+            parts = [summary] if has_latency else [summary, _measured_rows(name, latencies)]
+            parts.append(_absent_rows(name, latencies))
+            summaries.append(pd.concat([p for p in parts if len(p)], ignore_index=True))
+        result.runs.append(run_)
+    if summaries:
+        result.summary = pd.concat(summaries, ignore_index=True)
+        if out is not None:
+            absent = {f"{r.name}/{x.device}": x.reason for r in result.runs for x in r.latency if not x.available}
+            extra = {"dataset_version": release.version, "models": names, "noise": levels,
+                     "devices": list(devices), "absent_devices": absent, "latency_runs": latency_runs}
+            result.out = write_summary(result.summary, Path(out), extra)
+            echo(f"summary of {len(names)} model(s) -> {result.out}")
+    return result

@@ -1,0 +1,78 @@
+"""Train registered models on a release's training split with early stopping on its val split (``hint-eval train``).
+
+Weights go to ``out/<name>/`` or, without ``out``, to the model's ``default_weights_path()``
+(the baselines' shipped ``baselines/weights/<name>/``). Each model records its training
+config, the dataset version and digest, and its validation scores in ``training.json``. A
+model built from others (``components``, e.g. ``fusion``) reuses the components trained in
+the same call, or trains them first.
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from hint_data.release import open_release
+from hint_data.windows import load_split
+from hint_eval.api import Model
+from hint_eval.errors import EvalError
+from hint_eval.models import canonical_name, model_class
+
+
+def _fit(model: Model, train: Any, val: Any, seed: int, progress: bool) -> Model:
+    kwargs = {"progress": progress} if "progress" in inspect.signature(model.fit).parameters else {}
+    return model.fit(train, val, seed=seed, **kwargs)
+
+
+def _destination(cls: type[Model], out: str | Path | None) -> Path | None:
+    return Path(out) / cls.name if out is not None else cls.default_weights_path()
+
+
+def train_models(
+    names: Sequence[str], data: str | Path = "1.0", seed: int = 0, out: str | Path | None = None,
+    threads: int = 1, progress: bool = True, echo: Callable[[str], None] = print,
+) -> dict[str, Model]:
+    """Train ``names`` (aliases allowed) on release ``data``; save each; return the trained models by name."""
+    import torch
+
+    release = open_release(data)
+    wanted = list(dict.fromkeys(canonical_name(n) for n in names))
+    torch.set_num_threads(max(1, int(threads)))
+    echo(f"loading the train and val splits of {release.root} ...")
+    train, val = load_split(release, "train"), load_split(release, "val")
+    stamp = {"data_version": release.version, "data_config_digest": release.manifest.get("config_digest"),
+             "train_episodes": train.n_episodes, "val_episodes": val.n_episodes, "torch_threads": int(threads)}
+    trained: dict[str, Model] = {}
+
+    def train_one(name: str) -> Model:
+        if name in trained:
+            return trained[name]
+        cls = model_class(name)
+        start = time.perf_counter()
+        if cls.components:
+            parts = {c: train_one(canonical_name(c)) for c in cls.components}
+            model = cls.from_components(parts)
+            info = {"components": {c: getattr(m, "training_info", {}) for c, m in parts.items()}}
+        else:
+            model = _fit(cls(), train, val, seed, progress)
+            info = dict(getattr(model, "training_info", {}) or {})
+        info.update(stamp, seed=seed, config=model.config(), wall_seconds=round(time.perf_counter() - start, 1))
+        model.training_info = info
+        dest = _destination(cls, out)
+        if dest is None:
+            echo(f"{name}: trained in {info['wall_seconds']} s; no weights of its own to save")
+        else:
+            model.save(dest)
+            score = info.get("val_accuracy")
+            echo(f"{name}: trained in {info['wall_seconds']} s, val accuracy {score}, saved to {dest}")
+        trained[name] = model
+        return model
+
+    for name in wanted:
+        train_one(name)
+    if not trained:
+        raise EvalError("no model to train; name at least one with --models.")
+    return {n: trained[n] for n in wanted}
