@@ -84,9 +84,9 @@ def _row(s: Standing) -> str:
     cells.append(f'<td class="num" data-sort="{"" if meta.parameters is None else meta.parameters}">'
                  f'{"" if meta.parameters is None else f"{meta.parameters:,}"}</td>')
     cells.append(f'<td data-sort="{_e(meta.hardware.lower())}">{_e(meta.hardware)}</td>')
-    link = (f'<a href="{_e(meta.code_url)}" rel="noopener noreferrer">code</a>'
-            if meta.code_url.startswith(("https://", "http://")) else "")
-    cells.append(f'<td data-sort="{_e(meta.code_url)}">{link}</td>')
+    url = meta.code_url if meta.code_url.startswith(("https://", "http://")) else ""  # no javascript: links
+    link = f'<a href="{_e(url)}" rel="noopener noreferrer">code</a>' if url else ""
+    cells.append(f'<td data-sort="{_e(url)}">{link}</td>')
     return f'<tr class="{" ".join(classes)}" data-model="{_e(s.entry.name)}">' + "".join(cells) + "</tr>"
 
 
