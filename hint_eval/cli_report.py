@@ -1,0 +1,83 @@
+"""``hint-eval report`` and ``hint-eval leaderboard``: argument parsing only; the work is in the library."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from hint_eval.cli_score import _reported
+
+_DATA = click.option("--data", default="1.0", show_default=True,
+                     help="Dataset version the entries are scored against (looked up under $HINT_DATA_HOME) or a "
+                          "release folder.")
+_BOOTSTRAP = click.option("--bootstrap", type=click.IntRange(min=1), default=1000, show_default=True,
+                          help="Bootstrap resamples over episodes (intervals and the paired separability test).")
+_SEED = click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap resamples.")
+_OUT = click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+                    help="Folder to write into (created if missing; files are replaced).")
+
+
+def _progress(name: str) -> None:
+    click.echo(f"scoring {name} ...", err=True)
+
+
+@click.command("report")
+@click.argument("summary", type=click.Path(dir_okay=False, path_type=Path))
+@_OUT
+@click.option("--submissions", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Entries folder (predictions + meta.json per subfolder): fills Table 1's metadata and draws "
+                   "the confusion matrices.")
+@_DATA
+@_BOOTSTRAP
+@_SEED
+@click.option("--registry/--no-registry", default=True, show_default=True,
+              help="Fill metadata of registered models (modality, trainable, docstring) from their plugin class.")
+@_reported
+def report_command(summary: Path, out: Path, submissions: Path | None, data: str, bootstrap: int, seed: int,
+                   registry: bool) -> None:
+    """Render the paper's Tables 1-3, the figures and the side-by-side with the paper from SUMMARY (a CSV)."""
+    from hint_eval.report import as_summary, build_report
+    from hint_eval.report_meta import merge_meta, registry_meta
+
+    table = as_summary(summary)
+    meta = registry_meta(table.models()) if registry else {}
+    confusions = None
+    if submissions is not None:
+        from hint_eval.leaderboard import build_leaderboard
+        from hint_eval.leaderboard import confusions as board_confusions
+
+        board = build_leaderboard(submissions, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)
+        meta = merge_meta({s.entry.name: s.meta for s in board.standings}, meta)
+        confusions = {k: v for k, v in board_confusions(board).items() if k in table.models()}
+        for entry in board.rejected:
+            click.echo(f"skipped {entry.folder.name}: {entry.reason}", err=True)
+    written = build_report(table, out, meta=meta, confusions=confusions, source=str(summary))
+    for note in written.notes:
+        click.echo(f"note: {note}", err=True)
+    click.echo(f"wrote {len(written.files)} files to {out} (start with {out / 'report.md'})")
+
+
+@click.command("leaderboard")
+@click.argument("submissions_dir", type=click.Path(file_okay=False, path_type=Path))
+@_OUT
+@_DATA
+@_BOOTSTRAP
+@_SEED
+@_reported
+def leaderboard_command(submissions_dir: Path, out: Path, data: str, bootstrap: int, seed: int) -> None:
+    """Score every entry of SUBMISSIONS_DIR, rank them with intervals and write leaderboard.md/.csv and index.html."""
+    from hint_eval.leaderboard import build_leaderboard
+    from hint_eval.leaderboard_output import rank_label, write_leaderboard
+
+    board = build_leaderboard(submissions_dir, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)
+    written = write_leaderboard(board, out)
+    for s in board.standings:
+        acc = s.scores["accuracy"]
+        shown = "n/a" if acc is None else f"{100 * acc.value:.1f}%"
+        click.echo(f"{rank_label(s):>4}  {s.entry.name:<24} accuracy {shown}")
+    for entry in board.rejected:
+        click.echo(f"   x  {entry.folder.name:<24} rejected: {entry.reason}")
+    if not any(s.rank is not None for s in board.standings):
+        click.echo("warning: no entry could be ranked; the page lists the rejected entries and why.", err=True)
+    click.echo(f"wrote {len(written.files)} files to {out} (open {out / 'index.html'})")
