@@ -67,8 +67,8 @@ sensors:
     max_cluster_width: 0.35   # m: wider clusters are not legs
     leg_pair_distance: 0.70   # m: two leg clusters closer than this are one person
   tracker:
-    accel_std: 1.5            # m/s^2, constant-velocity process noise
-    measurement_std: 0.10     # m, detection position std assumed by the filter (plus the level's sigma)
+    accel_std: 3.0            # m/s^2, constant-velocity process noise
+    measurement_std: 0.05     # m, detection position std assumed by the filter (plus the level's sigma)
     gate_chi2: 13.8           # Mahalanobis gate (99.9 % for 2 dof)
     max_misses: 5             # frames without an associated detection before the track is lost
     valid_misses: 2           # frames of coasting still reported as track_valid

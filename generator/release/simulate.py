@@ -47,18 +47,43 @@ def make_chunks(split: str, per_class: int, seed_of: Callable[[int, int], int],
     return chunks
 
 
-def default_recorder() -> Recorder:
-    """The behaviour recorder with the shipped SAC policies (imported lazily: it loads torch)."""
+_POLICIES: dict[str, Any] = {}
+
+
+def shipped_recorder(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | None = None,
+                     **kwargs: Any) -> EpisodeBatch:
+    """:func:`generator.recorder.record_episodes` with the shipped SAC policies, loaded once per process.
+
+    Data generation samples the policies' actions (``deterministic=False``), the sampling the
+    behaviour bars are measured with.
+    """
+    from generator.agents import load_policies
     from generator.recorder import record_episodes
 
-    return record_episodes
+    if not _POLICIES:
+        _POLICIES.update(load_policies())
+    kwargs.pop("policies", None)
+    return record_episodes(labels, seeds, config=config, policies=_POLICIES, **kwargs)
+
+
+def check_shipped_policies() -> None:
+    """Refuse early (before any worker starts) when a shipped policy file is missing."""
+    from generator.agents.policy_io import policy_paths
+    from generator.episodes import INTENTS
+    from generator.errors import PolicyError
+
+    missing = [str(policy_paths(i)["zip"]) for i in INTENTS if not policy_paths(i)["zip"].is_file()]
+    if missing:
+        raise PolicyError(f"the shipped behaviour policies are missing ({', '.join(missing)}). Expected the trained "
+                          f"SAC zip files in generator/agents/policies/. Restore them from git or train them with "
+                          f"'hint-gen agents train'.")
 
 
 def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any]) -> dict[str, Any]:
     """Record and observe one chunk; return plain arrays (picklable, compact dtypes)."""
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
-    record = recorder or default_recorder()
+    record = recorder or shipped_recorder
     labels = np.full(len(chunk.ks), chunk.label, np.int8)
     batch = record(labels, np.array(chunk.seeds, np.int64), config=config, deterministic=False, progress=False)
     observations = observe(batch, config, chunk.sigmas)

@@ -26,7 +26,7 @@ from generator.errors import ReleaseError
 from generator.release import tables
 from generator.release.datacard import render_datacard
 from generator.release.files import FileLog
-from generator.release.simulate import Chunk, Recorder, make_chunks, run_chunks
+from generator.release.simulate import Chunk, Recorder, check_shipped_policies, make_chunks, run_chunks
 from generator.release.triggers import find_triggers, snapshot_bytes, trigger_table
 from generator.release.versions import (
     SEED_RULE,
@@ -119,6 +119,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ReleaseError(f"--workers must be at least 1, got {workers}. Leave it out to use all cores.")
+    if recorder is None:
+        check_shipped_policies()
     partial = out_dir / f".hint-{version}.partial-{os.getpid()}"
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
