@@ -14,7 +14,6 @@ from generator.sensors import gait as gm
 from generator.sensors.detection import detect_people
 from generator.sensors.lidar import leg_positions, lidar_geometry, scan_legs, window_size
 from generator.sensors.pipeline import observe
-from generator.sensors.tracker import track_people
 
 CONFIG = load_config()
 NO_GLANCES = load_config(overrides={"sensors": {"cues": {"glance_rate_per_s": dict.fromkeys(PHASES, 0.0)}}})
