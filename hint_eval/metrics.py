@@ -49,11 +49,10 @@ def classification(conf: np.ndarray) -> dict[str, np.ndarray]:
             return np.where(n_present > 0, (values * present).sum(axis=-1) / n_present, np.nan)
 
         accuracy = np.where(total > 0, tp.sum(axis=-1) / total, np.nan)
+        averaged = {"precision": macro(precision), "recall": macro(recall), "f1": macro(f1)}
     return {
         "accuracy": accuracy,
-        "precision": macro(precision),
-        "recall": macro(recall),
-        "f1": macro(f1),
+        **averaged,
         "support": support,
         "class_precision": precision,
         "class_recall": recall,
@@ -61,7 +60,9 @@ def classification(conf: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def dense(code: np.ndarray, frame: np.ndarray, values: np.ndarray, n_frames: np.ndarray, fill: float | int) -> np.ndarray:
+def dense(
+    code: np.ndarray, frame: np.ndarray, values: np.ndarray, n_frames: np.ndarray, fill: float | int
+) -> np.ndarray:
     """Scatter per-row ``values`` into an ``(episodes, max frames)`` matrix at ``[code, frame]``."""
     width = int(n_frames.max()) if n_frames.size else 0
     out = np.full((n_frames.size, width, *np.shape(values)[1:]), fill, dtype=np.asarray(values).dtype)
@@ -70,7 +71,7 @@ def dense(code: np.ndarray, frame: np.ndarray, values: np.ndarray, n_frames: np.
 
 
 def suffix_complete(code: np.ndarray, frame: np.ndarray, n_frames: np.ndarray) -> np.ndarray:
-    """``(episodes, max frames + 1)`` bool: True at ``[e, f]`` when every frame ``f .. F_e - 1`` of episode e has a row."""
+    """``(episodes, max frames + 1)`` bool: True at ``[e, f]`` when frames ``f .. F_e - 1`` of episode e have rows."""
     width = int(n_frames.max()) if n_frames.size else 0
     present = np.zeros((n_frames.size, width), bool)
     present[code, frame] = True
@@ -115,7 +116,9 @@ def time_to_correct(
     return (end - start) / rate_hz, observed
 
 
-def flip_rate(pred: np.ndarray, n_frames: np.ndarray, code: np.ndarray, start: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
+def flip_rate(
+    pred: np.ndarray, n_frames: np.ndarray, code: np.ndarray, start: np.ndarray, rate_hz: float = 10.0
+) -> np.ndarray:
     """Changes of the predicted class per second from each snapshot's trigger frame to its episode's end."""
     changes = np.zeros(pred.shape, np.int64)
     changes[:, 1:] = pred[:, 1:] != pred[:, :-1]

@@ -1,0 +1,78 @@
+"""``hint-eval describe``, ``validate`` and ``score``: argument parsing only; the work is in the library."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+
+from hint_eval.errors import HANDLED_ERRORS
+
+_DATA = click.option("--data", default="1.0", show_default=True,
+                     help="Dataset version (looked up under $HINT_DATA_HOME) or a release folder.")
+_META = click.option("--meta", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+                     help="meta.json to use (default: meta.json beside SUBMISSION, if any).")
+_SUBMISSION = click.argument("submission", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+
+
+def _reported(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn the project's errors into click's 'Error: ...' with exit 1 (also under CliRunner), never a traceback."""
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except HANDLED_ERRORS as exc:
+            raise click.ClickException(str(exc)) from None
+
+    return wrapper
+
+
+@click.command("describe")
+@_DATA
+@_reported
+def describe_command(data: str) -> None:
+    """Print the columns, row counts and an example of a valid submission."""
+    from hint_eval.describe import describe
+
+    click.echo(describe(data))
+
+
+@click.command("validate")
+@_SUBMISSION
+@_META
+@_DATA
+@click.option("--max-problems", type=click.IntRange(min=1), default=50, show_default=True,
+              help="How many problems to list (the rest are counted).")
+@_reported
+def validate_command(submission: Path, meta: Path | None, data: str, max_problems: int) -> None:
+    """Check SUBMISSION (.csv, .csv.gz or .parquet) against the schema and the dataset; exit 1 if invalid."""
+    from hint_eval.validation import validate
+
+    report = validate(submission, data=data, meta=meta, cap=max_problems)
+    click.echo(report.summary())
+
+
+@click.command("score")
+@_SUBMISSION
+@_META
+@_DATA
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=Path("results/summary.csv"),
+              show_default=True, help="Summary CSV to write (a JSON with the same stem goes beside it).")
+@click.option("--bootstrap", type=click.IntRange(min=0), default=1000, show_default=True,
+              help="Bootstrap resamples over episodes for the 95% intervals (0: no intervals).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap resamples.")
+@click.option("--model", default=None, help="Model name in the results (default: meta.json model, else file name).")
+@_reported
+def score_command(submission: Path, meta: Path | None, data: str, out: Path, bootstrap: int, seed: int,
+                  model: str | None) -> None:
+    """Validate SUBMISSION, compute every metric with bootstrap intervals and write the summary CSV and JSON."""
+    from hint_eval.scoring import score
+
+    results = score(submission, data=data, meta=meta, bootstrap=bootstrap, seed=seed, model=model)
+    written = results.write(out)
+    click.echo(results.table())
+    click.echo(f"wrote {written} and {written.with_suffix('.json')}")

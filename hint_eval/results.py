@@ -1,0 +1,173 @@
+"""The result of scoring: the long-form summary of DESIGN.md section 7, its JSON twin and a terminal table."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hint_eval.testset import LABELS, REFERENCE_NOISE
+
+SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
+                   "ci_high", "n"]
+"""The columns of the summary CSV, in order (DESIGN.md section 7)."""
+
+
+def toolkit_version() -> str:
+    """The installed hint-bench version."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hint-bench")
+    except PackageNotFoundError:
+        from hint_eval import __version__
+
+        return __version__
+
+
+@dataclass
+class Results:
+    """Scores of one submission.
+
+    ``details`` is the summary plus two columns: ``source`` (computed | self-reported) and
+    ``note`` (why a value is missing, or where a self-reported figure came from). ``summary``
+    has exactly the DESIGN.md columns.
+    """
+
+    details: pd.DataFrame
+    snapshot_predictions: pd.DataFrame
+    meta: dict[str, Any]
+    stamp: dict[str, Any]
+    missing: list[dict[str, str]] = field(default_factory=list)
+    model: str = "submission"
+
+    @property
+    def summary(self) -> pd.DataFrame:
+        """Long-form results: model, trigger_type, trigger_value, noise, device, metric, value, ci_low, ci_high, n."""
+        out = self.details[SUMMARY_COLUMNS].copy()
+        out["trigger_value"] = out["trigger_value"].astype(np.float64)
+        out["noise"] = out["noise"].astype(np.float64)
+        out["n"] = out["n"].astype("Int64")
+        return out.reset_index(drop=True)
+
+    @property
+    def notes(self) -> pd.DataFrame:
+        """The rows that carry a note (missing values with their reason, self-reported latency)."""
+        return self.details[self.details["note"] != ""].reset_index(drop=True)
+
+    def value(self, metric: str, trigger_type: str, trigger_value: float | None = None,
+              noise: float | None = 0.0) -> float:
+        """One value of the summary (NaN if it is missing); trigger_value None for reference and latency rows."""
+        d = self.details
+        sel = (d["metric"] == metric) & (d["trigger_type"] == trigger_type)
+        sel &= d["trigger_value"].isna() if trigger_value is None else d["trigger_value"] == trigger_value
+        if noise is not None:
+            sel &= np.isclose(d["noise"].astype(float), noise)
+        hit = d.loc[sel, "value"]
+        if hit.empty:
+            raise KeyError(f"no {metric!r} row for {trigger_type} {trigger_value} at noise {noise}")
+        return float(hit.iloc[0])
+
+    def confusion(self, trigger_type: str, trigger_value: float | None = None, noise: float = 0.0) -> np.ndarray:
+        """3x3 confusion matrix (rows true, columns predicted) of one cell; 'reference' pools the reference cells."""
+        from hint_eval.metrics import confusion
+        from hint_eval.testset import REFERENCE_CONDITION
+
+        s = self.snapshot_predictions
+        if trigger_type == "reference":
+            sel = np.zeros(len(s), bool)
+            for ttype, value in REFERENCE_CONDITION:
+                sel |= ((s["trigger_type"] == ttype) & (s["trigger_value"] == value)).to_numpy()
+        else:
+            sel = ((s["trigger_type"] == trigger_type) & (s["trigger_value"] == trigger_value)).to_numpy()
+        sel = sel & np.isclose(s["noise"].to_numpy(float), noise)
+        return confusion(s.loc[sel, "label"].to_numpy(), s.loc[sel, "pred"].to_numpy(), len(LABELS))
+
+    def to_json(self) -> dict[str, Any]:
+        """Everything as one JSON-ready dict: stamp, model, meta, missing and the rows (with source and note)."""
+        rows = []
+        for rec in self.details.to_dict(orient="records"):
+            rows.append({k: _plain(v) for k, v in rec.items()})
+        return {"stamp": self.stamp, "model": self.model, "meta": self.meta, "missing": self.missing, "results": rows}
+
+    def write(self, out_csv: str | Path) -> Path:
+        """Write the summary CSV and its JSON twin (same stem, .json), each to a temporary name renamed into place."""
+        out_csv = Path(out_csv)
+        out_csv.parent.mkdir(parents=True, exist_ok=True)
+        csv = self.summary
+        csv["trigger_value"] = csv["trigger_value"].round().astype("Int64")
+        _atomic_write(out_csv, csv.to_csv(index=False, na_rep="").encode("utf-8"))
+        text = json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
+        _atomic_write(out_csv.with_suffix(".json"), text.encode("utf-8"))
+        return out_csv
+
+    def table(self) -> str:
+        """A compact terminal table: accuracy, F1 and MTCP per cell and noise, then noise robustness."""
+        d = self.details
+        lines = [f"{self.model} on dataset {self.stamp.get('dataset_version')} "
+                 f"(95% CI from {self.stamp.get('bootstrap')} bootstrap resamples over episodes)"]
+        cells = d[d["trigger_type"].isin(["spatial", "temporal", "reference"])]
+        for noise in sorted(cells["noise"].dropna().unique()):
+            lines.append(f"noise {noise:g}")
+            lines.append(f"  {'cell':<14}{'n':>5}  {'accuracy':<22}{'f1':<22}{'mtcp (s)':<22}")
+            at = cells[np.isclose(cells["noise"].astype(float), noise)]
+            for (ttype, value), group in at.groupby(["trigger_type", "trigger_value"], sort=False, dropna=False):
+                unit = {"spatial": " m", "temporal": " s"}.get(ttype, "")
+                label = ttype if pd.isna(value) else f"{ttype} {int(value)}{unit}"
+                get = group.set_index("metric")
+                lines.append(f"  {label:<14}{_int(get.loc['accuracy', 'n']):>5}  "
+                             + "".join(f"{_fmt(get, m):<22}" for m in ("accuracy", "f1", "mtcp")))
+        drops = d[d["metric"] == "accuracy_drop"]
+        if not drops.empty:
+            parts = [f"{r.noise:g}: {r.value:+.3f}" if not math.isnan(r.value) else f"{r.noise:g}: missing"
+                     for r in drops.itertuples()]
+            lines.append(f"accuracy drop from noise {REFERENCE_NOISE:g} (reference condition): " + ", ".join(parts))
+        latency = d[d["trigger_type"] == "all"]
+        for r in latency.itertuples():
+            lines.append(f"{r.metric} on {r.device}: {r.value:.3g} ms ({r.source})")
+        for item in self.missing:
+            lines.append(f"missing: {item['what']}: {item['reason']}")
+        missing_time = d[(d["metric"] == "mtcp") & d["value"].isna()]
+        if not missing_time.empty:
+            lines.append(f"mtcp missing in {len(missing_time)} cell(s): {missing_time['note'].iloc[0]}")
+        return "\n".join(lines)
+
+
+def _fmt(rows: pd.DataFrame, metric: str) -> str:
+    value, lo, hi = (float(rows.loc[metric, c]) for c in ("value", "ci_low", "ci_high"))
+    if math.isnan(value):
+        return "missing"
+    if math.isnan(lo):
+        return f"{value:.3f}"
+    return f"{value:.3f} [{lo:.3f}, {hi:.3f}]"
+
+
+def _int(value: Any) -> str:
+    return "" if value is None or pd.isna(value) else str(int(value))
+
+
+def _plain(value: Any) -> Any:
+    """JSON-safe builtins: NaN and pandas NA become None."""
+    if value is None or value is pd.NA:
+        return None
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()

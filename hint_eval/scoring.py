@@ -1,0 +1,298 @@
+"""Score a validated submission: the metrics of DESIGN.md section 7 with clustered bootstrap intervals.
+
+For every trigger cell (each trigger type and value), the reference condition (the snapshots of
+``schemas/layout.json`` ``reference_condition`` pooled) and every submitted noise level, the
+per-snapshot outcomes are summed per episode; point estimates use the totals and the bootstrap
+multiplies a ``(B, episodes)`` count matrix into the same sums (see :mod:`hint_eval.bootstrap`).
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+from hint_eval import metrics as M
+from hint_eval.bootstrap import cluster_sums, percentile_interval, resample_counts
+from hint_eval.errors import ScoringError
+from hint_eval.results import Results, toolkit_version
+from hint_eval.submission import meta_schema, schema_version
+from hint_eval.testset import LABELS, RATE_HZ, REFERENCE_CONDITION, REFERENCE_NOISE, TestSet
+from hint_eval.validation import Columns, ValidationReport, validate
+
+DEFAULT_BOOTSTRAP = 1000
+_N_CLASSES = len(LABELS)
+# Layout of the per-snapshot statistics vector that is summed per episode.
+_CONF = slice(0, _N_CLASSES * _N_CLASSES)
+_N, _DELAY, _OBSERVED, _DELAY_OBSERVED, _CENSORED, _FLIP, _BRIER, _NLL = range(9, 17)
+_WIDTH = 17
+TIME_METRICS = ("mtcp", "mtcp_observed", "never_correct_rate", "flip_rate")
+
+
+def score(
+    predictions: str | Path | pd.DataFrame | pa.Table,
+    data: str | Path = "1.0",
+    meta: str | Path | dict | None = None,
+    bootstrap: int = DEFAULT_BOOTSTRAP,
+    seed: int = 0,
+    model: str | None = None,
+) -> Results:
+    """Validate ``predictions`` against release ``data`` and compute every metric with 95 % bootstrap intervals.
+
+    Raises SubmissionError (listing every problem) for an invalid submission and ScoringError
+    when the release carries no labels. ``model`` overrides the name from meta.json.
+    """
+    if not isinstance(bootstrap, int) or bootstrap < 0:
+        raise ScoringError(f"bootstrap must be a whole number >= 0 (resamples), got {bootstrap!r}; use 1000.")
+    report = validate(predictions, data=data, meta=meta)
+    return score_report(report, bootstrap=bootstrap, seed=seed, model=model, predictions=predictions)
+
+
+def score_report(
+    report: ValidationReport, bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0, model: str | None = None,
+    predictions: Any = None,
+) -> Results:
+    """Score an already validated submission (what :func:`score` does after validating)."""
+    testset, columns = report.testset, report.columns
+    assert testset is not None and columns is not None
+    if (testset.triggers["label"] < 0).any():
+        raise ScoringError(
+            f"release {testset.root} has no labels (a public export): it can validate submissions but not score "
+            "them. Score against the full release (hint-data get <version>) or send the file to the leaderboard host."
+        )
+    name = model or report.meta.get("model") or _stem(predictions) or "submission"
+    snapshots = _snapshot_outcomes(columns, testset, report.noise_levels)
+    rows: list[dict[str, Any]] = []
+    for cell, trigger_type, trigger_value, mask in _cells(testset.triggers):
+        rows.extend(_score_cell(snapshots, mask, cell, trigger_type, trigger_value, report, bootstrap, seed))
+    rows.extend(_latency_rows(report.meta))
+    details = pd.DataFrame(rows)
+    details.insert(0, "model", str(name))
+    missing = [
+        {"what": f"noise {s:g}", "reason": "not submitted: no metrics at this noise level"}
+        for s in report.missing_noise_levels
+    ]
+    stamp = {
+        "toolkit_version": toolkit_version(),
+        "dataset_version": testset.version,
+        "dataset_config_digest": _manifest_field(testset, "config_digest"),
+        "schema_version": schema_version(),
+        "meta_schema_version": str(meta_schema()["x-version"]),
+        "time": datetime.now(UTC).isoformat(timespec="seconds"),
+        "bootstrap": bootstrap,
+        "seed": seed,
+        "confidence": 0.95,
+        "submission": report.source,
+    }
+    snap_table = snapshots.drop(columns=[c for c in snapshots.columns if c.startswith("_")])
+    return Results(details=details, snapshot_predictions=snap_table, meta=report.meta, stamp=stamp,
+                   missing=missing, model=str(name))
+
+
+def _stem(predictions: Any) -> str | None:
+    if isinstance(predictions, str | Path):
+        name = Path(predictions).name
+        for suffix in (".csv.gz", ".csv", ".parquet"):
+            if name.endswith(suffix):
+                return name[: -len(suffix)]
+    return None
+
+
+def _manifest_field(testset: TestSet, key: str) -> str | None:
+    import json
+
+    try:
+        return json.loads((testset.root / "manifest.json").read_text(encoding="utf-8")).get(key)
+    except (OSError, ValueError):
+        return None
+
+
+def _cells(triggers: pd.DataFrame) -> list[tuple[str, str, float, np.ndarray]]:
+    """(cell name, trigger_type, trigger_value, snapshot mask) for each trigger cell and the reference condition."""
+    out = []
+    for (ttype, value), _ in triggers.groupby(["trigger_type", "trigger_value"], sort=True):
+        mask = ((triggers["trigger_type"] == ttype) & (triggers["trigger_value"] == value)).to_numpy()
+        out.append((f"{ttype}/{value}", str(ttype), float(value), mask))
+    reference = np.zeros(len(triggers), bool)
+    for ttype, value in REFERENCE_CONDITION:
+        reference |= ((triggers["trigger_type"] == ttype) & (triggers["trigger_value"] == value)).to_numpy()
+    out.append(("reference", "reference", float("nan"), reference))
+    return out
+
+
+def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, ...]) -> pd.DataFrame:
+    """One row per snapshot and submitted noise level: the prediction, its outcome and MTCP inputs."""
+    trig = testset.triggers
+    scode = trig["code"].to_numpy()
+    sframe = trig["frame"].to_numpy()
+    label = trig["label"].to_numpy().astype(np.int64)
+    frames = testset.frames
+    labels = testset.labels if testset.labels is not None else np.full(frames.size, -1, np.int8)
+    parts = []
+    for level in levels:
+        j = testset.noise_levels.index(level)
+        rows = np.flatnonzero(columns.noise == j)
+        code, frame = columns.code[rows], columns.frame[rows]
+        pred = M.argmax_prediction(columns.proba[rows])
+        dense_pred = M.dense(code, frame, pred, frames, -1)
+        row_at = M.dense(code, frame, rows, frames, -1)[scode, sframe]
+        proba = columns.proba[row_at]
+        spred = M.argmax_prediction(proba)
+        full = M.suffix_complete(code, frame, frames)[scode, sframe]
+        correct = dense_pred == labels[:, None].astype(np.int8)
+        delay, observed = M.time_to_correct(correct, frames, scode, sframe, rate_hz=RATE_HZ)
+        flips = M.flip_rate(dense_pred, frames, scode, sframe, rate_hz=RATE_HZ)
+        part = pd.DataFrame({
+            "snapshot_id": trig["snapshot_id"].to_numpy(),
+            "episode_id": trig["episode_id"].to_numpy(),
+            "trigger_type": trig["trigger_type"].to_numpy(),
+            "trigger_value": trig["trigger_value"].to_numpy(),
+            "frame": sframe,
+            "noise": level,
+            "label": label.astype(np.int8),
+            "pred": spred,
+            "p_adversarial": proba[:, 0],
+            "p_collaborative": proba[:, 1],
+            "p_neutral": proba[:, 2],
+            "correct": spred == label,
+            "_code": scode,
+            "_delay": delay,
+            "_observed": observed,
+            "_full": full,
+            "_flip": flips,
+            "_brier": M.brier(proba, label),
+            "_nll": M.log_loss(proba, label),
+        })
+        parts.append(part)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+
+def _stats(snap: pd.DataFrame) -> np.ndarray:
+    """The per-snapshot statistics vector (see the ``_CONF`` .. ``_NLL`` layout)."""
+    n = len(snap)
+    out = np.zeros((n, _WIDTH))
+    index = snap["label"].to_numpy(np.int64) * _N_CLASSES + snap["pred"].to_numpy(np.int64)
+    out[np.arange(n), index] = 1.0
+    observed = snap["_observed"].to_numpy()
+    delay = snap["_delay"].to_numpy()
+    out[:, _N] = 1.0
+    out[:, _DELAY] = delay
+    out[:, _OBSERVED] = observed
+    out[:, _DELAY_OBSERVED] = np.where(observed, delay, 0.0)
+    out[:, _CENSORED] = ~observed
+    out[:, _FLIP] = snap["_flip"].to_numpy()
+    out[:, _BRIER] = snap["_brier"].to_numpy()
+    out[:, _NLL] = snap["_nll"].to_numpy()
+    return out
+
+
+def _metrics(sums: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """metric -> (value, n) from summed statistics of any leading shape (..., _WIDTH)."""
+    conf = sums[..., _CONF].reshape(*sums.shape[:-1], _N_CLASSES, _N_CLASSES)
+    cls = M.classification(conf)
+    n = sums[..., _N]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        per_n = {k: np.where(n > 0, sums[..., i] / n, np.nan)
+                 for k, i in (("mtcp", _DELAY), ("never_correct_rate", _CENSORED), ("flip_rate", _FLIP),
+                              ("brier", _BRIER), ("nll", _NLL))}
+        n_obs = sums[..., _OBSERVED]
+        mtcp_observed = np.where(n_obs > 0, sums[..., _DELAY_OBSERVED] / n_obs, np.nan)
+    out = {name: (cls[name], n) for name in ("accuracy", "precision", "recall", "f1")}
+    for c, label in enumerate(LABELS):
+        support = cls["support"][..., c]
+        out[f"support_{label}"] = (support, support)
+        out[f"precision_{label}"] = (cls["class_precision"][..., c], conf[..., :, c].sum(axis=-1))
+        out[f"recall_{label}"] = (cls["class_recall"][..., c], support)
+        out[f"f1_{label}"] = (cls["class_f1"][..., c], support)
+    out["mtcp"] = (per_n["mtcp"], n)
+    out["mtcp_observed"] = (mtcp_observed, n_obs)
+    out["never_correct_rate"] = (per_n["never_correct_rate"], n)
+    out["flip_rate"] = (per_n["flip_rate"], n)
+    out["brier"] = (per_n["brier"], n)
+    out["nll"] = (per_n["nll"], n)
+    return out
+
+
+def _score_cell(
+    snapshots: pd.DataFrame, mask: np.ndarray, cell: str, trigger_type: str, trigger_value: float,
+    report: ValidationReport, bootstrap: int, seed: int,
+) -> list[dict[str, Any]]:
+    n_snap = int(mask.sum())
+    if n_snap == 0 or snapshots.empty:
+        return []
+    n_levels = len(report.noise_levels)
+    per_level = len(snapshots) // n_levels
+    codes = snapshots["_code"].to_numpy()[:per_level][mask]
+    episodes, cluster = np.unique(codes, return_inverse=True)
+    counts = resample_counts(episodes.size, bootstrap, seed, cell)
+    rows: list[dict[str, Any]] = []
+    accuracy_at: dict[float, tuple[float, np.ndarray]] = {}
+    for k, level in enumerate(report.noise_levels):
+        snap = snapshots.iloc[k * per_level: (k + 1) * per_level][mask]
+        sums = cluster_sums(cluster, _stats(snap), episodes.size)
+        point = _metrics(sums.sum(axis=0))
+        boot = _metrics(counts @ sums) if bootstrap else {}
+        mtcp_missing = int((~snap["_full"].to_numpy()).sum())
+        for metric, (value, n) in point.items():
+            note = ""
+            value = float(value)
+            lo = hi = np.nan
+            if boot:
+                lo_a, hi_a = percentile_interval(boot[metric][0][:, None])
+                lo, hi = float(lo_a[0]), float(hi_a[0])
+            if metric in TIME_METRICS and mtcp_missing:
+                value = lo = hi = np.nan
+                note = (f"missing: {mtcp_missing} of {n_snap} snapshots lack predictions for some frame between the "
+                        "trigger and the episode end (MTCP needs them all); not 0")
+            rows.append(_row(trigger_type, trigger_value, level, metric, value, lo, hi, n, note))
+        accuracy_at[level] = (float(point["accuracy"][0]), boot["accuracy"][0] if boot else np.zeros(0))
+    if trigger_type == "reference":
+        rows.extend(_drop_rows(accuracy_at, report, n_snap))
+    return rows
+
+
+def _drop_rows(accuracy_at: dict[float, tuple[float, np.ndarray]], report: ValidationReport, n: int) -> list[dict]:
+    """accuracy_drop of the reference condition at each sigma from sigma = reference noise (paired resamples)."""
+    rows = []
+    for level in report.noise_levels:
+        if level == REFERENCE_NOISE:
+            continue
+        if REFERENCE_NOISE not in accuracy_at:
+            rows.append(_row("reference", np.nan, level, "accuracy_drop", np.nan, np.nan, np.nan, n,
+                             f"missing: noise {REFERENCE_NOISE:g} was not submitted, so there is no drop to measure"))
+            continue
+        base, base_boot = accuracy_at[REFERENCE_NOISE]
+        value, boot = accuracy_at[level]
+        lo = hi = np.nan
+        if base_boot.size:
+            lo_a, hi_a = percentile_interval((base_boot - boot)[:, None])
+            lo, hi = float(lo_a[0]), float(hi_a[0])
+        rows.append(_row("reference", np.nan, level, "accuracy_drop", base - value, lo, hi, n, ""))
+    return rows
+
+
+def _row(trigger_type: str, trigger_value: float, noise: float, metric: str, value: float, lo: float, hi: float,
+         n: Any, note: str, device: str = "", source: str = "computed") -> dict[str, Any]:
+    return {
+        "trigger_type": trigger_type, "trigger_value": trigger_value, "noise": noise, "device": device,
+        "metric": metric, "value": value, "ci_low": lo, "ci_high": hi,
+        "n": None if n is None or (isinstance(n, float) and np.isnan(n)) else round(float(n)),
+        "source": source, "note": note,
+    }
+
+
+def _latency_rows(meta: dict[str, Any]) -> list[dict[str, Any]]:
+    """Latency from meta.json, marked self-reported (the toolkit did not measure it)."""
+    rows = []
+    for entry in meta.get("latency", []) or []:
+        who = entry.get("measured_by", "the submitter")
+        for key, metric in (("mean_ms", "latency_ms_mean"), ("p50_ms", "latency_ms_p50"), ("p95_ms", "latency_ms_p95")):
+            if key in entry:
+                rows.append(_row("all", np.nan, np.nan, metric, float(entry[key]), np.nan, np.nan, None,
+                                 f"self-reported in meta.json (measured_by: {who})", device=str(entry["device"]),
+                                 source="self-reported"))
+    return rows
