@@ -15,7 +15,9 @@ from hint_data.cli import cli
 from hint_data.errors import ChecksumError, DataError, LabelsHiddenError, UnsafeFileError
 from hint_data.integrity import verify_release
 from hint_data.public import export_public, pack
-from tests.test_data_support import install, mini_source  # noqa: F401
+from tests.test_data_support import install
+
+pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def test_packing_twice_gives_the_same_bytes(mini_source, tmp_path):
@@ -81,7 +83,7 @@ def test_unsafe_members_are_refused_and_nothing_is_written(tmp_path, member, mes
 def test_corrupt_archive_is_a_clear_error(tmp_path):
     path = tmp_path / "broken.tar.gz"
     path.write_bytes(b"\x1f\x8b not really gzip")
-    with pytest.raises(DataError, match="not a readable .tar.gz"):
+    with pytest.raises(DataError, match=r"not a readable \.tar\.gz"):
         safe_extract(path, tmp_path / "t", "hint-mini")
 
 

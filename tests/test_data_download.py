@@ -14,7 +14,9 @@ from hint_data.cli import cli
 from hint_data.download import download, published_sha256
 from hint_data.errors import ChecksumError, DownloadError, UnsafeFileError
 from hint_data.public import pack
-from tests.test_data_support import closed_port_url, leftovers, mini_source, serve  # noqa: F401
+from tests.test_data_support import closed_port_url, leftovers, serve
+
+pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 PAYLOAD = bytes(range(256)) * 4096  # 1 MiB
 
@@ -96,7 +98,8 @@ def test_one_changed_byte_deletes_the_file_and_says_so(site, tmp_path):
     broken[1000] ^= 0xFF
     (site / "blob.bin").write_bytes(bytes(broken))
     with serve(site) as server, pytest.raises(ChecksumError) as err:
-        download(f"{server.url}/blob.bin", tmp_path / "blob.bin", _sha(PAYLOAD), progress=False, digest_source="--sha256")
+        download(f"{server.url}/blob.bin", tmp_path / "blob.bin", _sha(PAYLOAD), progress=False,
+                 digest_source="--sha256")
     assert "It was deleted" in str(err.value) and _sha(PAYLOAD) in str(err.value)
     assert list(tmp_path.glob("blob.bin*")) == []
 

@@ -14,7 +14,9 @@ import pytest
 import hint_data
 from hint_data.errors import ChecksumError, CorruptFileError, InvalidParameterError, UnsafeFileError
 from hint_data.snapshots import decode_snapshot, safe_loads
-from tests.test_data_support import install, mini_source  # noqa: F401
+from tests.test_data_support import install
+
+pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def _first_snapshot(root):
@@ -92,7 +94,7 @@ def test_other_callables_are_refused(payload):
 def test_protocol_0_global_opcode_is_refused(tmp_path):
     marker = tmp_path / "PWNED"
     crafted = f"cos\nsystem\n(S'touch {marker}'\ntR.".encode()
-    with pytest.raises(UnsafeFileError, match="os.system"):
+    with pytest.raises(UnsafeFileError, match=r"os\.system"):
         safe_loads(crafted, "crafted.pkl")
     assert not marker.exists()
 

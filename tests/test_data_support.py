@@ -49,16 +49,14 @@ class FakeGenerator:
         self.fail_with: BaseException | None = None
 
     def build_release(self, version: str, out_dir: Path, **kwargs) -> Path:
+        """Like ``generator.release.build_release``: writes ``out_dir/hint-<version>/`` and returns it."""
         self.calls.append((version, Path(out_dir), kwargs))
-        out_dir = Path(out_dir)
         if self.fail_with is not None:
-            out_dir.mkdir(parents=True, exist_ok=True)
-            (out_dir / "half-written.parquet").write_bytes(b"PAR1")
+            partial = Path(out_dir) / f".hint-{version}.partial"
+            partial.mkdir(parents=True, exist_ok=True)
+            (partial / "half-written.parquet").write_bytes(b"PAR1")
             raise self.fail_with
-        built = build_fake_release(out_dir.parent, version=version, **SMALL)
-        if built != out_dir:
-            built.replace(out_dir)
-        return out_dir
+        return build_fake_release(Path(out_dir), version=version, **SMALL)
 
 
 @pytest.fixture
@@ -87,7 +85,7 @@ class _Handler(BaseHTTPRequestHandler):
     def log_message(self, *args) -> None:  # keep test output quiet
         pass
 
-    def do_GET(self) -> None:  # noqa: N802 - http.server's naming
+    def do_GET(self) -> None:
         rng = self.headers.get("Range")
         self.server.requests.append((self.path, rng))
         path = self.server.root / self.path.lstrip("/")

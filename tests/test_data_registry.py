@@ -1,0 +1,99 @@
+"""The version registry (schemas/versions.json) and release verification."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import hint_data
+from hint_data import registry
+from hint_data.errors import DataError, ReleaseNotFoundError, UnknownVersionError
+from hint_data.integrity import verify_release
+from tests.test_data_support import install
+
+pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+
+
+def test_registry_knows_the_two_releases():
+    table = hint_data.versions()
+    assert list(table) == ["1.0", "mini"]
+    paper = table["1.0"]
+    assert paper.episodes_per_class == {"train": 100, "test": 100}
+    assert paper.archive_name == "hint-1.0.tar.gz"
+    assert paper.mirrors == () and paper.archive_sha256 is None, "no public hosting yet"
+
+
+@pytest.mark.parametrize(("name", "suggestion"), [("mnii", "mini"), ("1", "1.0"), ("v1.0", "1.0")])
+def test_unknown_version_says_did_you_mean_and_lists_known(name, suggestion):
+    with pytest.raises(UnknownVersionError) as err:
+        registry.get_version(name)
+    text = str(err.value)
+    assert f"Did you mean {suggestion!r}?" in text and "Known versions: 1.0, mini" in text
+    assert isinstance(err.value, KeyError) and isinstance(err.value, DataError)
+
+
+@pytest.mark.parametrize(
+    ("entry", "message"),
+    [
+        ({"episodes_per_class": {"train": 0}, "seed": 1}, "positive integers"),
+        ({"episodes_per_class": {"train": 1}, "seed": "x"}, "'seed' must be an integer"),
+        ({"episodes_per_class": {"train": 1}, "seed": 1, "archive_sha256": "abc"}, "64 lowercase hex"),
+        ({"episodes_per_class": {"train": 1}, "seed": 1, "mirrors": "http://x"}, "list of URL strings"),
+    ],
+    ids=["counts", "seed", "sha", "mirrors"],
+)
+def test_malformed_registry_entries_are_named(entry, message):
+    with pytest.raises(DataError, match=message) as err:
+        registry._parse_entry("bad", entry)
+    assert "'bad'" in str(err.value)
+
+
+def test_verify_ok(mini_source):
+    report = verify_release(mini_source)
+    assert report.ok and report.files_checked == len(json.loads((mini_source / "manifest.json").read_text())["files"])
+    assert "OK:" in report.summary()
+
+
+def test_verify_reports_each_kind_of_problem(mini_source, tmp_path):
+    root = install(mini_source, tmp_path / "copy")
+    path = root / "test/triggers.parquet"
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0x01  # one byte changed, same size
+    path.write_bytes(bytes(data))
+    (root / "test/labels.parquet").unlink()
+    (root / "notes.txt").write_text("not part of the release")
+    (root / "DATACARD.md").write_text("shorter")
+    report = verify_release(root)
+    assert not report.ok
+    assert [p.path for p in report.by_kind("mismatch")] == ["test/triggers.parquet"]
+    assert [p.path for p in report.by_kind("missing")] == ["test/labels.parquet"]
+    assert [p.path for p in report.by_kind("extra")] == ["notes.txt"]
+    assert [p.path for p in report.by_kind("size")] == ["DATACARD.md"]
+    assert "1 mismatch, 1 size, 1 missing, 1 extra" in report.summary()
+
+
+def test_verify_rejects_a_manifest_that_breaks_the_schema(mini_source, tmp_path):
+    root = install(mini_source, tmp_path / "copy")
+    manifest = json.loads((root / "manifest.json").read_text())
+    del manifest["config_digest"]
+    manifest["files"][0]["sha256"] = "nothex"
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    report = verify_release(root)
+    found = " ".join(p.found for p in report.by_kind("manifest"))
+    assert "config_digest" in found and "nothex" in found
+
+
+def test_verify_of_a_manifest_path_outside_the_release_counts_it_missing(mini_source, tmp_path):
+    root = install(mini_source, tmp_path / "copy")
+    (tmp_path / "outside.txt").write_text("x")
+    manifest = json.loads((root / "manifest.json").read_text())
+    manifest["files"].append({"path": "../outside.txt", "size": 1, "sha256": "0" * 64, "rows": None})
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    assert [p.path for p in verify_release(root).by_kind("missing")] == ["../outside.txt"]
+
+
+def test_verify_of_an_incomplete_folder(tmp_path):
+    (tmp_path / "hint-mini").mkdir()
+    with pytest.raises(ReleaseNotFoundError, match="incomplete"):
+        verify_release(tmp_path / "hint-mini")
