@@ -148,13 +148,10 @@ def _regenerate(version: str, info: VersionInfo, notes: list[str], progress: boo
     try:
         try:
             # counts and seeds come from the same schemas/versions.json entry (the generator reads it too)
-            built = build_release(version, staging / f"hint-{version}", workers=workers, progress=progress)
+            built = build_release(version, staging, workers=workers, progress=progress)
         except GeneratorError as exc:
             raise RegenerateError(f"regenerating release {version!r} failed: {exc}") from None
-        built = Path(built)
-        if not (built / "manifest.json").is_file() and (built / f"hint-{version}" / "manifest.json").is_file():
-            built = built / f"hint-{version}"
-        return _install(built, version, info, "regenerate", notes)
+        return _install(Path(built), version, info, "regenerate", notes)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
