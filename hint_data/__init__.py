@@ -36,6 +36,9 @@ _LAZY: dict[str, str] = {
     "data_root": "hint_data.paths:data_root",
     "versions": "hint_data.registry:versions",
     "get_version": "hint_data.registry:get_version",
+    # engineer F's window tools (hint_data/windows.py, hint_data/torch_data.py)
+    "causal_windows": "hint_data.windows:causal_windows",
+    "WindowDataset": "hint_data.torch_data:WindowDataset",
 }
 
 __all__ = sorted(_LAZY)

@@ -84,13 +84,15 @@ class Release:
             ) from None
         return table.to_pandas(types_mapper=pd.ArrowDtype)
 
-    def read_numpy_table(self, key: str, columns: list[str] | None = None, **fields: Any) -> pd.DataFrame:
+    def read_numpy_table(
+        self, key: str, columns: list[str] | None = None, filters: list[tuple] | None = None, **fields: Any
+    ) -> pd.DataFrame:
         """Read the Parquet file ``key`` as a DataFrame with plain numpy dtypes (fast for numeric work)."""
         path = self.path(key, **fields)
         if not path.is_file():
             self.read_table(key, columns=columns, **fields)  # raises the explanatory error
         try:
-            return pq.read_table(path, columns=columns).to_pandas()
+            return pq.read_table(path, columns=columns, filters=filters).to_pandas()
         except (pa.ArrowException, OSError) as exc:
             raise CorruptFileError(
                 f"{path} is not a readable Parquet file ({exc}). Run 'hint-data verify {self.root}' and then "

@@ -136,3 +136,18 @@ def test_missing_table_is_a_clear_error(mini_installed):
     (mini_installed / "test/noise-0.05/skeleton.parquet").unlink()
     with pytest.raises(ReleaseNotFoundError, match="missing"):
         hint_data.load_test_inputs("mini", noise=0.05, modality="skeleton")
+
+
+def test_public_api_is_lazy_and_every_name_resolves():
+    code = (
+        "import sys, hint_data\n"
+        "assert 'pandas' not in sys.modules and 'torch' not in sys.modules, sorted(sys.modules)\n"
+        "missing = [n for n in hint_data.__all__ if getattr(hint_data, n, None) is None]\n"
+        "assert not missing, missing\n"
+        "assert hint_data.verify.__name__ == 'verify_release'\n"
+    )
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
