@@ -28,7 +28,7 @@ import pandas as pd
 from hint_data.release import open_release
 from hint_eval.bootstrap import percentile_interval, resample_counts
 from hint_eval.errors import EvalError, ReportError
-from hint_eval.report_data import NOISE_LEVELS, REFERENCE_NOISE, Estimate, Summary, check_summary
+from hint_eval.report_data import NOISE_LEVELS, REFERENCE_NOISE, Estimate, Summary, check_summary, notes_from_rows
 from hint_eval.report_meta import latency_source, meta_from_json
 from hint_eval.report_tables import ModelMeta
 from hint_eval.submission import META_NAME, SUFFIXES
@@ -135,6 +135,18 @@ class Leaderboard:
         """Every scored entry's long-form summary rows, one ``model`` per entry."""
         frames = [s.entry.results.summary for s in self.standings]
         return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+    def summary_table(self) -> Summary:
+        """:attr:`summary` as a :class:`Summary`, with each entry's notes (why a value is missing, sources)."""
+        notes: dict[tuple, str] = {}
+        sources: dict[tuple[str, str], str] = {}
+        for s in self.standings:
+            details = getattr(s.entry.results, "details", None)
+            if isinstance(details, pd.DataFrame) and "note" in details.columns:
+                n, src = notes_from_rows(details.to_dict(orient="records"), default_model=s.entry.name)
+                notes.update(n)
+                sources.update(src)
+        return Summary(check_summary(self.summary, source="leaderboard summary"), notes, sources)
 
 
 # ---- entries -------------------------------------------------------------------------------------------------------

@@ -139,7 +139,7 @@ def write_leaderboard(board: Leaderboard, out_dir: str | Path) -> LeaderboardOut
     figures: dict[str, bytes] = {}
     if board.standings:
         meta = {s.entry.name: s.meta for s in board.standings}
-        report = build_report(board.summary, out.out_dir / "report", meta=meta, confusions=confusions(board),
+        report = build_report(board.summary_table(), out.out_dir / "report", meta=meta, confusions=confusions(board),
                               source=f"leaderboard of {len(board.standings)} entries")
         out.files += report.files
         figures = report.figures

@@ -8,12 +8,14 @@ latency rows, and a value that is missing stays missing (``None``), never 0.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -140,11 +142,58 @@ def write_text_atomic(path: Path, text: str | bytes) -> None:
         raise
 
 
-class Summary:
-    """Lookups into a checked summary table."""
+def notes_from_rows(rows: Iterable[Mapping[str, Any]], default_model: str = "",
+                    ) -> tuple[dict[tuple, str], dict[tuple[str, str], str]]:
+    """(cell key -> note, (model, device) -> "self-reported") from rows carrying ``note`` / ``source``.
 
-    def __init__(self, df: pd.DataFrame):
+    The rows are those of ``Results.details`` or of a summary's JSON twin.
+    """
+    notes: dict[tuple, str] = {}
+    sources: dict[tuple[str, str], str] = {}
+    for row in rows:
+        model = str(row.get("model") or default_model)
+        key = Summary._key(model, str(row.get("metric", "")), str(row.get("trigger_type", "")),
+                           row.get("trigger_value"), row.get("noise"), row.get("device"))
+        note = row.get("note")
+        if isinstance(note, str) and note:
+            notes[key] = note
+        if row.get("trigger_type") == "all" and row.get("source") == "self-reported":
+            sources[(model, normalise_device(row.get("device")))] = "self-reported"
+    return notes, sources
+
+
+def read_twin(csv_path: Path) -> tuple[dict[tuple, str], dict[tuple[str, str], str]]:
+    """Notes and latency sources from the summary's JSON twin (same stem, ``.json``), when there is one.
+
+    ``hint-eval score`` writes a ``note`` (why a value is missing) and a ``source``
+    (computed | self-reported) on each row; ``hint-eval run`` writes ``absent_devices``
+    (``"model/device": reason``). Returns (cell key -> note, (model, device) -> source). A
+    missing or unreadable twin gives empty maps: the CSV alone is enough for a report.
+    """
+    notes: dict[tuple, str] = {}
+    sources: dict[tuple[str, str], str] = {}
+    try:
+        doc = json.loads(csv_path.with_suffix(".json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return notes, sources
+    if not isinstance(doc, dict):
+        return notes, sources
+    rows = [r for r in doc.get("results", []) or [] if isinstance(r, dict)]
+    notes, sources = notes_from_rows(rows, default_model=str(doc.get("model", "")))
+    for where, reason in (doc.get("absent_devices") or {}).items():
+        model, _, device = str(where).rpartition("/")
+        notes[("latency", model, normalise_device(device))] = f"{device} absent when measured: {reason}"
+    return notes, sources
+
+
+class Summary:
+    """Lookups into a checked summary table (and the notes of its JSON twin, when read from a file)."""
+
+    def __init__(self, df: pd.DataFrame, notes: dict[tuple, str] | None = None,
+                 latency_sources: dict[tuple[str, str], str] | None = None):
         self.df = df
+        self.notes = dict(notes or {})
+        self.latency_sources = dict(latency_sources or {})
         self._index: dict[tuple, Estimate] = {}
         for row in df.itertuples(index=False):
             value = _num(row.value)
@@ -163,8 +212,22 @@ class Summary:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> Summary:
-        """Read, check and index a summary CSV."""
-        return cls(read_summary(path))
+        """Read, check and index a summary CSV (and its JSON twin's notes, if present)."""
+        notes, sources = read_twin(Path(path))
+        return cls(read_summary(path), notes, sources)
+
+    def note(self, model: str, metric: str, trigger_type: str, trigger_value: float | None = None,
+             noise: float | None = REFERENCE_NOISE, device: str = "") -> str | None:
+        """Why a cell is missing, when the JSON twin says so."""
+        if trigger_type == "all":
+            found = self.notes.get(("latency", model, normalise_device(device)))
+            if found:
+                return found
+            for key, text in self.notes.items():
+                if key[0] == model and key[1] == metric and key[2] == "all" and key[5] == normalise_device(device):
+                    return text
+            return None
+        return self.notes.get(self._key(model, metric, trigger_type, trigger_value, noise, device))
 
     def models(self) -> list[str]:
         """Model names, the paper's six first in its order, then the others in order of appearance."""

@@ -91,7 +91,7 @@ class Table:
                     text = f"{text} ({letters[self.cell_notes[(r, c)]]})"
                 shown.append(text)
             lines.append(f"| {model} | " + " | ".join(shown) + " |")
-        notes = [f"({letter}) {NOTES[key]}" for key, letter in letters.items()]
+        notes = [f"({letter}) {NOTES.get(key, key)}" for key, letter in letters.items()]
         notes += self.extra_notes
         if notes:
             lines += [""] + [f"{n}  " for n in notes]
@@ -149,14 +149,15 @@ def format_cell(cell: Any, spec: ColumnSpec) -> str:
 
 
 def _build(name: str, title: str, summary: Summary, models: list[str], columns: list[ColumnSpec],
-           lookup: Callable[[str, ColumnSpec], Any]) -> Table:
+           lookup: Callable[[str, ColumnSpec], Any], why: Callable[[str, ColumnSpec], str | None]) -> Table:
+    """Fill a table; a missing number gets the summary's own reason (JSON twin) or the column's generic note."""
     table = Table(name=name, title=title, columns=columns, rows=[])
     for r, model in enumerate(models):
         cells = []
         for c, spec in enumerate(columns):
             cell = lookup(model, spec)
             if cell is None and not spec.text:
-                table.cell_notes[(r, c)] = spec.note
+                table.cell_notes[(r, c)] = why(model, spec) or spec.note
             cells.append(cell)
         table.rows.append((model, cells))
     return table
@@ -183,11 +184,16 @@ def table1(summary: Summary, meta: Mapping[str, ModelMeta] | None = None) -> Tab
             return "" if m.trainable is None else ("Yes" if m.trainable else "No")
         return summary.latency(model, "cpu" if spec.key == "latency_cpu_ms" else "gpu")
 
-    table = _build("table1", "Table 1: Baseline model summary (latency: mean forward time per frame, ms).",
-                   summary, models, columns, lookup)
+    def why(model: str, spec: ColumnSpec) -> str | None:
+        device = "cpu" if spec.key == "latency_cpu_ms" else "gpu"
+        return summary.note(model, "latency_ms_mean", "all", None, None, device)
+
+    table = _build("table1", "Table 1: Model summary (latency: mean forward time per frame, ms).",
+                   summary, models, columns, lookup, why)
     for r, model in enumerate(models):
         for c, device in ((3, "cpu"), (4, "gpu")):
-            src = meta.get(model, ModelMeta()).latency_source.get(device)
+            src = meta.get(model, ModelMeta()).latency_source.get(device) or summary.latency_sources.get(
+                (model, device))
             if src == "self-reported" and table.rows[r][1][c] is not None:
                 table.cell_notes[(r, c)] = "self"
     if any(not (meta.get(m) and meta[m].modality) for m in models):
@@ -201,14 +207,15 @@ def table2(summary: Summary) -> Table:
                (("accuracy", "Acc (%)"), ("precision", "Prec (%)"), ("recall", "Rec (%)"), ("f1", "F1 (%)"))]
     columns += [ColumnSpec(f"mtcp_{r}m", f"MTCP {r} m (s)", digits=2, note="mtcp") for r in SPATIAL]
 
-    def lookup(model: str, spec: ColumnSpec) -> Any:
+    def query(spec: ColumnSpec) -> tuple:
         if spec.key.startswith("mtcp_"):
-            return summary.get(model, "mtcp", "spatial", float(spec.key[5:-1]), REFERENCE_NOISE)
-        return summary.reference(model, spec.key)
+            return ("mtcp", "spatial", float(spec.key[5:-1]), REFERENCE_NOISE)
+        return (spec.key, "reference", None, REFERENCE_NOISE)
 
     return _build("table2", "Table 2: Classification metrics (%) at the reference condition (3 m and 5 s, "
                   "sigma = 0) and spatial-trigger MTCP (s) at each distance.", summary, summary.models(), columns,
-                  lookup)
+                  lambda model, spec: summary.get(model, *query(spec)),
+                  lambda model, spec: summary.note(model, *query(spec)))
 
 
 def table3(summary: Summary) -> Table:
@@ -217,13 +224,15 @@ def table3(summary: Summary) -> Table:
     columns += [ColumnSpec(f"accuracy_sigma_{s:g}", f"Acc sigma={s:g} (%)", digits=1, scale=100.0)
                 for s in NOISE_LEVELS]
 
-    def lookup(model: str, spec: ColumnSpec) -> Any:
+    def query(spec: ColumnSpec) -> tuple:
         if spec.key.startswith("mtcp_"):
-            return summary.get(model, "mtcp", "temporal", float(spec.key[5:-1]), REFERENCE_NOISE)
-        return summary.reference(model, "accuracy", float(spec.key.rsplit("_", 1)[1]))
+            return ("mtcp", "temporal", float(spec.key[5:-1]), REFERENCE_NOISE)
+        return ("accuracy", "reference", None, float(spec.key.rsplit("_", 1)[1]))
 
     return _build("table3", "Table 3: Temporal-trigger MTCP (s) at each time (sigma = 0) and accuracy (%) at the "
-                  "reference condition versus noise sigma (m).", summary, summary.models(), columns, lookup)
+                  "reference condition versus noise sigma (m).", summary, summary.models(), columns,
+                  lambda model, spec: summary.get(model, *query(spec)),
+                  lambda model, spec: summary.note(model, *query(spec)))
 
 
 def all_tables(summary: Summary, meta: Mapping[str, ModelMeta] | None = None) -> list[Table]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 
 import numpy as np
 import pandas as pd
@@ -224,3 +225,31 @@ def test_registry_meta_reads_registered_plugin_and_skips_unknown():
     assert set(found) == {"fake-report-model"}
     meta = found["fake-report-model"]
     assert (meta.modality, meta.architecture, meta.trainable) == ("skeleton", "Tiny heuristic for a test", False)
+
+
+def test_json_twin_explains_absent_gpu_and_marks_self_reported_latency(summary_csv):
+    twin = {"absent_devices": {"lstm/gpu": "no CUDA device on this machine"},
+            "results": [{"model": "geo", "trigger_type": "all", "device": "cpu", "metric": "latency_ms_mean",
+                         "source": "self-reported", "note": "self-reported in meta.json"}]}
+    summary_csv.with_suffix(".json").write_text(json.dumps(twin))
+    md = table1(Summary.from_csv(summary_csv)).to_markdown()
+    rows = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| ")}
+    assert "n/a (" in rows["lstm"].split("|")[-2]
+    assert "gpu absent when measured: no CUDA device on this machine" in md
+    assert "self-reported in the submission's meta.json" in md and "0.010 (" in rows["geo"]
+
+
+def test_report_from_scored_submission_gives_the_scorers_reason_for_missing_mtcp(fake_release, tmp_path):
+    import hint_eval
+
+    triggers = pd.read_parquet(fake_release / "test/triggers.parquet")
+    frames = triggers[["episode_id", "frame"]].drop_duplicates()
+    sub = pd.concat([frames.assign(noise=s) for s in (0.0, 0.05, 0.1)], ignore_index=True)
+    sub["p_adversarial"], sub["p_collaborative"], sub["p_neutral"] = 0.2, 0.5, 0.3
+    results = hint_eval.score(sub, data=fake_release, bootstrap=50, model="triggers-only")
+    csv_path = results.write(tmp_path / "summary.csv")
+    out = build_report(csv_path, tmp_path / "rep")
+    table2_md = (out.out_dir / "table2.md").read_text()
+    assert "n/a (a)" in table2_md and "lack predictions" in table2_md  # the scorer's own note, not 0
+    row = next(line for line in table2_md.splitlines() if line.startswith("| triggers-only"))
+    assert " 0.00 " not in row
