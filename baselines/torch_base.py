@@ -190,7 +190,8 @@ class TorchBaseline(Model):
             if runner is None:
                 backend = "jit"
         if runner is None:
-            with torch.no_grad():
+            with torch.no_grad(), warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # tracer warnings about shape checks that are constant here
                 traced = torch.jit.freeze(torch.jit.trace(self.net.eval(), tuple(self._example())))
 
             def runner(inputs: list[np.ndarray], _m=traced) -> np.ndarray:

@@ -107,11 +107,12 @@ def _print_leaderboard(summary) -> None:
 @click.option("--out", default=None, type=click.Path(file_okay=False),
               help="folder for <model>/ weights (default: each model's shipped weights folder)")
 @click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="torch threads")
-def train_command(models, data, seed, out, threads) -> None:
+@click.option("--quick", is_flag=True, help="a seconds-long training budget (tests and demos, not for results)")
+def train_command(models, data, seed, out, threads, quick) -> None:
     """Train models on the train split with early stopping on the val split, and save their weights."""
     from hint_eval.train import train_models
 
-    train_models(_split((models,)), data=data, seed=seed, out=out, threads=threads, echo=click.echo)
+    train_models(_split((models,)), data=data, seed=seed, out=out, threads=threads, echo=click.echo, quick=quick)
 
 
 @click.command("check-model")

@@ -33,9 +33,12 @@ def _destination(cls: type[Model], out: str | Path | None) -> Path | None:
 
 def train_models(
     names: Sequence[str], data: str | Path = "1.0", seed: int = 0, out: str | Path | None = None,
-    threads: int = 1, progress: bool = True, echo: Callable[[str], None] = print,
+    threads: int = 1, progress: bool = True, echo: Callable[[str], None] = print, quick: bool = False,
 ) -> dict[str, Model]:
-    """Train ``names`` (aliases allowed) on release ``data``; save each; return the trained models by name."""
+    """Train ``names`` (aliases allowed) on release ``data``; save each; return the trained models by name.
+
+    ``quick`` trains ``cls.for_checks()`` (a seconds-long budget) instead of ``cls()``, for tests and demos.
+    """
     import torch
 
     release = open_release(data)
@@ -57,7 +60,7 @@ def train_models(
             model = cls.from_components(parts)
             info = {"components": {c: getattr(m, "training_info", {}) for c, m in parts.items()}}
         else:
-            model = _fit(cls(), train, val, seed, progress)
+            model = _fit(cls.for_checks() if quick else cls(), train, val, seed, progress)
             info = dict(getattr(model, "training_info", {}) or {})
         info.update(stamp, seed=seed, config=model.config(), wall_seconds=round(time.perf_counter() - start, 1))
         model.training_info = info

@@ -1,0 +1,135 @@
+"""Every registered model passes every conformance check; the baselines' own building blocks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from hint_eval.checks import CHECKS, make_context, synthetic_episodes
+from hint_eval.models import available, model_class
+
+_CONTEXTS: dict[str, object] = {}
+
+
+def _context(name, tmp_path_factory):
+    if name not in _CONTEXTS:
+        torch.set_num_threads(1)
+        _CONTEXTS[name] = make_context(model_class(name), tmpdir=tmp_path_factory.mktemp(f"check-{name}"))
+    return _CONTEXTS[name]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(available()))
+@pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__)
+def test_model_passes_check(name, check, tmp_path_factory):
+    check(_context(name, tmp_path_factory))
+
+
+def test_checks_catch_a_model_that_peeks_at_the_batch():
+    """A model normalising with batch statistics fails batch independence and causality."""
+    from hint_eval.api import Model
+    from hint_eval.checks import check_batch_independence, check_causality
+    from hint_eval.errors import ModelCheckError
+
+    class Peeker(Model):
+        name, modality, window = "peeker", "lidar", 3
+
+        def fit(self, train, val=None, seed=0):
+            return self
+
+        def predict_proba(self, batch):
+            x = batch["lidar"][:, -1, 3]
+            z = np.exp(np.stack([x - x.mean(), np.zeros_like(x), -(x - x.mean())], axis=1))
+            return z / z.sum(axis=1, keepdims=True)
+
+        def save(self, path):
+            pass
+
+        @classmethod
+        def load(cls, path):
+            return cls()
+
+    ctx = make_context(Peeker)
+    with pytest.raises(ModelCheckError, match="check_batch_independence"):
+        check_batch_independence(ctx)
+    with pytest.raises(ModelCheckError, match="check_causality"):
+        check_causality(ctx)
+
+
+def test_stgcnn_graph_is_bridged_and_partitioned():
+    from baselines.stgcnn import BRIDGES, POSE_EDGES, hop_distance, spatial_partitions
+
+    assert len(POSE_EDGES) == 35
+    assert np.isinf(hop_distance(POSE_EDGES)).any()  # face, mouth and body are apart without bridges
+    with pytest.raises(ValueError, match="disconnected"):
+        spatial_partitions(POSE_EDGES)
+    a = spatial_partitions(POSE_EDGES + BRIDGES)
+    assert a.shape == (3, 33, 33)
+    np.testing.assert_allclose(a.sum(axis=(0, 1)), 1.0, atol=1e-6)  # A D^-1: every column sums to 1
+    assert (a[1] > 0).any() and (a[2] > 0).any()
+    assert a[0][0, 0] > 0 and a[1:, 0, 0].sum() == 0  # self loops only in the root set
+
+
+def test_simlpe_dct_is_orthonormal_and_blocks_start_near_identity():
+    from baselines.simlpe import MLPBlock, dct_matrix
+
+    d = dct_matrix(20)
+    np.testing.assert_allclose((d @ d.T).numpy(), np.eye(20), atol=1e-5)
+    block = MLPBlock(20, 8)
+    x = torch.randn(2, 8, 20)
+    assert torch.allclose(block(x), x + block.norm.beta, atol=1e-3)
+
+
+def test_geo_batch_one_path_matches_the_vectorised_rule():
+    from baselines.geo import GeoModel
+    from hint_data.windows import causal_windows
+
+    geo = GeoModel(r_min=0.5, c_high=0.75, c_low=0.35)
+    eps = synthetic_episodes(2, 60, seed=4)
+    _, _, batch = next(causal_windows(eps, 30, ("lidar",), batch_size=10**6))
+    many = geo.predict_proba(batch)
+    ones = np.concatenate([geo.predict_proba({k: v[i : i + 1] for k, v in batch.items()}) for i in range(len(many))])
+    np.testing.assert_allclose(many, ones)
+    assert set(np.unique(many.argmax(1))) <= {0, 1, 2} and len(np.unique(many.argmax(1))) > 1
+
+
+def test_geo_thresholds_are_chosen_on_val():
+    from baselines.geo import GeoModel
+
+    geo = GeoModel().fit(synthetic_episodes(2, 80, 0), synthetic_episodes(2, 80, 1))
+    assert geo.training_info["selected_on"] == "val"
+    assert geo.training_info["val_accuracy"] > 0.5
+    assert geo.c_low < geo.c_high
+
+
+@pytest.mark.parametrize("name", ["trans", "lstm", "stgcnn", "simlpe"])
+def test_fast_backends_agree_with_eager(name):
+    from hint_data.windows import causal_windows
+
+    model = model_class(name)()
+    eps = synthetic_episodes(1, 40, seed=5)
+    _, _, batch = next(causal_windows(eps, model.window, ("lidar", "skeleton"), batch_size=10**6))
+    eager = model.eager_reference()(batch)
+    for backend in ("onnx", "jit", "eager"):
+        np.testing.assert_allclose(model.set_backend(backend).predict_proba(batch), eager, atol=1e-5)
+
+
+def test_lstm_engagement_target_comes_from_the_state_not_the_label():
+    from baselines.lstm import engagement_target
+
+    near = torch.tensor([[3.0, 2.0, 1.57, 3.0, 3.0, 0.0, 0.0, 0.0, 0.0]])  # 1 m away, standing
+    far_toward = torch.tensor([[3.0, 2.0, 1.57, 3.0, 5.0, 0.0, 0.0, -1.0, 0.0]])  # 3 m away, walking at it
+    far_away = torch.tensor([[3.0, 2.0, 1.57, 3.0, 5.0, 0.0, 0.0, 1.0, 0.0]])
+    assert engagement_target(torch.cat([near, far_toward, far_away]), 1.5, 0.3).tolist() == [1.0, 1.0, 0.0]
+
+
+def test_baselines_are_sized_in_tens_of_thousands_of_parameters():
+    for name in ["trans", "lstm", "stgcnn", "simlpe"]:
+        assert 10_000 <= model_class(name)().n_parameters() <= 100_000, name
+    assert model_class("geo")().n_parameters() == 0
+
+
+def test_unknown_hyper_parameter_is_refused():
+    with pytest.raises(ValueError, match="unknown hyper-parameter"):
+        model_class("trans")(d_modle=16)

@@ -1,0 +1,145 @@
+"""The model registry: entry points, aliases, "did you mean", lazy import, clear load errors."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+from click.testing import CliRunner
+
+from hint_eval.api import Model
+from hint_eval.cli import cli
+from hint_eval.errors import ModelLoadError, UnknownModelError
+from hint_eval.models import available, canonical_name, create, model_class, register, unregister
+
+BASELINES = ["fusion", "geo", "lstm", "simlpe", "stgcnn", "trans"]
+
+
+def test_the_six_baselines_are_registered_through_entry_points():
+    assert set(BASELINES) <= set(available())
+    assert available()["trans"] == "baselines.trans:TransModel"
+
+
+@pytest.mark.parametrize(("alias", "name"), [("tran", "trans"), ("stg", "stgcnn"), ("mlp", "simlpe"),
+                                             ("fuse", "fusion"), ("geo", "geo")])
+def test_paper_aliases(alias, name):
+    assert canonical_name(alias) == name
+    assert model_class(alias).name == name
+
+
+def test_unknown_model_says_did_you_mean_and_lists_the_known_ones():
+    with pytest.raises(UnknownModelError) as err:
+        canonical_name("lstn")
+    text = str(err.value)
+    assert "Did you mean 'lstm'?" in text
+    for name in BASELINES:
+        assert name in text
+    assert "docs/adding-a-model.md" in text
+
+
+def test_listing_models_imports_no_plugin():
+    for mod in [m for m in sys.modules if m.startswith("baselines.simlpe")]:
+        del sys.modules[mod]
+    available()
+    canonical_name("mlp")
+    assert "baselines.simlpe" not in sys.modules
+
+
+def test_a_broken_entry_point_gives_a_load_error_not_a_traceback():
+    register("broken", "no_such_module_xyz:Thing")
+    try:
+        with pytest.raises(ModelLoadError, match="cannot be imported"):
+            model_class("broken")
+    finally:
+        unregister("broken")
+
+
+def test_a_class_that_breaks_the_interface_is_refused():
+    class NotAModel:
+        name = "x"
+
+    register("notamodel", NotAModel)
+    try:
+        with pytest.raises(ModelLoadError, match=r"subclass hint_eval\.api\.Model"):
+            model_class("notamodel")
+    finally:
+        unregister("notamodel")
+
+
+def test_missing_weights_name_the_fix(tmp_path):
+    with pytest.raises(ModelLoadError) as err:
+        create("lstm", weights=tmp_path / "nowhere")
+    assert "hint-eval train --models lstm" in str(err.value)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ModelLoadError, match=r"model\.pt is missing"):
+        create("trans", weights=tmp_path / "empty")
+
+
+def test_corrupt_weights_are_refused(tmp_path):
+    folder = tmp_path / "w"
+    folder.mkdir()
+    (folder / "model.pt").write_bytes(b"not a torch file")
+    with pytest.raises(ModelLoadError, match="not a readable trans weights file"):
+        create("trans", weights=folder)
+
+
+def test_weights_of_another_model_are_refused(tmp_path):
+    from baselines.lstm import LSTMModel
+
+    LSTMModel().save(tmp_path / "lstm")
+    with pytest.raises(ModelLoadError, match="expected format 1 of 'trans'"):
+        create("trans", weights=tmp_path / "lstm")
+
+
+def test_registered_class_is_usable():
+    class Constant(Model):
+        name, modality, window = "constant", "lidar", 1
+
+        def fit(self, train, val=None, seed=0):
+            return self
+
+        def predict_proba(self, batch):
+            import numpy as np
+
+            return np.full((len(batch["valid"]), 3), 1 / 3)
+
+        def save(self, path):
+            pass
+
+        @classmethod
+        def load(cls, path):
+            return cls()
+
+    register("constant", Constant)
+    try:
+        assert "constant" in available()
+        assert isinstance(create("constant"), Constant)
+    finally:
+        unregister("constant")
+    assert "constant" not in available()
+
+
+def test_cli_check_model_unknown_name_exits_1_with_suggestion():
+    result = CliRunner().invoke(cli, ["check-model", "simple"], standalone_mode=False, catch_exceptions=True)
+    assert isinstance(result.exception, UnknownModelError)
+    assert "Did you mean 'simlpe'?" in str(result.exception)
+
+
+def test_cli_main_reports_unknown_model_without_traceback(monkeypatch, capsys):
+    from hint_eval.cli import main
+
+    monkeypatch.setattr(sys, "argv", ["hint-eval", "check-model", "geoo"])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code == 1
+    err = capsys.readouterr().err
+    assert "Did you mean 'geo'?" in err and "Traceback" not in err
+
+
+def test_cli_run_usage_error_exits_2(monkeypatch, capsys):
+    from hint_eval.cli import main
+
+    monkeypatch.setattr(sys, "argv", ["hint-eval", "run", "--models", "geo", "--latency-runs", "0"])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code == 2
