@@ -125,6 +125,14 @@ class LabBatch:
         self.state = state
         return self.observe()
 
+    def place(self, index: np.ndarray, xy: np.ndarray, yaw: np.ndarray) -> None:
+        """Move episodes ``index`` to ``xy`` with heading ``yaw``, at rest (tests, demonstrations)."""
+        index = np.atleast_1d(np.asarray(index, dtype=np.intp))
+        self.world.place(index, np.asarray(xy, dtype=np.float64).reshape(-1, 2), np.atleast_1d(yaw))
+        self.xy = self.world.positions()
+        self.v[index] = 0.0
+        self.omega[index] = 0.0
+
     def observe(self) -> np.ndarray:
         """(n, 12) float32 observation of the current state (layout in the module docstring)."""
         assert self.state is not None, "reset() first"

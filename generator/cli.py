@@ -39,6 +39,12 @@ def main() -> None:
         sys.exit(1)
 
 
+from generator.agents.cli import agents  # noqa: E402  (click commands; heavy imports happen inside them)
+from generator.render import render_command  # noqa: E402
+
+cli.add_command(agents)
+cli.add_command(render_command)
+
 from generator.release.cli import dataset  # noqa: E402  (the writer is imported inside the command)
 
 cli.add_command(dataset)

@@ -180,3 +180,60 @@ def _write_gif(fig: Any, ax: Any, batch: EpisodeBatch, index: int, config: dict[
 
     anim = FuncAnimation(fig, draw, frames=frames, interval=1000 / fps)
     anim.save(str(path), writer=PillowWriter(fps=fps))
+
+
+def parse_episode(text: str) -> tuple[str, int]:
+    """``"INTENT:SEED"`` -> (intent, seed); a bad spec raises :class:`GeneratorError`."""
+    from generator.env import check_intent
+
+    intent, sep, seed = str(text).partition(":")
+    if not sep or not seed.strip().lstrip("-").isdigit():
+        raise GeneratorError(f"episode {text!r} is not INTENT:SEED; expected e.g. adversarial:0 "
+                             f"(intents: {', '.join(INTENTS)}; the seed is an integer).")
+    check_intent(intent)
+    return intent, int(seed)
+
+
+def _render_command() -> Any:
+    import click
+
+    from generator.agents.cli import reports_errors
+
+    @click.command("render")
+    @click.argument("episode", required=False)
+    @click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="FILE.png or FILE.gif.")
+    @click.option("--intent", default=None, help="Alternative to EPISODE: the intent (with --seed).")
+    @click.option("--seed", type=int, default=None, help="Alternative to EPISODE: the seed (with --intent).")
+    @click.option("--policies", "policy_dir", type=click.Path(file_okay=False), default=None,
+                  help="Folder of policies (default: the shipped ones).")
+    @click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
+    @click.option("--every", type=click.IntRange(min=1), default=2, show_default=True,
+                  help="GIF: draw every N-th frame.")
+    @reports_errors
+    def render(episode: str | None, out: str, intent: str | None, seed: int | None, policy_dir: str | None,
+               config_path: str | None, every: int) -> None:
+        """Simulate EPISODE (INTENT:SEED, e.g. adversarial:0) with the shipped policy and draw it.
+
+        A .png shows the whole path coloured by time; a .gif animates it.
+        """
+        from generator.agents import load_policies
+        from generator.config import load_config
+        from generator.recorder import record_episodes
+
+        if episode is None:
+            if intent is None:
+                raise click.UsageError("give EPISODE as INTENT:SEED (e.g. adversarial:0), or --intent and --seed.")
+            episode = f"{intent}:{0 if seed is None else seed}"
+        name, episode_seed = parse_episode(episode)
+        if Path(out).suffix.lower() not in FORMATS:
+            raise GeneratorError(f"render output {out!r} has an unsupported extension; expected one of "
+                                 f"{', '.join(FORMATS)}. Name the file e.g. episode.png or episode.gif.")
+        config = load_config(config_path)
+        batch = record_episodes(np.array([INTENTS.index(name)]), np.array([episode_seed]), config=config,
+                                policies=load_policies((name,), policy_dir))
+        click.echo(str(render_episode(batch, 0, out, config, every=every)))
+
+    return render
+
+
+render_command = _render_command()

@@ -1,0 +1,111 @@
+"""``hint-gen agents train|eval|plot``: thin click commands over :mod:`generator.agents`."""
+
+from __future__ import annotations
+
+import functools
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+
+from generator.episodes import INTENTS
+from generator.errors import GeneratorError
+
+
+def reports_errors(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn a :class:`GeneratorError` into click's one-paragraph ``Error: ...`` and exit code 1."""
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except GeneratorError as exc:
+            raise click.ClickException(str(exc)) from None
+
+    return wrapper
+
+
+def intent_option(value: str | None) -> list[str]:
+    """The intents named by ``--intent`` (all three when omitted); unknown names get a suggestion."""
+    from generator.env import check_intent
+
+    if value is None:
+        return list(INTENTS)
+    check_intent(value)
+    return [value]
+
+
+def _config(path: str | None) -> dict[str, Any]:
+    from generator.config import load_config
+
+    return load_config(path)
+
+
+@click.group("agents")
+def agents() -> None:
+    """Train, evaluate and plot the three SAC behaviour agents."""
+
+
+@agents.command("train")
+@click.option("--intent", default=None, help="adversarial, collaborative or neutral (default: all three).")
+@click.option("--steps", type=click.IntRange(min=1), default=None, help="Environment steps (default: per intent).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Training seed.")
+@click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for the policies (default: the shipped folder generator/agents/policies).")
+@reports_errors
+def train_cmd(intent: str | None, steps: int | None, seed: int, config_path: str | None, out_dir: str | None) -> None:
+    """Train one SAC policy per intent and save it with its sidecar JSON and training curves."""
+    from generator.agents.training import train_agent
+
+    names = intent_option(intent)
+    config = _config(config_path)
+    for name in names:
+        meta = train_agent(name, steps=steps, seed=seed, config=config, out_dir=out_dir, progress=True)
+        click.echo(f"{name}: {meta['steps']} steps ({meta['demonstrations']} demonstration transitions) "
+                   f"in {meta['training_s']:.0f} s")
+
+
+@agents.command("eval")
+@click.option("--episodes", type=click.IntRange(min=1), default=50, show_default=True, help="Episodes per intent.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Evaluation seed.")
+@click.option("--intent", default=None, help="Evaluate one intent only (default: all three).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object only.")
+@click.option("--deterministic", is_flag=True, help="Mean actions instead of the sampling used for data generation.")
+@click.option("--policies", "policy_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder of policies to evaluate (default: the shipped ones).")
+@click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
+@reports_errors
+def eval_cmd(episodes: int, seed: int, intent: str | None, as_json: bool, deterministic: bool,
+             policy_dir: str | None, config_path: str | None) -> None:
+    """Run seeded 60 s episodes per intent and report the behaviour bars."""
+    from generator.agents import load_policies
+    from generator.agents.evaluate import BARS, bar_failures, evaluate_agents
+
+    names = tuple(intent_option(intent))
+    config = _config(config_path)
+    policies = load_policies(names, policy_dir)
+    result = evaluate_agents(episodes, seed, config=config, policies=policies, intents=names,
+                             deterministic=deterministic, progress=not as_json)
+    if as_json:
+        click.echo(json.dumps(result))
+        return
+    for name, values in result.items():
+        click.echo(f"{name}: " + ", ".join(f"{k} {v}" for k, v in values.items()))
+    misses = bar_failures(result)
+    bars = ", ".join(f"{i} {k} >= {b}" for (i, k), b in BARS.items())
+    click.echo(f"bars ({bars}, no out-of-bounds): " + ("all met" if not misses else "MISSED: " + "; ".join(misses)))
+
+
+@agents.command("plot")
+@click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
+@click.option("--policies", "policy_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder with the curves CSVs (default: the shipped policies).")
+@reports_errors
+def plot_cmd(out: str, policy_dir: str | None) -> None:
+    """Draw the training curves of the three agents (actor loss, critic Q, episodic return)."""
+    from generator.agents.plot import plot_curves
+
+    click.echo(str(plot_curves(Path(out), policy_dir)))

@@ -1,0 +1,80 @@
+"""Behaviour bars of the agents: seeded 60 s episodes per intent, sampled like data generation.
+
+Definitions (issue 2 / DESIGN.md section 3): *reach* = the collaborator came within its arrival
+radius of the approach point within 30 s; *delivery* = at least one adversarial drop-off
+completed without breaking the clearance on that leg; *clearance* = the adversary was never
+closer than ``behaviours.adversarial.clearance`` (1.0 m, centre to centre) to the robot in the
+whole episode; *waypoint3* = the neutral walker visited at least 3 waypoints; *out_of_bounds* =
+episodes whose person left the lab. Episode ``k`` of an evaluation with seed ``S`` is seeded
+``EVAL_SEED_BASE + 1000 * S + k`` (the same seeds for every intent).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from generator.config import load_config
+from generator.episodes import INTENTS
+
+EVAL_SEED_BASE = 900_000_000
+REACH_WITHIN_S = 30.0
+BARS = {("collaborative", "reach_rate"): 0.95, ("adversarial", "delivery_rate"): 0.90,
+        ("adversarial", "clearance_rate"): 0.95, ("neutral", "waypoint3_rate"): 0.90}
+
+
+def eval_seeds(episodes: int, seed: int) -> np.ndarray:
+    """The episode seeds of an evaluation run."""
+    return EVAL_SEED_BASE + 1000 * int(seed) + np.arange(int(episodes), dtype=np.int64)
+
+
+def evaluate_agents(episodes: int = 50, seed: int = 0, config: dict[str, Any] | None = None,
+                    policies: dict[str, Any] | None = None, intents: tuple[str, ...] = INTENTS,
+                    deterministic: bool = False, progress: bool = False) -> dict[str, dict[str, Any]]:
+    """Run ``episodes`` seeded episodes per intent (one lockstep batch) and return the bar statistics."""
+    from generator.recorder import simulate
+
+    config = config if config is not None else load_config()
+    if episodes < 1:
+        from generator.errors import GeneratorError
+
+        raise GeneratorError(f"--episodes must be at least 1, got {episodes}.")
+    seeds_one = eval_seeds(episodes, seed)
+    labels = np.repeat([INTENTS.index(name) for name in intents], episodes)
+    seeds = np.tile(seeds_one, len(intents))
+    _, stats = simulate(labels, seeds, config=config, policies=policies, deterministic=deterministic,
+                        progress=progress)
+    clearance = config["behaviours"]["adversarial"]["clearance"]
+    out: dict[str, dict[str, Any]] = {}
+    for name in intents:
+        m = labels == INTENTS.index(name)
+        n = int(m.sum())
+        oob = int(stats["out_of_bounds"][m].sum())
+        if name == "collaborative":
+            first = stats["first_goal_t"][m]
+            reached = np.isfinite(first) & (first <= REACH_WITHIN_S)
+            out[name] = {"episodes": n, "reach_rate": float(reached.mean()),
+                         "median_reach_s": float(np.median(first[reached])) if reached.any() else None,
+                         "out_of_bounds": oob}
+        elif name == "adversarial":
+            out[name] = {"episodes": n, "delivery_rate": float((stats["deliveries"][m] >= 1).mean()),
+                         "clearance_rate": float((stats["min_robot_distance"][m] >= clearance).mean()),
+                         "min_distance_m": round(float(stats["min_robot_distance"][m].min()), 3),
+                         "out_of_bounds": oob}
+        else:
+            out[name] = {"episodes": n, "waypoint3_rate": float((stats["goals"][m] >= 3).mean()),
+                         "out_of_bounds": oob}
+    return out
+
+
+def bar_failures(result: dict[str, dict[str, Any]]) -> list[str]:
+    """The behaviour bars ``result`` misses, as readable lines (empty when all are met)."""
+    misses = []
+    for (intent, key), bar in BARS.items():
+        if intent in result and result[intent][key] < bar:
+            misses.append(f"{intent} {key} = {result[intent][key]:.2f} < {bar:.2f}")
+    for intent, values in result.items():
+        if values["out_of_bounds"]:
+            misses.append(f"{intent}: {values['out_of_bounds']} episode(s) left the lab")
+    return misses

@@ -1,0 +1,117 @@
+"""Train one SAC behaviour policy per intent (stable-baselines3), with replay-buffer seeding.
+
+Recipe (see docs/generator.md): the ``"train"`` mode of the lab env (episodes end at the first
+goal, failure or exit; 30 s limit; varied start states), SAC ``MlpPolicy`` with two hidden
+layers of 64 (small files), ``learning_starts=0``, and a replay buffer whose first
+``DEMO_FRACTION`` = 20 % of all transitions it will hold after training are scripted successful
+demonstrations (:mod:`generator.agents.demos`) added before learning. Training curves (actor
+loss, critic Q on a replay sample, episodic return) are logged every ``CURVE_EVERY`` steps.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from generator.config import config_digest, load_config
+from generator.env import LabEnv, check_intent
+
+DEMO_FRACTION = 0.2
+TRAIN_EPISODE_S = 30.0
+CURVE_EVERY = 100
+NET_ARCH = (64, 64)
+DEFAULT_STEPS = {"adversarial": 15_000, "collaborative": 15_000, "neutral": 15_000}
+
+
+def demo_count(steps: int) -> int:
+    """Demonstration transitions so that they are ``DEMO_FRACTION`` of the buffer after ``steps``."""
+    return round(steps * DEMO_FRACTION / (1.0 - DEMO_FRACTION))
+
+
+def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: dict[str, Any] | None = None,
+                out_dir: str | Path | None = None, progress: bool = True,
+                net_arch: tuple[int, ...] = NET_ARCH, ent_coef: str | float = "auto") -> dict[str, Any]:
+    """Train the ``intent`` agent for ``steps`` environment steps and save it; return its sidecar meta."""
+    check_intent(intent)
+    import pandas as pd
+    import stable_baselines3
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from generator.agents.demos import collect_demonstrations
+    from generator.agents.policy_io import save_policy
+
+    torch.set_num_threads(1)
+    config = config if config is not None else load_config()
+    steps = int(steps if steps is not None else DEFAULT_STEPS[intent])
+    n_demo = demo_count(steps)
+    started = time.perf_counter()
+    env = LabEnv(intent, config=config, mode="train", duration_s=TRAIN_EPISODE_S)
+    model = SAC("MlpPolicy", env, learning_starts=0, buffer_size=steps + n_demo + 10, batch_size=256,
+                policy_kwargs={"net_arch": list(net_arch)}, seed=seed, device="cpu", verbose=0,
+                ent_coef=ent_coef)
+    demos = collect_demonstrations(intent, n_demo, seed, config, TRAIN_EPISODE_S)
+    buffer = model.replay_buffer
+    for k in range(n_demo):
+        buffer.add(demos["obs"][k][None], demos["next_obs"][k][None], demos["action"][k][None],
+                   np.array([demos["reward"][k]]), np.array([demos["done"][k]]), [{}])
+    demo_s = time.perf_counter() - started
+
+    rows: list[dict[str, float]] = []
+
+    class Curves(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.returns: list[float] = []
+            self.bar: Any = None
+
+        def _on_training_start(self) -> None:
+            if progress:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=steps, desc=f"training {intent}", unit="step")
+
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", []):
+                if "episode" in info:
+                    self.returns.append(float(info["episode"]["r"]))
+            if self.bar is not None:
+                self.bar.update(1)
+            if self.num_timesteps % CURVE_EVERY == 0:
+                rows.append(self._row())
+            return True
+
+        def _row(self) -> dict[str, float]:
+            values = self.model.logger.name_to_value
+            sample = self.model.replay_buffer.sample(256)
+            with torch.no_grad():
+                q = torch.cat(self.model.critic(sample.observations, sample.actions), dim=1).mean().item()
+            recent = self.returns[-10:]
+            return {"step": self.num_timesteps, "episodes": len(self.returns),
+                    "episode_return": float(np.mean(recent)) if recent else float("nan"),
+                    "actor_loss": float(values.get("train/actor_loss", float("nan"))), "critic_q": q}
+
+        def _on_training_end(self) -> None:
+            if self.bar is not None:
+                self.bar.close()
+
+    model.learn(total_timesteps=steps, callback=Curves())
+    elapsed = time.perf_counter() - started
+    meta = {
+        "steps": steps, "seed": seed, "demonstrations": n_demo, "demo_fraction": DEMO_FRACTION,
+        "training_s": round(elapsed, 1), "demo_collection_s": round(demo_s, 1),
+        "sac": {"policy": "MlpPolicy", "net_arch": list(net_arch), "ent_coef": ent_coef, "learning_starts": 0,
+                "batch_size": 256,
+                "learning_rate": model.learning_rate, "gamma": model.gamma, "tau": model.tau},
+        "train_episode_s": TRAIN_EPISODE_S, "config_digest": config_digest(config),
+        "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+                     "numpy": np.__version__, "python": platform.python_version()},
+        "machine": {"platform": platform.platform(), "torch_threads": torch.get_num_threads()},
+    }
+    save_policy(model, intent, meta, pd.DataFrame(rows), out_dir)
+    return meta

@@ -1,0 +1,159 @@
+"""Agent training (tiny), policy files and their refusal of bad input, eval JSON, plot, CLI errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from generator.agents import load_policies
+from generator.agents.evaluate import bar_failures, evaluate_agents
+from generator.agents.policy_io import FORMAT, load_policy, policy_paths, read_meta, sha256_file
+from generator.agents.scripted import scripted_policies
+from generator.agents.training import demo_count
+from generator.cli import cli
+from generator.config import load_config
+from generator.episodes import INTENTS
+from generator.errors import PolicyError
+
+CONFIG = load_config()
+TINY_STEPS = 200
+
+
+@pytest.fixture(scope="session")
+def tiny_policies(tmp_path_factory):
+    """Three SAC policies trained for a few hundred steps (behaviour is poor; files are real)."""
+    from generator.agents.training import train_agent
+
+    folder = tmp_path_factory.mktemp("policies")
+    for intent in INTENTS:
+        train_agent(intent, steps=TINY_STEPS, seed=1, config=CONFIG, out_dir=folder, progress=False)
+    return folder
+
+
+def test_demo_share_is_a_fifth_of_the_buffer():
+    for steps in (200, 15_000, 40_000):
+        n = demo_count(steps)
+        assert abs(n / (n + steps) - 0.2) < 0.01
+
+
+@pytest.mark.training
+def test_training_writes_policy_sidecar_and_curves(tiny_policies):
+    import pandas as pd
+
+    for intent in INTENTS:
+        paths = policy_paths(intent, tiny_policies)
+        assert all(p.exists() for p in paths.values())
+        meta = read_meta(intent, tiny_policies)
+        assert meta["format"] == FORMAT and meta["steps"] == TINY_STEPS and meta["seed"] == 1
+        assert meta["demonstrations"] == demo_count(TINY_STEPS) and meta["training_s"] > 0
+        assert {"stable_baselines3", "torch"} <= set(meta["versions"]) and len(meta["config_digest"]) == 64
+        curves = pd.read_csv(paths["curves"])
+        assert list(curves.columns) == ["step", "episodes", "episode_return", "actor_loss", "critic_q"]
+        assert len(curves) == TINY_STEPS // 100 and np.isfinite(curves["critic_q"]).all()
+        assert paths["zip"].stat().st_size < 1_000_000
+
+
+@pytest.mark.training
+def test_loaded_policy_acts_in_range(tiny_policies):
+    model = load_policy("neutral", tiny_policies)
+    actions, _ = model.predict(np.zeros((4, 12), dtype=np.float32), deterministic=True)
+    assert actions.shape == (4, 2) and np.abs(actions).max() <= 1.0
+
+
+@pytest.mark.training
+def test_recorded_sac_episodes_are_reproducible(tiny_policies):
+    from generator.recorder import record_episodes
+
+    policies = load_policies(INTENTS, tiny_policies)
+    labels, seeds = np.array([0, 1, 2]), np.array([5, 6, 7])
+    a = record_episodes(labels, seeds, CONFIG, policies=policies)
+    b = record_episodes(labels, seeds, CONFIG, policies=policies)
+    assert np.array_equal(a.human_xy, b.human_xy) and np.array_equal(a.actions, b.actions)
+    one = record_episodes(labels[1:2], seeds[1:2], CONFIG, policies=policies)
+    assert np.array_equal(one.human_xy[0], a.human_xy[1])  # per-episode noise: batch-independent
+
+
+def test_missing_and_corrupt_policy_files_are_refused(tmp_path, tiny_policies):
+    with pytest.raises(PolicyError, match="is missing"):
+        load_policy("adversarial", tmp_path)
+    for name in ("adversarial.zip", "adversarial.json"):
+        shutil.copy(tiny_policies / name, tmp_path / name)
+    (tmp_path / "adversarial.zip").write_bytes(b"not a zip at all")
+    with pytest.raises(PolicyError, match="corrupt or was replaced"):
+        load_policy("adversarial", tmp_path)
+    with pytest.raises(PolicyError, match="not a zip archive"):
+        load_policy("adversarial", tmp_path, check_digest=False)
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "adversarial.zip", "w") as archive:  # a zip, but not an SB3 model
+        archive.writestr("data", "{}")
+    meta = json.loads((tmp_path / "adversarial.json").read_text())
+    meta["zip_sha256"] = sha256_file(tmp_path / "adversarial.zip")
+    (tmp_path / "adversarial.json").write_text(json.dumps(meta))
+    with pytest.raises(PolicyError, match="could not be read as an SB3 SAC model"):
+        load_policy("adversarial", tmp_path)
+    meta["format"] = "something-else/9"
+    (tmp_path / "adversarial.json").write_text(json.dumps(meta))
+    with pytest.raises(PolicyError, match="format 'something-else/9'"):
+        load_policy("adversarial", tmp_path)
+
+
+def test_eval_reports_every_bar_key():
+    result = evaluate_agents(episodes=3, seed=0, config=CONFIG, policies=scripted_policies(CONFIG))
+    assert set(result) == set(INTENTS)
+    assert set(result["collaborative"]) == {"episodes", "reach_rate", "median_reach_s", "out_of_bounds"}
+    assert set(result["adversarial"]) == {"episodes", "delivery_rate", "clearance_rate", "min_distance_m",
+                                          "out_of_bounds"}
+    assert set(result["neutral"]) == {"episodes", "waypoint3_rate", "out_of_bounds"}
+    assert all(v["episodes"] == 3 for v in result.values())
+    assert result["adversarial"]["clearance_rate"] == 1.0 and bar_failures(result) == []
+    worse = json.loads(json.dumps(result))
+    worse["neutral"]["waypoint3_rate"] = 0.5
+    assert bar_failures(worse) == ["neutral waypoint3_rate = 0.50 < 0.90"]
+
+
+@pytest.mark.training
+def test_eval_cli_prints_one_json_object(tiny_policies):
+    result = CliRunner().invoke(cli, ["agents", "eval", "--episodes", "2", "--seed", "1", "--json",
+                                      "--policies", str(tiny_policies)])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["collaborative"]["episodes"] == 2 and "delivery_rate" in data["adversarial"]
+
+
+@pytest.mark.training
+def test_plot_cli_draws_the_curves(tmp_path, tiny_policies):
+    out = tmp_path / "curves.png"
+    result = CliRunner().invoke(cli, ["agents", "plot", "--out", str(out), "--policies", str(tiny_policies)])
+    assert result.exit_code == 0, result.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["agents", "eval", "--intent", "adversary"], ["unknown intent 'adversary'", "Did you mean 'adversarial'"]),
+    (["agents", "train", "--intent", "friendly"], ["unknown intent 'friendly'", "adversarial, collaborative"]),
+    (["agents", "eval", "--policies", "{empty}"], ["is missing", "hint-gen agents train"]),
+    (["agents", "eval", "--config", "{bad_config}"], ["unknown config key 'human.speed'"]),
+    (["agents", "plot", "--out", "{empty}/x.png", "--policies", "{empty}"], ["training curves", "missing"]),
+    (["agents", "plot", "--out", "curves.jpg"], ["must be a .png"]),
+])
+def test_bad_input_gets_one_paragraph_and_exit_1(tmp_path, args, words):
+    bad_config = tmp_path / "bad.yaml"
+    bad_config.write_text("human:\n  speed: 3\n")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    args = [a.format(empty=empty, bad_config=bad_config) for a in args]
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output
+    for word in words:
+        assert word in result.output
+
+
+def test_usage_errors_exit_2():
+    result = CliRunner().invoke(cli, ["agents", "eval", "--episodes", "0"])
+    assert result.exit_code == 2 and "--episodes" in result.output

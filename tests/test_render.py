@@ -1,0 +1,62 @@
+"""hint-gen render draws a readable PNG or GIF of an episode; bad specs get a clear error."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from generator.agents.scripted import scripted_policies
+from generator.cli import cli
+from generator.config import load_config
+from generator.errors import GeneratorError
+from generator.recorder import record_episodes
+from generator.render import parse_episode, render_episode
+
+CONFIG = load_config(overrides={"episode": {"duration_s": 6.0}})
+
+
+@pytest.fixture(scope="module")
+def short_batch():
+    return record_episodes(np.array([0, 1]), np.array([3, 4]), CONFIG, policies=scripted_policies(CONFIG))
+
+
+def test_png_is_written_atomically(tmp_path, short_batch):
+    out = render_episode(short_batch, 0, tmp_path / "sub" / "ep.png", CONFIG)
+    image = Image.open(out)
+    assert image.format == "PNG" and image.size[0] > 300 and image.size[1] > 400
+    assert [p.name for p in out.parent.iterdir()] == ["ep.png"]  # no temporary left behind
+    pixels = np.asarray(image.convert("RGB")).reshape(-1, 3)
+    assert len(np.unique(pixels, axis=0)) > 50  # more than a blank canvas
+
+
+def test_gif_animates_the_episode(tmp_path, short_batch):
+    out = render_episode(short_batch, 1, tmp_path / "ep.gif", CONFIG, every=6)
+    image = Image.open(out)
+    assert image.format == "GIF" and image.n_frames == 10  # 60 frames, every 6th
+
+
+def test_bad_extension_is_refused(tmp_path, short_batch):
+    with pytest.raises(GeneratorError, match="unsupported extension"):
+        render_episode(short_batch, 0, tmp_path / "ep.bmp", CONFIG)
+
+
+def test_episode_spec_parsing():
+    assert parse_episode("neutral:12") == ("neutral", 12)
+    with pytest.raises(GeneratorError, match="INTENT:SEED"):
+        parse_episode("neutral")
+    with pytest.raises(GeneratorError, match="Did you mean 'collaborative'"):
+        parse_episode("colaborative:1")
+
+
+@pytest.mark.parametrize(("args", "code", "word"), [
+    (["render", "adversary:1", "--out", "x.png"], 1, "Did you mean 'adversarial'"),
+    (["render", "adversarial:x", "--out", "x.png"], 1, "INTENT:SEED"),
+    (["render", "adversarial:1", "--out", "x.bmp"], 1, "unsupported extension"),
+    (["render", "--out", "x.png"], 2, "INTENT:SEED"),
+])
+def test_render_cli_bad_input(tmp_path, args, code, word):
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == code, result.output
+    assert word in result.output and "Traceback" not in result.output
