@@ -1,0 +1,152 @@
+"""The runner end to end on the fake release: predictions, latency, submissions, one summary; train and the CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+from click.testing import CliRunner
+
+from hint_eval.cli import cli
+from hint_eval.latency import gpu_available
+from hint_eval.runner import round_probabilities, run
+from hint_eval.train import train_models
+
+NAMES = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def quick_weights(fake_release, tmp_path_factory):
+    """Weights of all six baselines from a seconds-long fit on the fake release."""
+    import torch
+
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("weights")
+    models = train_models(NAMES, data=fake_release, out=out, quick=True, progress=False, echo=lambda s: None)
+    assert sorted(models) == sorted(NAMES)
+    return out
+
+
+def test_train_writes_weights_with_config_data_version_and_val_scores(quick_weights):
+    for name in ["trans", "lstm", "stgcnn", "simlpe"]:
+        info = json.loads((quick_weights / name / "training.json").read_text())
+        assert info["data_version"] == "fake"
+        assert 0.0 <= info["val_accuracy"] <= 1.0
+        assert info["config"] and info["seed"] == 0 and info["history"]
+        assert (quick_weights / name / "model.pt").is_file()
+    assert json.loads((quick_weights / "geo" / "training.json").read_text())["selected_on"] == "val"
+    assert (quick_weights / "fusion" / "lstm" / "model.pt").is_file()
+
+
+@pytest.mark.slow
+def test_run_end_to_end(fake_release, quick_weights, tmp_path):
+    lines: list[str] = []
+    weights = {n: quick_weights / n for n in NAMES}
+    result = run(["geo", "tran", "lstm", "stg", "mlp", "fuse"], data=fake_release, devices=["cpu", "gpu"],
+                 out=tmp_path / "summary.csv", submissions=tmp_path / "subs", latency_runs=50, latency_warmup=5,
+                 bootstrap=20, weights=weights, echo=lines.append, progress=False)
+    summary = pd.read_csv(tmp_path / "summary.csv")
+    assert sorted(summary["model"].unique()) == sorted(NAMES)
+    assert list(summary.columns) == ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value",
+                                     "ci_low", "ci_high", "n"]
+    ref = summary[(summary.trigger_type == "reference") & (summary.metric == "accuracy")]
+    assert len(ref) == 6 * 3  # every model at every noise level
+    cpu = summary[(summary.metric == "latency_ms_mean") & (summary.device == "cpu")]
+    assert len(cpu) == 6 and (cpu["value"] > 0).all()
+    gpu = summary[(summary.metric == "latency_ms_mean") & (summary.device == "gpu")]
+    assert len(gpu) == 6  # reported, not dropped
+    if not gpu_available()[0]:
+        assert gpu["value"].isna().all()
+        assert sum("gpu absent" in line for line in lines) == 6
+        absent = json.loads((tmp_path / "summary.json").read_text())["absent_devices"]
+        assert set(absent) == {f"{n}/gpu" for n in NAMES}
+    for name in NAMES:
+        path = tmp_path / "subs" / name / "predictions.parquet"
+        df = pq.read_table(path).to_pandas()
+        assert len(df) == 12 * 200 * 3  # every frame of every test episode at every noise level
+        assert not df.duplicated(["episode_id", "frame", "noise"]).any()
+        sums = df[["p_adversarial", "p_collaborative", "p_neutral"]].sum(axis=1)
+        assert np.abs(sums - 1).max() < 1e-3
+        meta = json.loads((path.parent / "meta.json").read_text())
+        assert meta["model"] == name and meta["dataset_version"] == "fake"
+        assert meta["latency"][0]["measured_by"] == "hint-eval run" and meta["latency"][0]["device"] == "cpu"
+        assert "gpu" in meta.get("notes", "") or gpu_available()[0]
+    assert {r.name for r in result.runs} == set(NAMES)
+
+
+def test_run_refuses_unknown_noise_and_device(fake_release, quick_weights, tmp_path):
+    from hint_eval.errors import EvalError
+
+    with pytest.raises(EvalError, match=r"noise level 0\.2"):
+        run(["geo"], data=fake_release, noise=[0.2], out=None, submissions=tmp_path)
+    with pytest.raises(EvalError, match="tpu"):
+        run(["geo"], data=fake_release, devices=["tpu"], out=None, submissions=tmp_path)
+
+
+def test_run_without_trained_weights_says_how_to_train(fake_release, tmp_path, monkeypatch):
+    from baselines import torch_base
+    from hint_eval.errors import ModelLoadError
+
+    monkeypatch.setattr(torch_base, "WEIGHTS_DIR", tmp_path / "none")
+    with pytest.raises(ModelLoadError, match="hint-eval train --models lstm"):
+        run(["lstm"], data=fake_release, out=None, submissions=tmp_path)
+
+
+def test_round_probabilities_keeps_rows_summing_to_one():
+    p = np.random.default_rng(0).dirichlet([0.3, 0.3, 0.3], size=10000)
+    r = round_probabilities(p)
+    assert r.dtype == np.float32
+    assert np.abs(r.sum(axis=1) - 1).max() < 1e-3 and (r >= 0).all()
+    assert (r.argmax(1) == p.argmax(1)).mean() > 0.999
+
+
+def test_cli_run_and_train(fake_release, quick_weights, tmp_path):
+    runner = CliRunner()
+    result = runner.invoke(cli, ["train", "--models", "geo", "--data", str(fake_release), "--out",
+                                 str(tmp_path / "w"), "--quick"])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "w" / "geo" / "geo.json").is_file()
+    args = ["run", "--models", "geo", "tran", "--noise", "0.0", "0.1", "--devices", "cpu", "gpu", "--data",
+            str(fake_release), "--out", str(tmp_path / "s.csv"), "--submissions", str(tmp_path / "subs"),
+            "--latency-runs", "20", "--bootstrap", "10", "--weights", f"geo={tmp_path / 'w' / 'geo'}",
+            "--weights", f"trans={quick_weights / 'trans'}"]
+    result = runner.invoke(cli, args)
+    assert result.exit_code == 0, result.output
+    assert "reference condition" in result.output and "geo" in result.output
+    summary = pd.read_csv(tmp_path / "s.csv")
+    assert set(summary["model"]) == {"geo", "trans"}
+    assert set(summary["noise"].dropna()) == {0.0, 0.1}
+
+
+@pytest.mark.slow
+def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tmp_path):
+    """The walk of docs/adding-a-model.md: own package, entry point, check-model, run."""
+    target = tmp_path / "site"
+    pip = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+                          "--target", str(target), str(ROOT / "tests" / "example_plugin")],
+                         capture_output=True, text=True, timeout=240)
+    assert pip.returncode == 0, pip.stderr
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    hint_eval = [sys.executable, "-c", "from hint_eval.cli import main; main()"]
+    check = subprocess.run([*hint_eval, "check-model", "approach"], capture_output=True, text=True, env=env,
+                           timeout=240)
+    assert check.returncode == 0, check.stdout + check.stderr
+    assert "all 9 checks passed" in check.stdout
+    out = tmp_path / "summary.csv"
+    ran = subprocess.run([*hint_eval, "run", "--models", "approach", "--data", str(fake_release), "--out", str(out),
+                          "--submissions", str(tmp_path / "subs"), "--latency-runs", "20", "--bootstrap", "10"],
+                         capture_output=True, text=True, env=env, timeout=240)
+    assert ran.returncode == 0, ran.stdout + ran.stderr
+    assert set(pd.read_csv(out)["model"]) == {"approach"}
+    assert (tmp_path / "subs" / "approach" / "meta.json").is_file()
+    # without the plugin on the path the name is unknown, with a clear message and exit 1
+    missing = subprocess.run([*hint_eval, "check-model", "approach"], capture_output=True, text=True, timeout=120)
+    assert missing.returncode == 1 and "unknown model 'approach'" in missing.stderr
