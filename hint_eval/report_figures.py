@@ -122,7 +122,8 @@ def accuracy_vs_noise(summary: Summary) -> bytes:
             continue
         x = np.array(NOISE_LEVELS) + (i - (len(models) - 1) / 2) * width  # dodge so bars do not overlap
         err = np.vstack([value - low, high - value])
-        err = np.where(np.isnan(err), 0.0, err)
+        # a percentile interval can, rarely, exclude its point estimate: clip rather than fail
+        err = np.clip(np.where(np.isnan(err), 0.0, err), 0.0, None)
         ax.errorbar(x, value, yerr=err, marker="o", capsize=3, color=_colour(i), label=model, linewidth=1.5)
         drawn = True
     ax.set_xlabel("noise sigma (m)")

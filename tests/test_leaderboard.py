@@ -248,3 +248,15 @@ def test_cli_report_with_submissions_draws_confusions_and_fills_metadata(board_a
     assert (tmp_path / "rep" / "figures" / "confusion.png").is_file()
     table1 = (tmp_path / "rep" / "table1.md").read_text()
     assert "| oracle | LiDAR |" in table1 and "self-reported" in table1
+
+
+def test_public_export_cannot_host_a_leaderboard(fake_release, tmp_path):
+    import shutil
+
+    public = tmp_path / "hint-fake"
+    shutil.copytree(fake_release, public)
+    manifest = json.loads((public / "manifest.json").read_text())
+    (public / "manifest.json").write_text(json.dumps({**manifest, "public": True}))
+    (tmp_path / "subs" / "a").mkdir(parents=True)
+    with pytest.raises(ReportError, match="public export"):
+        build_leaderboard(tmp_path / "subs", data=public)
