@@ -19,13 +19,14 @@ CONFIDENCE = 0.95
 
 
 def resample_counts(n_clusters: int, resamples: int, seed: int, cell: str) -> np.ndarray:
-    """``(resamples, n_clusters)`` int64: how often each cluster is drawn in each resample."""
+    """``(resamples, n_clusters)``: how often each cluster is drawn in each resample (whole numbers, float64)."""
     if resamples <= 0 or n_clusters == 0:
-        return np.zeros((0, n_clusters), np.int64)
+        return np.zeros((0, n_clusters), np.float64)
     rng = np.random.default_rng([seed, zlib.crc32(cell.encode())])
     draws = rng.integers(0, n_clusters, size=(resamples, n_clusters))
     flat = draws + (np.arange(resamples) * n_clusters)[:, None]
-    return np.bincount(flat.ravel(), minlength=resamples * n_clusters).reshape(resamples, n_clusters)
+    counts = np.bincount(flat.ravel(), minlength=resamples * n_clusters).reshape(resamples, n_clusters)
+    return counts.astype(np.float64)  # float so that ``counts @ sums`` runs in BLAS
 
 
 def cluster_sums(cluster: np.ndarray, values: np.ndarray, n_clusters: int) -> np.ndarray:

@@ -236,14 +236,17 @@ def _score_cell(
         sums = cluster_sums(cluster, _stats(snap), episodes.size)
         point = _metrics(sums.sum(axis=0))
         boot = _metrics(counts @ sums) if bootstrap else {}
+        names = list(point)
+        if boot:
+            low, high = percentile_interval(np.column_stack([boot[m][0] for m in names]))
+        else:
+            low = high = np.full(len(names), np.nan)
         mtcp_missing = int((~snap["_full"].to_numpy()).sum())
-        for metric, (value, n) in point.items():
+        for j, metric in enumerate(names):
+            value, n = point[metric]
             note = ""
             value = float(value)
-            lo = hi = np.nan
-            if boot:
-                lo_a, hi_a = percentile_interval(boot[metric][0][:, None])
-                lo, hi = float(lo_a[0]), float(hi_a[0])
+            lo, hi = float(low[j]), float(high[j])
             if metric in TIME_METRICS and mtcp_missing:
                 value = lo = hi = np.nan
                 note = (f"missing: {mtcp_missing} of {n_snap} snapshots lack predictions for some frame between the "

@@ -180,6 +180,8 @@ class _Collector:
         header = [p for p in self.fixed if p.line == 1]
         rest = [p for p in self.fixed if p.line != 1]
         ordered = header + [p for _, _, p in sorted(self.rows, key=lambda r: (r[0], r[1]))] + rest
+        if self.kind != "csv":
+            source += " (line numbers count as in a CSV with a header: line 2 is the first row, index 0)"
         raise SubmissionError(source, ordered[: self.cap], total=self.total, cap=self.cap)
 
 

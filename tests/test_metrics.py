@@ -135,6 +135,6 @@ def test_vectorized_cluster_bootstrap_equals_a_loop_over_resamples():
     counts = resample_counts(6, 200, seed=0, cell="x")
     vectorized = (counts @ sums)[:, 0] / (counts @ sums)[:, 1]
     for b in range(0, 200, 37):
-        picked = np.repeat(np.arange(6), counts[b])
+        picked = np.repeat(np.arange(6), counts[b].astype(int))
         rows = np.concatenate([np.flatnonzero(cluster == c) for c in picked])
         assert vectorized[b] == pytest.approx(correct[rows].mean())

@@ -245,3 +245,13 @@ def test_integral_float_frames_are_accepted_and_fractional_ones_named(fake_relea
     with pytest.raises(SubmissionError, match=r"line 5, column frame: expected a whole number >= 0, found 2.5"):
         _break(df, "frame", 2.5).to_csv(path, index=False)
         validate(path, data=fake_release)
+
+
+def test_docs_column_table_matches_the_schema():
+    from pathlib import Path
+
+    from hint_eval.describe import columns_markdown
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "evaluation.md").read_text(encoding="utf-8")
+    block = text.split("<!-- columns: generated from schemas/submission.schema.json -->\n")[1].split("\n<!-- end")[0]
+    assert block.strip() == columns_markdown().strip(), "regenerate the table in docs/evaluation.md"
