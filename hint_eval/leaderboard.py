@@ -343,6 +343,7 @@ def build_leaderboard(submissions_dir: str | Path, data: str | Path = "1.0", boo
                       seed: int = 0, scorer: Scorer | None = None,
                       progress: Callable[[str], None] | None = None) -> Leaderboard:
     """Discover, score and rank the entries of ``submissions_dir`` against dataset ``data``."""
+    entries = discover_entries(submissions_dir)
     release = open_release(data)
     if release.public:
         raise ReportError(
@@ -350,7 +351,6 @@ def build_leaderboard(submissions_dir: str | Path, data: str | Path = "1.0", boo
             f"Expected the full release of version {release.version}: the leaderboard host keeps the labels "
             f"hidden from submitters but needs them itself. Run 'hint-data get {release.version}' on the host."
         )
-    entries = discover_entries(submissions_dir)
     score_entries(entries, data, bootstrap=bootstrap, seed=seed, scorer=scorer, progress=progress)
     return rank_entries(entries, release.version, bootstrap=bootstrap, seed=seed)
 
