@@ -97,7 +97,7 @@ def render_page(board: Leaderboard, figures: Mapping[str, bytes] | None = None) 
     head = [_head("rank", "Rank", "text", "rank by reference accuracy; =n: shared (not separable)"),
             _head("model", "Model", "text", "model name from meta.json")]
     head += [_head(m.key, m.header, m.direction, m.description) for m in METRICS]
-    head += [_head("vs_above", "vs entry above", "higher",
+    head += [_head("vs_above", "vs entry above", "text",
                    "accuracy of the entry above minus this one, paired bootstrap over episodes, 95 % interval"),
              _head("modality", "Modality", "text", "inputs the model uses"),
              _head("parameters", "Params", "text", "trainable parameters"),
