@@ -107,40 +107,50 @@ def _met(ok: bool) -> str:
 
 
 def main() -> int:
+    import numpy as np
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "hint-bench-eval-cache")
     parser.add_argument("--per-class", type=int, default=100)
     parser.add_argument("--frames", type=int, default=600)
     parser.add_argument("--bootstrap", type=int, default=1000)
-    parser.add_argument("--sample", type=int, default=20000, help="rows timed with jsonschema (then extrapolated)")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--sample", type=int, default=10000, help="rows timed with jsonschema (then extrapolated)")
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     args.cache.mkdir(parents=True, exist_ok=True)
     submission = build(args.cache, args.per_class, args.frames)
     release = args.cache / "hint-bench-eval"
 
-    validate_runs = [child("validate", submission, release, 0) for _ in range(args.repeats)]
-    score_runs = [child("score", submission, release, args.bootstrap) for _ in range(args.repeats)]
-    per_row, n_rows = jsonschema_rate(submission, args.sample)
-    v = min(r["job_s"] for r in validate_runs)
-    s = min(r["job_s"] for r in score_runs)
-    peak = max(r["peak_mb"] for r in score_runs + validate_runs)
+    # Interleaved: each repeat runs the three jobs back to back, so a ratio compares like with like on a
+    # shared machine; the medians are reported.
+    runs = []
+    for _ in range(args.repeats):
+        v_run = child("validate", submission, release, 0)
+        s_run = child("score", submission, release, args.bootstrap)
+        per_row, n_rows = jsonschema_rate(submission, args.sample)
+        runs.append({"validate": v_run, "score": s_run, "per_row": per_row,
+                     "speedup": per_row * n_rows / v_run["job_s"]})
+    v = float(np.median([r["validate"]["job_s"] for r in runs]))
+    s = float(np.median([r["score"]["job_s"] for r in runs]))
+    per_row = float(np.median([r["per_row"] for r in runs]))
+    speedup = float(np.median([r["speedup"] for r in runs]))
+    peak = max(max(r["validate"]["peak_mb"], r["score"]["peak_mb"]) for r in runs)
     reference = per_row * n_rows
     load = os.getloadavg()[0]
     print(json.dumps({"rows": n_rows, "load_1min": load, "validate_s": v, "score_s": s, "peak_mb": peak,
                       "jsonschema_us_per_row": per_row * 1e6, "jsonschema_extrapolated_s": reference,
-                      "speedup": reference / v, "import_s": min(r["import_s"] for r in score_runs)}, indent=2))
+                      "speedup": speedup, "runs": runs}, indent=2))
     cpu = os.cpu_count()
     print(f"""
-| measurement ({n_rows:,} rows, {cpu} CPUs, load {load:.1f}, best of {args.repeats}) | value | target |
+| measurement ({n_rows:,} rows, {cpu} CPUs, load {load:.1f}, median of {args.repeats}) | value | target |
 |---|---|---|
 | `hint_eval.validate` (CSV read + every check) | {v:.2f} s | |
 | `hint_eval.score`, validation included, B = {args.bootstrap} | {s:.2f} s | < 5 s {_met(s < 5)} |
 | peak memory (VmHWM of the job's process) | {peak:.0f} MB | < 1024 MB {_met(peak < 1024)} |
 | jsonschema row by row ({args.sample:,}-row sample, extrapolated) | {reference:.1f} s ({per_row * 1e6:.1f} us/row) | |
-| validation speed-up over row-by-row jsonschema | {reference / v:.0f}x | >= 20x {_met(reference / v >= 20)} |
+| validation speed-up over row-by-row jsonschema (median ratio) | {speedup:.0f}x | >= 20x {_met(speedup >= 20)} |
 """)
-    return 0 if s < 5 and peak < 1024 and reference / v >= 20 else 1
+    return 0 if s < 5 and peak < 1024 and speedup >= 20 else 1
 
 
 if __name__ == "__main__":
