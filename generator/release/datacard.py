@@ -25,15 +25,15 @@ def _rms(err: np.ndarray) -> float:
 
 
 def tracker_error(lidar: np.ndarray, valid: np.ndarray, human_xy: np.ndarray) -> dict[str, float]:
-    """Position RMS error (m) on valid frames and the valid rate."""
-    err = np.linalg.norm(lidar[..., 3:5].astype(np.float64) - human_xy, axis=-1)
+    """Position RMS error (m) on valid frames and the valid rate; ``lidar`` is column-major (9, E, T)."""
+    err = np.hypot(lidar[3].astype(np.float64) - human_xy[..., 0], lidar[4].astype(np.float64) - human_xy[..., 1])
     return {"rms_m": _rms(err[valid]), "p95_m": float(np.quantile(err[valid], 0.95)) if valid.any() else float("nan"),
             "valid_rate": float(valid.mean())}
 
 
 def skeleton_rates(skeleton: np.ndarray) -> dict[str, float]:
-    """Share of frames with a person in view and landmark visibility rates on those frames."""
-    vis = skeleton[..., 3:132:4]  # (E, T, 33)
+    """Share of frames with a person in view and landmark visibility rates; ``skeleton`` is (135, E, T)."""
+    vis = np.moveaxis(skeleton[3:132:4], 0, -1)  # (E, T, 33)
     person = vis.max(axis=-1) > 0
     seen = vis[person] > 0
     out = {"person_in_view": float(person.mean())}
@@ -148,7 +148,7 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
         row += [_fmt(allv["rms_m"]), _fmt(allv["p95_m"]), _fmt(allv["valid_rate"])]
         for lab in range(3):
             m = labels == lab
-            stats = tracker_error(lidar[m], valid[m], xy[m]) if m.any() else {"rms_m": np.nan, "valid_rate": np.nan}
+            stats = tracker_error(lidar[:, m], valid[m], xy[m]) if m.any() else {"rms_m": np.nan, "valid_rate": np.nan}
             row += [f"{_fmt(stats['rms_m'])} / {_fmt(stats['valid_rate'], 2)}"]
         rows.append(row)
     out.append(_table(["data", "RMS m", "p95 m", "valid", *(f"{n} RMS / valid" for n in LABELS)], rows))
@@ -164,7 +164,7 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
             m = labels == lab
             if not m.any():
                 continue
-            r = skeleton_rates(skel[m])
+            r = skeleton_rates(skel[:, m])
             skeleton_summary[f"{title}/{name}"] = r
             rows.append([title, name, *(_fmt(r[k], 2) for k in ("person_in_view", "visible_face", "visible_arms",
                                                                 "visible_legs", "visible_all"))])

@@ -35,7 +35,9 @@ class FileLog:
         meta = dict(table.schema.metadata or {})
         meta.update({k.encode(): v.encode() for k, v in metadata.items()})
         sink = pa.BufferOutputStream()
-        pq.write_table(table.replace_schema_metadata(meta), sink, compression="snappy")
+        # Dictionary encoding only pays for the string columns; trying it on 135 float columns is slow.
+        strings = [f.name for f in table.schema if pa.types.is_string(f.type)]
+        pq.write_table(table.replace_schema_metadata(meta), sink, compression="snappy", use_dictionary=strings)
         self.write_bytes(relative, sink.getvalue().to_pybytes(), rows=table.num_rows)
 
     def manifest_files(self) -> list[dict[str, Any]]:

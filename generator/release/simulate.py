@@ -21,7 +21,7 @@ import numpy as np
 from generator.episodes import EpisodeBatch
 from generator.sensors.pipeline import observe
 
-CHUNK = 25
+CHUNK = 50
 Recorder = Callable[..., EpisodeBatch]
 
 
@@ -92,9 +92,11 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any]) -
         "robot_pose": batch.robot_pose, "rate_hz": batch.rate_hz,
         "human_xy": batch.human_xy.astype(np.float64), "human_yaw": batch.human_yaw.astype(np.float64),
         "human_speed": batch.human_speed.astype(np.float32), "phase": batch.phase.astype(np.int8),
-        "d_hr": batch.distance_to_robot(), "actions": batch.actions.astype(np.float32),
-        "obs": [{"sigma": o.sigma, "lidar": o.lidar, "valid": o.track_valid, "skeleton": o.skeleton}
-                for o in observations],
+        "d_hr": batch.distance_to_robot(),
+        "actions": np.ascontiguousarray(batch.actions.astype(np.float32).transpose(2, 0, 1)),
+        # column-major (C, E, T): the transposition for the Parquet columns happens here, in parallel
+        "obs": [{"sigma": o.sigma, "lidar": np.ascontiguousarray(o.lidar.transpose(2, 0, 1)), "valid": o.track_valid,
+                 "skeleton": np.ascontiguousarray(o.skeleton.transpose(2, 0, 1))} for o in observations],
     }
 
 

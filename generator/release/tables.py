@@ -14,30 +14,41 @@ SKELETON_COLUMNS: tuple[str, ...] = tuple(
     LAYOUT["skeleton_column_format"].format(i) for i in range(LAYOUT["skeleton_columns_count"]))
 
 
+def _repeated_strings(values: list[str], n_frames: int) -> pa.Array:
+    """Each of ``values`` repeated ``n_frames`` times, as a plain string column (built through a dictionary)."""
+    unique, codes = np.unique(np.array(values, dtype=object).astype(str), return_inverse=True)
+    indices = pa.array(np.repeat(codes.astype(np.int32), n_frames))
+    return pa.DictionaryArray.from_arrays(indices, pa.array(unique.tolist(), pa.string())).cast(pa.string())
+
+
 def _keys(episode_ids: list[str], n_frames: int, rate_hz: int) -> dict[str, pa.Array]:
     frame = np.tile(np.arange(n_frames, dtype=np.int32), len(episode_ids))
     return {
-        "episode_id": pa.array(np.repeat(np.array(episode_ids, dtype=object), n_frames), pa.string()),
+        "episode_id": _repeated_strings(episode_ids, n_frames),
         "frame": pa.array(frame),
         "t": pa.array(frame / float(rate_hz)),
     }
 
 
 def _columns(names: tuple[str, ...], values: np.ndarray) -> dict[str, pa.Array]:
-    flat = values.reshape(-1, values.shape[-1]).T.copy()
+    """Columns from a column-major (C, E, T) array (each row becomes one column without a copy)."""
+    flat = np.ascontiguousarray(values).reshape(values.shape[0], -1)
     return {name: pa.array(flat[i]) for i, name in enumerate(names)}
 
 
 def _split_label(splits: list[str], labels: np.ndarray, n_frames: int) -> dict[str, pa.Array]:
-    return {"split": pa.array(np.repeat(np.array(splits, dtype=object), n_frames), pa.string()),
+    return {"split": _repeated_strings(splits, n_frames),
             "label": pa.array(np.repeat(labels.astype(np.int8), n_frames))}
 
 
 def lidar_table(episode_ids: list[str], lidar: np.ndarray, valid: np.ndarray, rate_hz: int,
                 splits: list[str] | None = None, labels: np.ndarray | None = None,
                 actions: np.ndarray | None = None) -> pa.Table:
-    """LiDAR frames: keys, [split, label], the 9 state columns (float32), track_valid, [a1, a2]."""
-    n_frames = lidar.shape[1]
+    """LiDAR frames from column-major arrays: lidar (9, E, T), valid (E, T), actions (2, E, T).
+
+    Columns: keys, [split, label], the 9 state columns (float32), track_valid, [a1, a2].
+    """
+    n_frames = lidar.shape[2]
     cols = _keys(episode_ids, n_frames, rate_hz)
     if splits is not None and labels is not None:
         cols.update(_split_label(splits, labels, n_frames))
@@ -50,8 +61,8 @@ def lidar_table(episode_ids: list[str], lidar: np.ndarray, valid: np.ndarray, ra
 
 def skeleton_table(episode_ids: list[str], skeleton: np.ndarray, rate_hz: int, splits: list[str] | None = None,
                    labels: np.ndarray | None = None) -> pa.Table:
-    """Skeleton frames: keys, [split, label], k000..k134 (float32)."""
-    n_frames = skeleton.shape[1]
+    """Skeleton frames from a column-major (135, E, T) array: keys, [split, label], k000..k134 (float32)."""
+    n_frames = skeleton.shape[2]
     cols = _keys(episode_ids, n_frames, rate_hz)
     if splits is not None and labels is not None:
         cols.update(_split_label(splits, labels, n_frames))

@@ -151,10 +151,11 @@ def _collect(chunks: list[Chunk], config: dict[str, Any], workers: int, recorder
     return [r for r in results if r is not None]
 
 
-def _stack(results: list[dict[str, Any]], key: str, level: int | None = None) -> np.ndarray:
+def _stack(results: list[dict[str, Any]], key: str, level: int | None = None, axis: int = 0) -> np.ndarray:
+    """Join one array of every chunk along the episode axis (axis 1 for column-major (C, E, T) arrays)."""
     if level is None:
-        return np.concatenate([r[key] for r in results])
-    return np.concatenate([r["obs"][level][key] for r in results])
+        return np.concatenate([r[key] for r in results], axis=axis)
+    return np.concatenate([r["obs"][level][key] for r in results], axis=axis)
 
 
 def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, Any], root: Path, workers: int,
@@ -183,10 +184,11 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
     train_ids = [train_episode_id(LABELS[lab], k) for lab, k in zip(train_labels, train_ks, strict=True)]
     splits = [split_of(k, p.train_per_class) for k in train_ks]
     log.write_table(FILES["train_lidar"], tables.lidar_table(
-        train_ids, _stack(train, "lidar", 0), _stack(train, "valid", 0), rate, splits, train_labels,
-        _stack(train, "actions")), meta)
+        train_ids, _stack(train, "lidar", 0, axis=1), _stack(train, "valid", 0), rate, splits, train_labels,
+        _stack(train, "actions", axis=1)), meta)
+    train_skeleton = _stack(train, "skeleton", 0, axis=1)
     log.write_table(FILES["train_skeleton"], tables.skeleton_table(
-        train_ids, _stack(train, "skeleton", 0), rate, splits, train_labels), meta)
+        train_ids, train_skeleton, rate, splits, train_labels), meta)
 
     # test set: opaque ids, rows sorted by id (not grouped by class)
     test_labels = np.concatenate([np.full(len(r["chunk"].ks), r["chunk"].label, np.int8) for r in test])
@@ -208,14 +210,15 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
     with tqdm(total=len(triggers) * len(NOISE_LEVELS), desc=f"hint-{p.version}: snapshots", unit="snap",
               disable=not progress, file=sys.stderr) as bar:
         for level, sigma in enumerate(NOISE_LEVELS):
-            lidar, valid = _stack(test, "lidar", level)[order], _stack(test, "valid", level)[order]
-            skeleton = _stack(test, "skeleton", level)[order]
+            lidar, valid = _stack(test, "lidar", level, axis=1)[:, order], _stack(test, "valid", level)[order]
+            skeleton = _stack(test, "skeleton", level, axis=1)[:, order]
             log.write_table(FILES["test_lidar"].format(noise=sigma), tables.lidar_table(test_ids, lidar, valid, rate),
                             meta)
             log.write_table(FILES["test_skeleton"].format(noise=sigma), tables.skeleton_table(test_ids, skeleton, rate),
                             meta)
             for trig in triggers:
-                data = snapshot_bytes(trig, lidar[trig.episode], skeleton[trig.episode], sigma, p.version, rate)
+                data = snapshot_bytes(trig, lidar[:, trig.episode].T, skeleton[:, trig.episode].T, sigma, p.version,
+                                      rate)
                 log.write_bytes(FILES["snapshot"].format(noise=sigma, trigger_type=trig.trigger_type,
                                                          snapshot_id=trig.snapshot_id), data)
                 bar.update(1)
@@ -226,8 +229,8 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
         "preset": p, "config": config, "digest": digest, "rate_hz": rate, "robot_pose": robot_pose,
         "train": {"labels": train_labels, "splits": splits, "human_xy": _stack(train, "human_xy"),
                   "speed": _stack(train, "human_speed"), "d_hr": _stack(train, "d_hr"),
-                  "lidar": _stack(train, "lidar", 0), "valid": _stack(train, "valid", 0),
-                  "skeleton": _stack(train, "skeleton", 0)},
+                  "lidar": _stack(train, "lidar", 0, axis=1), "valid": _stack(train, "valid", 0),
+                  "skeleton": train_skeleton},
         "test": {"labels": test_labels, "human_xy": human_xy, "speed": _stack(test, "human_speed")[order],
                  "d_hr": d_hr, "levels": levels},
         "triggers": triggers,

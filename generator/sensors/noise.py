@@ -23,9 +23,10 @@ def level_stream(sigma: float, base: int) -> int:
     return 1000 * base + round(sigma * 1000)
 
 
-def normals(seeds: np.ndarray, stream: int, shape: Sequence[int]) -> np.ndarray:
+def normals(seeds: np.ndarray, stream: int, shape: Sequence[int], dtype: type = np.float64) -> np.ndarray:
     """(E, *shape) standard-normal draws, episode ``e`` from its own stream."""
-    return np.stack([np.random.default_rng([int(s), stream]).standard_normal(tuple(shape)) for s in seeds])
+    return np.stack([np.random.default_rng([int(s), stream]).standard_normal(tuple(shape), dtype=dtype)
+                     for s in seeds])
 
 
 def uniforms(seeds: np.ndarray, stream: int, shape: Sequence[int]) -> np.ndarray:

@@ -35,7 +35,7 @@ class Observation:
 
 def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ...] = (0.0,)) -> list[Observation]:
     """Run the sensors on ``batch`` at every noise level in ``sigmas`` (same trajectories, paired)."""
-    _e, t = batch.n_episodes, batch.n_frames
+    e, t = batch.n_episodes, batch.n_frames
     seeds = batch.seeds
     height = config["human"]["height"]
     phase0 = noise.uniforms(seeds, noise.STREAMS["gait"], ()) * 2 * np.pi
@@ -52,15 +52,18 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
     motion = BodyMotion(xy=batch.human_xy, yaw=batch.human_yaw, head_yaw=head_yaw, wave=wave, gait=g,
                         t=np.arange(t) / batch.rate_hz)
     jitter = np.concatenate(
-        [noise.normals(seeds, noise.STREAMS["landmarks"], (1, t, 33, 3)).transpose(1, 0, 2, 3, 4)]
-        + [noise.normals(seeds, noise.level_stream(s, 3), (1, t, 33, 3)).transpose(1, 0, 2, 3, 4)
+        [noise.normals(seeds, noise.STREAMS["landmarks"], (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)]
+        + [noise.normals(seeds, noise.level_stream(s, 3), (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)
            for s in sigmas])
     skeletons = observe_skeleton(motion, batch.robot_pose, config, height, jitter, sigmas)
 
+    # All noise levels are tracked in one pass (stacked along the episode axis).
+    noisy = np.concatenate([noise.detection_noise(detections, seeds, s) for s in sigmas])
+    track = track_people(noisy, config, batch.rate_hz, np.repeat(np.asarray(sigmas, float), e))
     out = []
-    for sigma, skeleton in zip(sigmas, skeletons, strict=True):
-        track = track_people(noise.detection_noise(detections, seeds, sigma), config, batch.rate_hz, sigma)
-        lidar = np.concatenate([noise.odometry(batch.robot_pose, seeds, t, config, sigma), track.state], -1)
-        out.append(Observation(sigma=float(sigma), lidar=lidar.astype(np.float32), track_valid=track.valid,
+    for k, (sigma, skeleton) in enumerate(zip(sigmas, skeletons, strict=True)):
+        state, valid = track.state[k * e:(k + 1) * e], track.valid[k * e:(k + 1) * e]
+        lidar = np.concatenate([noise.odometry(batch.robot_pose, seeds, t, config, sigma), state], -1)
+        out.append(Observation(sigma=float(sigma), lidar=lidar.astype(np.float32), track_valid=valid,
                                skeleton=skeleton))
     return out

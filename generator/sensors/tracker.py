@@ -33,11 +33,13 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
-def track_people(detections: np.ndarray, config: dict[str, Any], rate_hz: int, extra_std: float = 0.0) -> Track:
+def track_people(detections: np.ndarray, config: dict[str, Any], rate_hz: int,
+                 extra_std: float | np.ndarray = 0.0) -> Track:
     """Track the person through ``detections`` (E, T, D, 2; NaN = no detection).
 
-    ``extra_std`` is the noise level's sigma added to the detections: the filter's measurement
-    noise grows with it so that the gate stays calibrated.
+    ``extra_std`` (scalar or (E,)) is the noise level's sigma added to the detections: the
+    filter's measurement noise grows with it so that the gate stays calibrated. Episodes are
+    independent, so several noise levels can be tracked in one call by stacking them along E.
     """
     cfg = config["sensors"]["tracker"]
     e, t, _d, _ = detections.shape
@@ -48,7 +50,7 @@ def track_people(detections: np.ndarray, config: dict[str, Any], rate_hz: int, e
     q = np.zeros((4, 4))
     q[np.ix_([0, 2], [0, 2])] = q1
     q[np.ix_([1, 3], [1, 3])] = q1
-    r_var = cfg["measurement_std"] ** 2 + extra_std**2
+    r_var = cfg["measurement_std"] ** 2 + np.broadcast_to(np.asarray(extra_std, float) ** 2, (e,))
     x = np.zeros((e, 4))
     p = np.tile(np.eye(4), (e, 1, 1))
     active = np.zeros(e, bool)
@@ -92,7 +94,9 @@ def track_people(detections: np.ndarray, config: dict[str, Any], rate_hz: int, e
         first = np.argmax(present, axis=1)
         z0 = z[rows, first]
         x = np.where(start[:, None], np.concatenate([np.nan_to_num(z0), np.zeros((e, 2))], axis=1), x)
-        p0 = np.diag([r_var, r_var, 1.0, 1.0])
+        p0 = np.zeros((e, 4, 4))
+        p0[:, 0, 0] = p0[:, 1, 1] = r_var
+        p0[:, 2, 2] = p0[:, 3, 3] = 1.0
         p = np.where(start[:, None, None], p0, p)
         hits = np.where(start, 1, np.where(lost, 0, hits))
         misses = np.where(start | lost, 0, misses)

@@ -1,0 +1,93 @@
+"""Time the dataset release writer (``hint-gen dataset``) and its peak memory.
+
+Builds ``mini`` with one worker (the reference) and with all cores, then the full ``1.0``
+release (600 episodes x 60 s, three noise levels, every snapshot) with all cores, each in a
+fresh temporary folder and in a child process so that peak memory (max RSS of the process and
+of its workers) is measured per build. Episodes come from the behaviour recorder with the
+shipped SAC policies when they exist; otherwise from the same recorder and physics driven by the
+scripted stand-in policies (``--episodes scripted-policies``), which the output says.
+
+Usage: ``python bench/bench_release.py [--skip-full] [--episodes shipped|scripted-policies]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REAL_TIME_S = 600 * 60.0  # the paper's Gazebo collection: 600 episodes of 60 s in real time
+
+CHILD = r"""
+import functools, json, resource, sys, time
+from pathlib import Path
+from generator.release import build_release
+version, out, workers, source = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+recorder = None
+if source == "scripted-policies":
+    from generator.agents.scripted import scripted_policies
+    from generator.config import load_config
+    from generator.recorder import record_episodes
+    recorder = functools.partial(record_episodes, policies=scripted_policies(load_config()))
+t0 = time.perf_counter()
+path = build_release(version, out, workers=workers, progress=False, recorder=recorder)
+wall = time.perf_counter() - t0
+manifest = json.loads((path / "manifest.json").read_text())
+size = sum(f["size"] for f in manifest["files"])
+rss = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+print(json.dumps({"wall_s": wall, "files": len(manifest["files"]), "bytes": size, "max_rss_mb": rss / 1024,
+                  "episodes": 3 * sum(manifest["episodes_per_class"].values()),
+                  "tracker_rms_m": manifest["counts"]["tracker_rms_m"]}))
+"""
+
+
+def run(version: str, workers: int, source: str) -> dict:
+    """Build ``version`` in a child process; return its timing and size figures."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([sys.executable, "-c", CHILD, version, tmp, str(workers), source],
+                             capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise SystemExit(f"build of {version} failed:\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    """Run the builds and print a markdown summary."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--skip-full", action="store_true", help="only time mini")
+    parser.add_argument("--episodes", choices=("auto", "shipped", "scripted-policies"), default="auto")
+    args = parser.parse_args()
+    source = args.episodes
+    if source == "auto":
+        from generator.agents.policy_io import policy_paths
+        from generator.episodes import INTENTS
+
+        shipped = all(policy_paths(i)["zip"].is_file() for i in INTENTS)
+        source = "shipped" if shipped else "scripted-policies"
+    cores = os.cpu_count() or 1
+    print(f"machine: {cores} cores; episodes from the recorder with {source} policies")
+    rows = []
+    ref = run("mini", 1, source)
+    rows.append(("mini", 1, ref))
+    rows.append(("mini", cores, run("mini", cores, source)))
+    if not args.skip_full:
+        rows.append(("1.0", cores, run("1.0", cores, source)))
+    print("| release | workers | episodes | wall s | ratio to mini x1 | real-time collection / wall | files | MB | "
+          "peak RSS MB |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for version, workers, r in rows:
+        real = r["episodes"] * 60.0
+        print(f"| {version} | {workers} | {r['episodes']} | {r['wall_s']:.1f} | {r['wall_s'] / ref['wall_s']:.2f} | "
+              f"{real / r['wall_s']:.0f}x | {r['files']} | {r['bytes'] / 1e6:.0f} | {r['max_rss_mb']:.0f} |")
+    for version, workers, r in rows:
+        print(f"tracker RMS ({version}, workers {workers}): {json.dumps(r['tracker_rms_m'])}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
