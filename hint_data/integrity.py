@@ -7,7 +7,11 @@ listed file exists with the listed size and sha256, and no unlisted file is pres
 from __future__ import annotations
 
 import json
+import os
+import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -90,15 +94,89 @@ class VerifyReport:
         raise ChecksumError(f"{self.summary()} {shown}{more}. {fix}")
 
 
+_JSON_TYPES: dict[str, tuple[type, ...]] = {
+    "string": (str,), "integer": (int,), "number": (int, float), "null": (type(None),), "boolean": (bool,),
+    "object": (dict,), "array": (list,),
+}
+_ITEM_KEYWORDS = {"type", "pattern", "minimum", "description"}
+
+
+@lru_cache(maxsize=1)
+def _file_entry_check() -> Callable[[Any], bool] | None:
+    """A fast yes/no check of one ``files`` entry compiled from the manifest schema (None: use jsonschema).
+
+    jsonschema costs about 200 us per entry, which is seconds for release 1.0's ~10,000 files; the
+    item schema is flat, so it is compiled into plain Python here and jsonschema is asked only about
+    the entries that fail, for its exact messages.
+    """
+    item = schemas.load("manifest.schema.json")["properties"]["files"]["items"]
+    props = item.get("properties", {})
+    if set(item) - {"type", "required", "properties", "additionalProperties"} or any(
+        set(spec) - _ITEM_KEYWORDS for spec in props.values()
+    ):
+        return None
+    required = frozenset(item.get("required", ()))
+    allowed = frozenset(props) if item.get("additionalProperties") is False else None
+    rules = []
+    for key, spec in props.items():
+        kinds = spec.get("type", [])
+        kinds = [kinds] if isinstance(kinds, str) else kinds
+        types = tuple(t for k in kinds for t in _JSON_TYPES[k])
+        pattern = re.compile(spec["pattern"]) if "pattern" in spec else None
+        rules.append((key, types, "boolean" in kinds, pattern, spec.get("minimum")))
+
+    def check(entry: Any) -> bool:
+        if not isinstance(entry, dict) or not required <= entry.keys():
+            return False
+        if allowed is not None and not entry.keys() <= allowed:
+            return False
+        for key, types, bool_ok, pattern, minimum in rules:
+            if key not in entry:
+                continue
+            value = entry[key]
+            if types and (not isinstance(value, types) or (isinstance(value, bool) and not bool_ok)):
+                return False
+            if pattern is not None and isinstance(value, str) and not pattern.search(value):
+                return False
+            if minimum is not None and isinstance(value, int | float) and value < minimum:
+                return False
+        return True
+
+    return check
+
+
 def manifest_problems(manifest: Any) -> list[str]:
-    """Schema violations of a parsed manifest (empty when valid)."""
+    """Schema violations of a parsed manifest (empty when valid), as ``path: message`` lines."""
     import jsonschema
 
     validator = jsonschema.Draft202012Validator(schemas.load("manifest.schema.json"))
-    return [
-        f"{'/'.join(str(p) for p in err.absolute_path) or '(top)'}: {err.message}"
-        for err in sorted(validator.iter_errors(manifest), key=lambda e: list(e.absolute_path))
-    ]
+    check = _file_entry_check()
+    subject = manifest
+    if check is not None and isinstance(manifest, dict) and isinstance(manifest.get("files"), list):
+        bad = [i for i, entry in enumerate(manifest["files"]) if not check(entry)]
+        subject = dict(manifest, files=[manifest["files"][i] for i in bad])
+    errors = []
+    for err in sorted(validator.iter_errors(subject), key=lambda e: [str(p) for p in e.absolute_path]):
+        where = list(err.absolute_path)
+        if subject is not manifest and len(where) >= 2 and where[0] == "files":
+            where[1] = bad[where[1]]  # back to the index in the real manifest
+        errors.append(f"{'/'.join(str(p) for p in where) or '(top)'}: {err.message}")
+    return errors
+
+
+def _walk(root: Path) -> tuple[set[str], set[str]]:
+    """(regular files, links and other non-regular entries) under ``root``, as POSIX relative paths."""
+    regular: set[str] = set()
+    odd: set[str] = set()
+    for folder, dirs, names in os.walk(root):
+        base = Path(folder).relative_to(root)
+        for name in dirs:
+            if (Path(folder) / name).is_symlink():
+                odd.add((base / name).as_posix())
+        for name in names:
+            rel = (base / name).as_posix()
+            (odd if (Path(folder) / name).is_symlink() else regular).add(rel)
+    return regular, odd
 
 
 def verify_open_release(release: Release) -> VerifyReport:
@@ -113,14 +191,15 @@ def verify_open_release(release: Release) -> VerifyReport:
     if schema_errors:
         report.problems += [FileProblem(MANIFEST, "manifest", found=e) for e in schema_errors[:20]]
         return report
+    regular, odd = _walk(root)
     listed: set[str] = set()
     for entry in manifest["files"]:
         rel = entry["path"]
         listed.add(rel)
-        path = root / rel
-        if not _inside(root, path) or not path.is_file():
+        if rel not in regular:  # absent, a link, or a path that leaves the folder ('..', absolute)
             report.problems.append(FileProblem(rel, "missing"))
             continue
+        path = root / rel
         size = path.stat().st_size
         if size != entry["size"]:
             report.problems.append(FileProblem(rel, "size", str(entry["size"]), str(size)))
@@ -130,11 +209,8 @@ def verify_open_release(release: Release) -> VerifyReport:
         report.bytes_checked += size
         if digest != entry["sha256"]:
             report.problems.append(FileProblem(rel, "mismatch", entry["sha256"], digest))
-    for path in sorted(root.rglob("*")):
-        if path.is_file() or path.is_symlink():
-            rel = path.relative_to(root).as_posix()
-            if rel != MANIFEST and rel not in listed:
-                report.problems.append(FileProblem(rel, "extra"))
+    for rel in sorted((regular | odd) - listed - {MANIFEST}):
+        report.problems.append(FileProblem(rel, "extra"))
     return report
 
 
@@ -147,14 +223,6 @@ def verify_release(version_or_dir: str | Path) -> VerifyReport:
         assert report.ok, report.summary()
     """
     return verify_open_release(open_release(version_or_dir))
-
-
-def _inside(root: Path, path: Path) -> bool:
-    try:
-        path.resolve().relative_to(root.resolve())
-    except ValueError:
-        return False
-    return True
 
 
 def file_entries(root: Path) -> list[dict[str, Any]]:

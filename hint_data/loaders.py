@@ -15,29 +15,34 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+import pyarrow as pa
 
 from hint_data.errors import CorruptFileError, LabelsHiddenError
 from hint_data.params import MODALITIES, SPLITS, check_choice, check_noise
-from hint_data.release import Release, open_release
+from hint_data.release import SKELETON_COLUMNS, Release, open_release
 
 KEYS: tuple[str, ...] = ("episode_id", "frame")
 
 
-def _join(lidar: pd.DataFrame, skeleton: pd.DataFrame, where: str) -> pd.DataFrame:
-    """Join the LiDAR and skeleton tables on (episode_id, frame), keeping LiDAR's shared columns."""
-    shared = [c for c in skeleton.columns if c in lidar.columns and c not in KEYS]
-    skeleton = skeleton.drop(columns=shared)
-    if len(lidar) != len(skeleton):
+def _join(lidar: pa.Table, skeleton: pa.Table, where: str) -> pd.DataFrame:
+    """Join the LiDAR and skeleton tables on (episode_id, frame); the skeleton adds only k000..k134."""
+    if lidar.num_rows != skeleton.num_rows:
         raise CorruptFileError(
-            f"{where}: the LiDAR table has {len(lidar)} rows but the skeleton table {len(skeleton)}; they must hold "
-            f"the same frames. Run 'hint-data verify' on the release and 'hint-data get' to replace it."
+            f"{where}: the LiDAR table has {lidar.num_rows} rows but the skeleton table {skeleton.num_rows}; they "
+            f"must hold the same frames. Run 'hint-data verify' on the release and 'hint-data get' to replace it."
         )
-    same_order = all(lidar[k].reset_index(drop=True).equals(skeleton[k].reset_index(drop=True)) for k in KEYS)
-    if same_order:  # the writer emits both tables in the same row order: a column concat is exact and fast
-        right = skeleton.drop(columns=list(KEYS)).reset_index(drop=True)
-        return pd.concat([lidar.reset_index(drop=True), right], axis=1)
-    joined = lidar.merge(skeleton, on=list(KEYS), how="inner", validate="one_to_one")
-    if len(joined) != len(lidar):
+    have = set(lidar.column_names)
+    extra = [c for c in skeleton.column_names if c not in have]
+    if all(lidar.column(k).equals(skeleton.column(k)) for k in KEYS):
+        # the writer emits both tables in the same row order: appending columns is exact and cheap
+        joined = pa.Table.from_arrays(
+            [*lidar.columns, *(skeleton.column(c) for c in extra)], names=[*lidar.column_names, *extra]
+        ).replace_schema_metadata(lidar.schema.metadata)
+        return joined.to_pandas(types_mapper=pd.ArrowDtype)
+    left = lidar.to_pandas(types_mapper=pd.ArrowDtype)
+    right = skeleton.select([*KEYS, *extra]).to_pandas(types_mapper=pd.ArrowDtype)
+    joined = left.merge(right, on=list(KEYS), how="inner", validate="one_to_one")
+    if len(joined) != len(left):
         raise CorruptFileError(
             f"{where}: the LiDAR and skeleton tables do not hold the same (episode_id, frame) pairs. "
             f"Run 'hint-data verify' on the release and 'hint-data get' to replace it."
@@ -50,7 +55,9 @@ def _modality_tables(release: Release, modality: str, lidar_key: str, skeleton_k
         return release.read_table(lidar_key, **kw)
     if modality == "skeleton":
         return release.read_table(skeleton_key, **kw)
-    return _join(release.read_table(lidar_key, **kw), release.read_table(skeleton_key, **kw), str(release.root))
+    lidar = release.read_arrow(lidar_key, **kw)
+    skeleton = release.read_arrow(skeleton_key, columns=[*KEYS, *SKELETON_COLUMNS], **kw)
+    return _join(lidar, skeleton, str(release.root))
 
 
 def load_train(version: str | Path, modality: str = "lidar", split: str = "train") -> pd.DataFrame:

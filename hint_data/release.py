@@ -65,39 +65,39 @@ class Release:
         """The path of layout file ``key`` (see ``schemas/layout.json`` ``files``), formatted with ``fields``."""
         return self.root / LAYOUT["files"][key].format(**fields)
 
+    def read_arrow(
+        self, key: str, columns: list[str] | None = None, filters: list[tuple] | None = None, **fields: Any
+    ) -> pa.Table:
+        """Read the Parquet file ``key`` as a pyarrow Table (``filters``: pyarrow row filters)."""
+        path = self.path(key, **fields)
+        version = self.manifest.get("version", "<version>")
+        if not path.is_file():
+            raise ReleaseNotFoundError(
+                f"{path} is missing from release {self.root.name}. Run 'hint-data verify {self.root}' to see what "
+                f"else is missing, then 'hint-data get {version}' to fetch a complete copy."
+            )
+        try:
+            if filters is None:  # one file: ParquetFile skips the dataset machinery (several times faster)
+                with pq.ParquetFile(path) as handle:
+                    return handle.read(columns=columns)
+            return pq.read_table(path, columns=columns, filters=filters)
+        except (pa.ArrowException, OSError) as exc:
+            raise CorruptFileError(
+                f"{path} is not a readable Parquet file ({exc}). Run 'hint-data verify {self.root}' and then "
+                f"'hint-data get {version}' to replace the damaged release."
+            ) from None
+
     def read_table(
         self, key: str, columns: list[str] | None = None, filters: list[tuple] | None = None, **fields: Any
     ) -> pd.DataFrame:
         """Read the Parquet file ``key`` as a pyarrow-backed DataFrame (``filters``: pyarrow row filters)."""
-        path = self.path(key, **fields)
-        if not path.is_file():
-            raise ReleaseNotFoundError(
-                f"{path} is missing from release {self.root.name}. Run 'hint-data verify {self.root}' to see what "
-                f"else is missing, then 'hint-data get <version>' to fetch a complete copy."
-            )
-        try:
-            table = pq.read_table(path, columns=columns, filters=filters)
-        except (pa.ArrowException, OSError) as exc:
-            raise CorruptFileError(
-                f"{path} is not a readable Parquet file ({exc}). Run 'hint-data verify {self.root}' and then "
-                f"'hint-data get <version>' to replace the damaged release."
-            ) from None
-        return table.to_pandas(types_mapper=pd.ArrowDtype)
+        return self.read_arrow(key, columns, filters, **fields).to_pandas(types_mapper=pd.ArrowDtype)
 
     def read_numpy_table(
         self, key: str, columns: list[str] | None = None, filters: list[tuple] | None = None, **fields: Any
     ) -> pd.DataFrame:
         """Read the Parquet file ``key`` as a DataFrame with plain numpy dtypes (fast for numeric work)."""
-        path = self.path(key, **fields)
-        if not path.is_file():
-            self.read_table(key, columns=columns, **fields)  # raises the explanatory error
-        try:
-            return pq.read_table(path, columns=columns, filters=filters).to_pandas()
-        except (pa.ArrowException, OSError) as exc:
-            raise CorruptFileError(
-                f"{path} is not a readable Parquet file ({exc}). Run 'hint-data verify {self.root}' and then "
-                f"'hint-data get <version>' to replace the damaged release."
-            ) from None
+        return self.read_arrow(key, columns, filters, **fields).to_pandas()
 
 
 def open_release(version_or_path: str | Path) -> Release:

@@ -23,11 +23,13 @@ import importlib
 import io
 import pickle
 from collections.abc import Iterator
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow.compute as pc
 
 import schemas
 from hint_data.errors import ChecksumError, CorruptFileError, ReleaseNotFoundError, UnsafeFileError
@@ -97,9 +99,45 @@ def safe_loads(data: bytes, source: str = "<bytes>") -> Any:
         ) from None
 
 
+_TYPES: dict[str | None, tuple[type, ...]] = {
+    "string": (str,),
+    "integer": (int, np.integer),
+    "number": (int, float, np.integer, np.floating),
+}
+
+
+@dataclass(frozen=True)
+class _Field:
+    key: str
+    types: tuple[type, ...] | None  # None: no type rule
+    kind: str
+    enum: tuple[Any, ...] | None
+    dtype: np.dtype | None  # arrays only
+    shape: tuple[Any, ...] | None
+    fixed: tuple[tuple[int, int], ...] = ()  # (axis, size) of the shape's fixed dimensions
+
+
+@lru_cache(maxsize=1)
+def _snapshot_spec() -> tuple[frozenset[str], frozenset[str], tuple[_Field, ...]]:
+    """``schemas/snapshot.schema.json`` compiled once: required keys, allowed keys, per-field checks."""
+    schema = schemas.load("snapshot.schema.json")
+    arrays = schema["x-array"]
+    fields = []
+    for key, spec in schema["properties"].items():
+        array = arrays.get(key)
+        kind = spec.get("type")
+        fields.append(_Field(
+            key=key, types=_TYPES.get(kind), kind=kind or "one of " + str(spec.get("enum")),
+            enum=tuple(spec["enum"]) if "enum" in spec else None,
+            dtype=np.dtype(array["dtype"]) if array else None, shape=tuple(array["shape"]) if array else None,
+            fixed=tuple((i, n) for i, n in enumerate(array["shape"]) if isinstance(n, int)) if array else (),
+        ))
+    return frozenset(schema["required"]), frozenset(schema["properties"]), tuple(fields)
+
+
 def _check_structure(value: Any, source: str) -> dict[str, Any]:
     """Check a loaded snapshot against ``schemas/snapshot.schema.json`` (keys, types, array dtypes/shapes)."""
-    schema = schemas.load("snapshot.schema.json")
+    required, allowed, fields = _snapshot_spec()
 
     def bad(what: str) -> CorruptFileError:
         return CorruptFileError(
@@ -109,42 +147,32 @@ def _check_structure(value: Any, source: str) -> dict[str, Any]:
 
     if not isinstance(value, dict):
         raise bad(f"it holds a {type(value).__name__}, not a dict")
-    missing = [k for k in schema["required"] if k not in value]
-    if missing:
-        raise bad(f"missing keys {missing}")
-    extra = sorted(set(value) - set(schema["properties"]))
-    if extra:
-        raise bad(f"unexpected keys {extra}")
-    arrays = schema["x-array"]
+    keys = value.keys()
+    if not required <= keys:
+        raise bad(f"missing keys {sorted(required - keys)}")
+    if not keys <= allowed:
+        raise bad(f"unexpected keys {sorted(keys - allowed)}")
     window = None
-    for key, spec in schema["properties"].items():
-        if key not in value:
+    for field in fields:
+        if field.key not in value:
             continue
-        item = value[key]
-        if key in arrays:
-            want = arrays[key]
-            if not isinstance(item, np.ndarray) or item.dtype != np.dtype(want["dtype"]):
-                raise bad(f"{key!r} must be a {want['dtype']} array, got {type(item).__name__} "
+        item = value[field.key]
+        if field.dtype is not None:
+            if type(item) is not np.ndarray or item.dtype != field.dtype:
+                raise bad(f"{field.key!r} must be a {field.dtype} array, got {type(item).__name__} "
                           f"{getattr(item, 'dtype', '')}")
-            shape = want["shape"]
-            fixed = [(s, n) for s, n in zip(shape, item.shape, strict=False) if isinstance(s, int)]
-            if item.ndim != len(shape) or any(s != n for s, n in fixed):
-                raise bad(f"{key!r} must have shape {shape}, got {item.shape}")
+            shape = field.shape
+            if item.ndim != len(shape) or any(item.shape[i] != n for i, n in field.fixed):
+                raise bad(f"{field.key!r} must have shape {list(shape)}, got {item.shape}")
             window = item.shape[0] if window is None else window
             if item.shape[0] != window:
-                raise bad(f"{key!r} has {item.shape[0]} frames while another array has {window}")
+                raise bad(f"{field.key!r} has {item.shape[0]} frames while another array has {window}")
             continue
-        kind = spec.get("type")
-        ok = {
-            "string": isinstance(item, str),
-            "integer": isinstance(item, int | np.integer) and not isinstance(item, bool),
-            "number": isinstance(item, int | float | np.integer | np.floating) and not isinstance(item, bool),
-            None: True,
-        }.get(kind, True)
-        if "enum" in spec and item not in spec["enum"]:
+        ok = field.types is None or (isinstance(item, field.types) and not isinstance(item, bool))
+        if field.enum is not None and item not in field.enum:
             ok = False
         if not ok:
-            raise bad(f"{key!r} is {item!r}, expected {kind or 'one of ' + str(spec.get('enum'))}")
+            raise bad(f"{field.key!r} is {item!r}, expected {field.kind}")
     return value
 
 
@@ -240,24 +268,28 @@ def iter_snapshots(
     check_choice(trigger_type, "trigger_type", "iter_snapshots", TRIGGER_TYPES, optional=True)
     check_trigger_value(trigger_type, trigger_value, "iter_snapshots")
     release = open_release(version)
-    index = release.read_numpy_table("test_triggers", columns=["snapshot_id", "trigger_type", "trigger_value"])
+    index = release.read_arrow("test_triggers", columns=["snapshot_id", "trigger_type", "trigger_value"])
     if trigger_type is not None:
-        index = index[index["trigger_type"] == trigger_type]
+        index = index.filter(pc.equal(index["trigger_type"], trigger_type))
     if trigger_value is not None:
-        index = index[index["trigger_value"] == trigger_value]
-    return _iterate(release, level, index[["snapshot_id", "trigger_type"]].itertuples(index=False))
+        index = index.filter(pc.equal(index["trigger_value"], trigger_value))
+    rows = zip(index["snapshot_id"].to_pylist(), index["trigger_type"].to_pylist(), strict=True)
+    return _iterate(release, level, rows)
 
 
 def _iterate(release: Release, level: float, rows: Iterator[Any]) -> Iterator[dict[str, Any]]:
-    fix = f"Run 'hint-data verify {release.root}' and 'hint-data get <version>' to replace the release."
+    fix = f"Run 'hint-data verify {release.root}' and 'hint-data get {release.version}' to replace the release."
+    pattern = LAYOUT["files"]["snapshot"]
+    index = release.file_index
     for snapshot_id, trigger_type in rows:
-        path = release.path("snapshot", noise=level, trigger_type=trigger_type, snapshot_id=snapshot_id)
-        rel = path.relative_to(release.root).as_posix()
-        entry = release.file_index.get(rel)
+        # plain strings, not Path objects: pathlib parsing would cost more than the unpickling
+        rel = pattern.format(noise=level, trigger_type=trigger_type, snapshot_id=snapshot_id)
+        entry = index.get(rel)
         if entry is None:
             raise ReleaseNotFoundError(
                 f"{rel} is listed in test/triggers.parquet but not in the manifest of {release.root}. {fix}"
             )
+        path = release.root / rel
         data = _read(path)
         _check_digest(data, entry["sha256"], path, fix)
         yield decode_snapshot(data, str(path))

@@ -77,11 +77,16 @@ def test_verify_rejects_a_manifest_that_breaks_the_schema(mini_source, tmp_path)
     root = install(mini_source, tmp_path / "copy")
     manifest = json.loads((root / "manifest.json").read_text())
     del manifest["config_digest"]
-    manifest["files"][0]["sha256"] = "nothex"
+    manifest["files"][3]["sha256"] = "nothex"
+    manifest["files"][5]["size"] = -1
+    manifest["files"][7]["colour"] = "red"
     (root / "manifest.json").write_text(json.dumps(manifest))
     report = verify_release(root)
-    found = " ".join(p.found for p in report.by_kind("manifest"))
-    assert "config_digest" in found and "nothex" in found
+    found = [p.found for p in report.by_kind("manifest")]
+    assert any("config_digest" in f for f in found)
+    assert any(f.startswith("files/3/sha256:") and "nothex" in f for f in found)
+    assert any(f.startswith("files/5/size:") for f in found)
+    assert any(f.startswith("files/7:") and "colour" in f for f in found)
 
 
 def test_verify_of_a_manifest_path_outside_the_release_counts_it_missing(mini_source, tmp_path):
