@@ -289,13 +289,17 @@ def _row(trigger_type: str, trigger_value: float, noise: float, metric: str, val
 
 
 def _latency_rows(meta: dict[str, Any]) -> list[dict[str, Any]]:
-    """Latency from meta.json, marked self-reported (the toolkit did not measure it)."""
+    """Latency from meta.json: "measured" when the toolkit's runner wrote it, otherwise "self-reported"."""
+    from hint_eval.latency import MEASURED_BY
+
     rows = []
     for entry in meta.get("latency", []) or []:
         who = entry.get("measured_by", "the submitter")
+        source = "measured" if str(who).strip().lower() == MEASURED_BY else "self-reported"
+        note = (f"measured by {MEASURED_BY} (from meta.json)" if source == "measured"
+                else f"self-reported in meta.json (measured_by: {who})")
         for key, metric in (("mean_ms", "latency_ms_mean"), ("p50_ms", "latency_ms_p50"), ("p95_ms", "latency_ms_p95")):
             if key in entry:
-                rows.append(_row("all", np.nan, np.nan, metric, float(entry[key]), np.nan, np.nan, None,
-                                 f"self-reported in meta.json (measured_by: {who})", device=str(entry["device"]),
-                                 source="self-reported"))
+                rows.append(_row("all", np.nan, np.nan, metric, float(entry[key]), np.nan, np.nan, None, note,
+                                 device=str(entry["device"]), source=source))
     return rows

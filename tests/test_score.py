@@ -229,3 +229,13 @@ def test_cli_unknown_dataset_exits_1(tmp_path):
     path.write_text("episode_id\n")
     result = CliRunner().invoke(cli, ["validate", str(path), "--data", "9.9"])
     assert result.exit_code == 1 and "'9.9'" in result.output and "Traceback" not in result.output
+
+
+def test_latency_written_by_the_runner_is_marked_measured(fake_release, facts):
+    meta = {"model": "m1", "modality": "lidar", "dataset_version": "fake",
+            "latency": [{"device": "cpu", "mean_ms": 0.5, "measured_by": "hint-eval run"},
+                        {"device": "gpu", "mean_ms": 0.1, "measured_by": "me"}]}
+    res = hint_eval.score(predictions(facts, "oracle"), data=fake_release, meta=meta, bootstrap=0)
+    latency = res.details[res.details["trigger_type"] == "all"].set_index("device")
+    assert latency.loc["cpu", "source"] == "measured" and latency.loc["gpu", "source"] == "self-reported"
+    assert list(latency["metric"]) == ["latency_ms_mean", "latency_ms_mean"]
