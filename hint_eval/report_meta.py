@@ -11,11 +11,13 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from hint_eval.latency import MEASURED_BY
 from hint_eval.report_data import normalise_device
 from hint_eval.report_tables import ModelMeta
 
-RUNNER = "hint-eval run"
-"""``measured_by`` value the toolkit's runner writes; anything else is self-reported."""
+RUNNER = MEASURED_BY
+"""``measured_by`` value the toolkit's runner writes (:data:`hint_eval.latency.MEASURED_BY`); anything else is
+self-reported."""
 
 
 def latency_source(measured_by: object) -> str:
