@@ -79,7 +79,7 @@ def read_predictions(predictions: str | Path | pd.DataFrame | pa.Table) -> Submi
         return SubmissionTable(predictions, "the predictions table", "dataframe", None)
     if isinstance(predictions, pd.DataFrame):
         try:
-            table = pa.Table.from_pandas(predictions, preserve_index=False)
+            table = _table_from_frame(predictions)
         except (pa.ArrowException, ValueError, TypeError) as exc:
             raise _file_problem(
                 "the predictions DataFrame", "columns pyarrow can convert", f"a column it cannot ({exc})",
@@ -111,6 +111,20 @@ def read_predictions(predictions: str | Path | pd.DataFrame | pa.Table) -> Submi
             f"write the file again as {kind} (hint_eval.write_submission does it)",
         ) from None
     return SubmissionTable(table, source, "csv", path)
+
+
+def _table_from_frame(frame: pd.DataFrame) -> pa.Table:
+    """Convert a DataFrame; a column of mixed Python objects becomes text so the validator can name the bad cells."""
+    try:
+        return pa.Table.from_pandas(frame, preserve_index=False)
+    except (pa.ArrowException, ValueError, TypeError):
+        columns = {}
+        for name in frame.columns:
+            try:
+                columns[str(name)] = pa.array(frame[name], from_pandas=True)
+            except (pa.ArrowException, ValueError, TypeError):
+                columns[str(name)] = pa.array([None if pd.isna(v) else str(v) for v in frame[name]], pa.string())
+        return pa.table(columns)
 
 
 def find_meta(predictions: str | Path | pd.DataFrame | pa.Table, meta: str | Path | dict | None) -> Path | dict | None:

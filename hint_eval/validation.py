@@ -27,7 +27,7 @@ from hint_eval.testset import TestSet, load_testset
 
 DEFAULT_CAP = 50
 SUPPORTED_KEYWORDS = {"type", "minimum", "maximum", "enum", "minLength", "description", "x-fix"}
-_CAP_PER_RULE = DEFAULT_CAP
+_NO_FRAME_LIMIT = 2**31 - 1  # frame bound of the release-free checks
 
 
 @dataclass
@@ -72,11 +72,16 @@ class ValidationReport:
 
 def validate(
     predictions: str | Path | pd.DataFrame | pa.Table,
-    data: str | Path = "1.0",
+    data: str | Path | TestSet = "1.0",
     meta: str | Path | dict | None = None,
     cap: int = DEFAULT_CAP,
 ) -> ValidationReport:
-    """Check a submission against the schema and release ``data``; raise SubmissionError listing every problem."""
+    """Check a submission against the schema and release ``data``; raise SubmissionError listing every problem.
+
+    ``data`` is a dataset version, a release folder, or an already loaded :class:`TestSet`;
+    ``meta`` a meta.json path or dict (default: meta.json beside a predictions file, if any);
+    ``cap`` how many problems the error lists (all are counted).
+    """
     testset = data if isinstance(data, TestSet) else load_testset(data)
     sub = read_predictions(predictions)
     meta_doc: dict[str, Any] = {}
@@ -123,26 +128,20 @@ def check_rows(predictions: str | Path | pd.DataFrame | pa.Table, cap: int = DEF
 
 
 def _free_testset(table: pa.Table) -> TestSet:
-    """A stand-in test set made from the submission itself: every id and frame is known, nothing is required."""
-    from hint_eval.submission import row_schema as _schema
-
+    """A stand-in test set made from the submission itself: every id is known, no frame limit, nothing required."""
     ids: list[str] = []
-    frames = np.zeros(0, np.int64)
-    if "episode_id" in table.column_names and "frame" in table.column_names:
+    if "episode_id" in table.column_names:
         try:
-            ids_arr = table.column("episode_id").cast(pa.string())
-            frame_arr = pc.cast(table.column("frame"), pa.float64(), safe=False).fill_null(0).to_numpy()
-            known = pd.DataFrame({"id": ids_arr.to_numpy(zero_copy_only=False), "f": frame_arr}).dropna()
-            per = known.groupby("id")["f"].max()
-            ids = [str(i) for i in per.index]
-            frames = np.nan_to_num(per.to_numpy(), posinf=0).clip(0, 2**31).astype(np.int64) + 1
+            column = table.column("episode_id").cast(pa.string())
+            ids = sorted(str(i) for i in pc.unique(column.drop_null()).to_pylist())
         except (pa.ArrowException, ValueError, TypeError):
             pass  # the column checks report the damage
     empty = pd.DataFrame({c: pd.Series(dtype=object) for c in
                           ["snapshot_id", "episode_id", "code", "trigger_type", "trigger_value", "frame", "label"]})
-    levels = tuple(float(v) for v in _schema()["properties"]["noise"]["enum"])
-    return TestSet(version="(any)", root=Path("."), episodes=np.asarray(ids, dtype=object), frames=frames,
-                   labels=None, triggers=empty, noise_levels=levels)
+    levels = tuple(float(v) for v in row_schema()["properties"]["noise"]["enum"])
+    return TestSet(version="(any)", root=Path("."), episodes=np.asarray(ids, dtype=object),
+                   frames=np.full(len(ids), _NO_FRAME_LIMIT, np.int64), labels=None, triggers=empty,
+                   noise_levels=levels)
 
 
 class _Collector:
@@ -345,6 +344,10 @@ def _check_column(
         problems.add_rows(mask, lambda i: Problem(problems.line(i), name, expected, show(i), fix,
                                                    f"properties.{name}.{keyword}"))
 
+    if n and column.null_count == n:  # one problem for an empty column, not one per cell
+        problems.add_fixed(Problem(None, name, expected, f"an empty column (all {n:,} cells empty)", fix,
+                                   f"properties.{name}.type"))
+        return np.zeros(n), np.zeros(n, bool)
     null = column.is_null().to_numpy(zero_copy_only=False) if column.null_count else np.zeros(n, bool)
     flag(null, "type")
     atype = column.type

@@ -255,3 +255,21 @@ def test_docs_column_table_matches_the_schema():
     text = (Path(__file__).resolve().parents[1] / "docs" / "evaluation.md").read_text(encoding="utf-8")
     block = text.split("<!-- columns: generated from schemas/submission.schema.json -->\n")[1].split("\n<!-- end")[0]
     assert block.strip() == columns_markdown().strip(), "regenerate the table in docs/evaluation.md"
+
+
+def test_check_rows_names_only_the_bad_cell(good):
+    bad = _break(good, "frame", "abc", row=7)
+    with pytest.raises(SubmissionError) as info:
+        check_rows(bad)
+    assert info.value.total == 1 and info.value.problems[0].line == 9
+
+
+def test_an_empty_column_is_one_problem(fake_release, good, tmp_path):
+    bad = good.copy()
+    bad["p_collaborative"] = np.nan
+    path = tmp_path / "pred.csv"
+    bad.to_csv(path, index=False, na_rep="")
+    with pytest.raises(SubmissionError) as info:
+        validate(path, data=fake_release)
+    empty = [p for p in info.value.problems if p.column == "p_collaborative"]
+    assert len(empty) == 1 and "an empty column" in empty[0].found
