@@ -164,6 +164,11 @@ def board_and_release(fake_release, tmp_path_factory):
     return build_leaderboard(root, data=fake_release, bootstrap=300, seed=0), fake_release, root
 
 
+@pytest.fixture(scope="module")
+def site(board_and_release, tmp_path_factory):
+    return write_leaderboard(board_and_release[0], tmp_path_factory.mktemp("site"))
+
+
 def test_end_to_end_ranks_valid_entries_and_rejects_invalid_ones(board_and_release):
     board, _, _ = board_and_release
     assert board.data == "fake"
@@ -184,9 +189,9 @@ def test_end_to_end_ranks_valid_entries_and_rejects_invalid_ones(board_and_relea
     assert oracle.meta.code_url == "https://example.org/oracle" and oracle.meta.parameters == 1000
 
 
-def test_outputs_md_csv_html_and_report(board_and_release, tmp_path):
+def test_outputs_md_csv_html_and_report(board_and_release, site):
     board, _, _ = board_and_release
-    out = write_leaderboard(board, tmp_path / "lb")
+    out = site
     for name in ("leaderboard.md", "leaderboard.csv", "index.html", "summary.csv", "report/report.md",
                  "report/figures/confusion.png"):
         assert (out.out_dir / name).is_file(), name
@@ -203,9 +208,8 @@ def test_outputs_md_csv_html_and_report(board_and_release, tmp_path):
     assert "Content-Security-Policy" in page and "default-src 'none'" in page
 
 
-def test_page_makes_no_external_requests(board_and_release, tmp_path):
-    board, _, _ = board_and_release
-    page = (write_leaderboard(board, tmp_path / "lb").out_dir / "index.html").read_text()
+def test_page_makes_no_external_requests(site):
+    page = (site.out_dir / "index.html").read_text()
     for attr in re.findall(r'\s(?:src|srcset|poster|data)="([^"]*)"', page):
         assert attr.startswith("data:"), attr
     assert "<link" not in page and "@import" not in page and "url(" not in page
@@ -227,6 +231,7 @@ def test_submission_text_is_escaped_in_the_page(tmp_path):
     assert page.count('<tr class="entry') == 1
 
 
+@pytest.mark.slow
 def test_cli_leaderboard(board_and_release, tmp_path):
     _, release, root = board_and_release
     result = CliRunner().invoke(cli, ["leaderboard", str(root), "--out", str(tmp_path / "lb"), "--data",
@@ -238,6 +243,7 @@ def test_cli_leaderboard(board_and_release, tmp_path):
     assert missing.exit_code == 1 and "does not exist" in missing.output
 
 
+@pytest.mark.slow
 def test_cli_report_with_submissions_draws_confusions_and_fills_metadata(board_and_release, tmp_path):
     board, release, root = board_and_release
     summary = tmp_path / "summary.csv"
