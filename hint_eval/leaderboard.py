@@ -79,11 +79,13 @@ class Entry:
     status: Status = "ranked"
     reason: str = ""
     results: Any = None
+    label: str = ""
+    """Overrides the shown name when two entries' meta.json name the same model."""
 
     @property
     def name(self) -> str:
         """The name shown on the board: meta.json ``model`` (or the folder name)."""
-        return str(self.meta.get("model") or self.folder.name)
+        return self.label or str(self.meta.get("model") or self.folder.name)
 
     def reject(self, reason: str) -> Entry:
         """Mark the entry rejected with ``reason`` and return it."""
@@ -196,6 +198,10 @@ def discover_entries(submissions_dir: str | Path) -> list[Entry]:
             entry.reject(f"{META_NAME} is not a JSON object")
             continue
         entry.meta = document
+    counts = pd.Series([e.name for e in entries]).value_counts()
+    for entry in entries:
+        if counts[entry.name] > 1:  # same model twice: tell them apart by folder, so no scores merge
+            entry.label = f"{entry.name} ({entry.folder.name})"
     return entries
 
 

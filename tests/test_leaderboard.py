@@ -266,3 +266,11 @@ def test_public_export_cannot_host_a_leaderboard(fake_release, tmp_path):
     (tmp_path / "subs" / "a").mkdir(parents=True)
     with pytest.raises(ReportError, match="public export"):
         build_leaderboard(tmp_path / "subs", data=public)
+
+
+def test_entries_naming_the_same_model_are_told_apart_by_folder(tmp_path):
+    for folder in ("run-a", "run-b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "p.parquet").write_bytes(b"")
+        (tmp_path / folder / "meta.json").write_text(json.dumps({"model": "same"}))
+    assert sorted(e.name for e in discover_entries(tmp_path)) == ["same (run-a)", "same (run-b)"]
