@@ -32,10 +32,9 @@ def detect_people(geometry: LidarGeometry, scan: ScanWindows) -> np.ndarray:
     safe = np.clip(index, 0, geometry.n_beams - 1)
     fg = scan.valid.reshape(frames, k) & np.isfinite(ranges) & (ranges < geometry.wall_range[safe] - cfg[
         "background_margin"])
-    theta = geometry.angles[safe]
     rr = np.where(fg, ranges, 0.0)
-    px = geometry.origin[0] + rr * np.cos(theta)
-    py = geometry.origin[1] + rr * np.sin(theta)
+    px = geometry.origin[0] + rr * geometry.cos[safe]
+    py = geometry.origin[1] + rr * geometry.sin[safe]
 
     # A foreground beam starts a new cluster unless the previous beam is its neighbour, also
     # foreground, and close enough.

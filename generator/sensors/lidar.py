@@ -94,7 +94,7 @@ class ScanWindows:
 
     Attributes:
         index: (E, T, K) beam index, increasing and distinct along K (may fall outside 0..B-1).
-        ranges: (E, T, K) measured range with noise, m (inf: no return).
+        ranges: (E, T, K) float32 measured range with noise, m (inf: no return).
         valid: (E, T, K) bool, the beam is inside the field of view.
     """
 
@@ -144,6 +144,6 @@ def scan_legs(geometry: LidarGeometry, legs: np.ndarray, range_noise: np.ndarray
         perp2 = (px * px + py * py) - proj * proj
         dist = proj - np.sqrt(np.maximum(r2 - perp2, 0.0))
         true = np.where((perp2 <= r2) & (proj > 0) & (dist < true), dist, true)
-    measured = true.astype(np.float64) + cfg["range_noise"] * range_noise
+    measured = true + np.float32(cfg["range_noise"]) * range_noise.astype(np.float32, copy=False)
     measured = np.where((measured < cfg["range_min"]) | (measured > cfg["range_max"]), np.inf, measured)
     return ScanWindows(index=index, ranges=measured, valid=valid)

@@ -43,7 +43,8 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
 
     geometry = lidar_geometry(config, batch.robot_pose)
     legs = leg_positions(batch.human_xy, batch.human_yaw, g, config)
-    scan = scan_legs(geometry, legs, noise.normals(seeds, noise.STREAMS["range"], (t, window_size(geometry))))
+    range_draws = noise.normals(seeds, noise.STREAMS["range"], (t, window_size(geometry)), np.float32)
+    scan = scan_legs(geometry, legs, range_draws)
     detections = detect_people(geometry, scan)
 
     head_yaw, wave = behaviour_cues(

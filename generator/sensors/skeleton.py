@@ -162,16 +162,15 @@ def body_landmarks(motion: BodyMotion, height: float) -> np.ndarray:
     return lab
 
 
-def _normals(motion: BodyMotion) -> np.ndarray:
-    """(E, T, 33) yaw (lab frame) of each landmark's outward normal, for self-occlusion."""
-    normals = np.empty((*motion.yaw.shape, N_LANDMARKS))
+def _normal_angles() -> tuple[np.ndarray, np.ndarray]:
+    """Per landmark: whether its outward normal turns with the head, and its angle to that heading."""
+    uses_head = np.zeros(N_LANDMARKS, bool)
+    angle = np.zeros(N_LANDMARKS)
     for idx, (_, rel) in _FACE.items():
-        normals[..., idx] = motion.head_yaw + rel
-    for idx in _LEFT_BODY:
-        normals[..., idx] = motion.yaw + math.pi / 2
-    for idx in _RIGHT_BODY:
-        normals[..., idx] = motion.yaw - math.pi / 2
-    return normals
+        uses_head[idx], angle[idx] = True, rel
+    angle[list(_LEFT_BODY)] = math.pi / 2
+    angle[list(_RIGHT_BODY)] = -math.pi / 2
+    return uses_head, angle
 
 
 def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[str, Any], height: float,
@@ -182,30 +181,33 @@ def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[st
     the config's baseline landmark noise, one further set per noise level.
     """
     cam = config["sensors"]["camera"]
-    lab = body_landmarks(motion, height)
+    lab = body_landmarks(motion, height).astype(np.float32)
     yaw_r = robot_pose[2]
-    fwd = np.array([math.cos(yaw_r), math.sin(yaw_r)])
-    right = np.array([math.sin(yaw_r), -math.cos(yaw_r)])
-    rel = lab[..., :2] - robot_pose[:2]
-    xyz = np.stack([rel @ right, cam["height"] - lab[..., 2], rel @ fwd], -1)  # (E, T, 33, 3)
-    z = xyz[..., 2]
+    fwd = np.array([math.cos(yaw_r), math.sin(yaw_r)], np.float32)
+    right = np.array([math.sin(yaw_r), -math.cos(yaw_r)], np.float32)
+    rel = lab[..., :2] - robot_pose[:2].astype(np.float32)
+    x = rel[..., 0] * right[0] + rel[..., 1] * right[1]
+    z = rel[..., 0] * fwd[0] + rel[..., 1] * fwd[1]
+    y = np.float32(cam["height"]) - lab[..., 2]
     tan_h, tan_v = math.tan(math.radians(cam["hfov_deg"]) / 2), math.tan(math.radians(cam["vfov_deg"]) / 2)
-    in_view = ((z >= cam["depth_min"]) & (z <= cam["depth_max"])
-               & (np.abs(xyz[..., 0]) <= tan_h * z) & (np.abs(xyz[..., 1]) <= tan_v * z))
+    in_view = (z >= cam["depth_min"]) & (z <= cam["depth_max"]) & (np.abs(x) <= tan_h * z) & (np.abs(y) <= tan_v * z)
     # Self-occlusion: a landmark whose outward normal points away from the camera is hidden.
-    to_cam = robot_pose[:2] - lab[..., :2]
-    to_cam_yaw = np.arctan2(to_cam[..., 1], to_cam[..., 0])
-    facing = np.cos(to_cam_yaw - _normals(motion))
-    threshold = np.where(np.arange(N_LANDMARKS) <= 10, 0.0, -0.5)
-    seen = facing > threshold
-    vis = np.where(in_view & seen, np.clip(0.55 + 0.45 * (facing - threshold) / (1 - threshold), 0.55, 1.0), 0.0)
-    person = in_view[..., list(TORSO)].sum(-1) >= cam["min_torso_visible"]  # (E, T)
-    base = xyz + cam["landmark_noise"] * jitter[0]
+    uses_head, angle = _normal_angles()
+    base_c = np.where(uses_head, np.cos(motion.head_yaw)[..., None], np.cos(motion.yaw)[..., None]).astype(np.float32)
+    base_s = np.where(uses_head, np.sin(motion.head_yaw)[..., None], np.sin(motion.yaw)[..., None]).astype(np.float32)
+    ca, sa = np.cos(angle).astype(np.float32), np.sin(angle).astype(np.float32)
+    nx, ny = base_c * ca - base_s * sa, base_s * ca + base_c * sa
+    dist = np.maximum(np.hypot(rel[..., 0], rel[..., 1]), 1e-6)
+    facing = -(rel[..., 0] * nx + rel[..., 1] * ny) / dist  # cosine between the normal and the way to the camera
+    threshold = np.where(np.arange(N_LANDMARKS) <= 10, 0.0, -0.5).astype(np.float32)
+    vis = np.where(in_view & (facing > threshold),
+                   np.clip(0.55 + 0.45 * (facing - threshold) / (1 - threshold), 0.55, 1.0), 0.0).astype(np.float32)
+    person = (in_view[..., list(TORSO)].sum(-1) >= cam["min_torso_visible"]).astype(np.float32)[..., None]
+    base = np.stack([x, y, z], -1) + np.float32(cam["landmark_noise"]) * jitter[0]
     outputs = []
     for k, sigma in enumerate(sigmas):
-        noisy = base + sigma * jitter[1 + k] if sigma > 0 else base
-        frame = np.zeros((*person.shape, 135), np.float32)
-        flat = np.concatenate([noisy, vis[..., None]], -1).reshape(*person.shape, 132)
-        frame[..., :132] = np.where(person[..., None], flat, 0.0)
+        noisy = base + np.float32(sigma) * jitter[1 + k] if sigma > 0 else base
+        frame = np.zeros((*person.shape[:2], 135), np.float32)
+        frame[..., :132] = np.concatenate([noisy, vis[..., None]], -1).reshape(*person.shape[:2], 132) * person
         outputs.append(frame)
     return outputs
