@@ -127,6 +127,10 @@ def _table_from_frame(frame: pd.DataFrame) -> pa.Table:
         return pa.table(columns)
 
 
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
 def find_meta(predictions: str | Path | pd.DataFrame | pa.Table, meta: str | Path | dict | None) -> Path | dict | None:
     """The meta.json to use: ``meta`` if given, else ``meta.json`` beside a predictions file, else None."""
     if meta is not None:
@@ -147,10 +151,16 @@ def read_meta(meta: Path | dict) -> tuple[dict[str, Any], list[Problem]]:
             return {}, [Problem(None, "meta.json", "a meta.json file", f"no file at {meta}",
                                 "check the --meta path, or leave --meta out", "meta")]
         try:
-            document = json.loads(meta.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            document = json.loads(meta.read_text(encoding="utf-8"), parse_constant=_no_constant)
+        except (ValueError, UnicodeDecodeError) as exc:
             return {}, [Problem(None, "meta.json", "a JSON object", f"text that is not JSON ({exc})",
                                 "write meta.json as JSON (see schemas/submission-meta.schema.json)", "meta")]
+    try:
+        json.dumps(document, allow_nan=False)
+    except (ValueError, TypeError) as exc:
+        return {}, [Problem(None, "meta.json", "plain JSON values (finite numbers, strings, lists, objects)",
+                            f"a value JSON cannot hold ({exc})", "replace NaN / infinity and non-JSON objects",
+                            "meta")]
     from jsonschema import Draft202012Validator
 
     validator = Draft202012Validator(meta_schema(), format_checker=Draft202012Validator.FORMAT_CHECKER)

@@ -273,3 +273,14 @@ def test_an_empty_column_is_one_problem(fake_release, good, tmp_path):
         validate(path, data=fake_release)
     empty = [p for p in info.value.problems if p.column == "p_collaborative"]
     assert len(empty) == 1 and "an empty column" in empty[0].found
+
+
+def test_meta_with_nan_is_a_problem_not_a_crash(fake_release, good, tmp_path):
+    good.to_csv(tmp_path / "pred.csv", index=False)
+    (tmp_path / "meta.json").write_text('{"model": "m", "modality": "lidar", "dataset_version": "fake", '
+                                        '"latency": [{"device": "cpu", "mean_ms": NaN}]}')
+    with pytest.raises(SubmissionError, match="NaN is not a JSON number"):
+        validate(tmp_path / "pred.csv", data=fake_release)
+    with pytest.raises(SubmissionError, match="a value JSON cannot hold"):
+        validate(good, data=fake_release, meta={"model": "m", "modality": "lidar", "dataset_version": "fake",
+                                                "latency": [{"device": "cpu", "mean_ms": float("inf")}]})
