@@ -8,6 +8,7 @@ multiplies a ``(B, episodes)`` count matrix into the same sums (see :mod:`hint_e
 
 from __future__ import annotations
 
+import numbers
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -46,8 +47,9 @@ def score(
     Raises SubmissionError (listing every problem) for an invalid submission and ScoringError
     when the release carries no labels. ``model`` overrides the name from meta.json.
     """
-    if not isinstance(bootstrap, int) or bootstrap < 0:
+    if isinstance(bootstrap, bool) or not isinstance(bootstrap, numbers.Integral) or bootstrap < 0:
         raise ScoringError(f"bootstrap must be a whole number >= 0 (resamples), got {bootstrap!r}; use 1000.")
+    bootstrap = int(bootstrap)
     report = validate(predictions, data=data, meta=meta)
     return score_report(report, bootstrap=bootstrap, seed=seed, model=model, predictions=predictions)
 

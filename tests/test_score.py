@@ -239,3 +239,9 @@ def test_latency_written_by_the_runner_is_marked_measured(fake_release, facts):
     latency = res.details[res.details["trigger_type"] == "all"].set_index("device")
     assert latency.loc["cpu", "source"] == "measured" and latency.loc["gpu", "source"] == "self-reported"
     assert list(latency["metric"]) == ["latency_ms_mean", "latency_ms_mean"]
+
+
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "100"])
+def test_bad_bootstrap_counts_are_refused(fake_release, facts, bad):
+    with pytest.raises(ScoringError, match="bootstrap must be a whole number"):
+        hint_eval.score(predictions(facts, "oracle"), data=fake_release, bootstrap=bad)
