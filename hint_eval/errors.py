@@ -59,19 +59,24 @@ class Problem:
 class SubmissionError(EvalError):
     """A submission (predictions file or meta.json) that breaks the submission schema; carries every Problem."""
 
-    def __init__(self, source: str, problems: list[Problem], total: int | None = None, cap: int = 50) -> None:
+    def __init__(self, source: str, problems: list[Problem], total: int | None = None, cap: int = 50,
+                 counts: dict[str, int] | None = None) -> None:
         self.source = source
         self.problems = list(problems)
         self.total = len(self.problems) if total is None else total
         self.cap = cap
+        self.counts = dict(counts or {})  # rule -> number of problems, all of them (not only those listed)
         super().__init__(self._render())
 
     def _render(self) -> str:
         shown = self.problems[: self.cap]
-        head = f"{self.source} is not a valid HINT-Bench submission: {self.total} problem(s)."
+        head = f"{self.source} is not a valid HINT-Bench submission: {self.total:,} problem(s)."
         lines = [head, *(f"  {p}" for p in shown)]
         if self.total > len(shown):
-            lines.append(f"  ... and {self.total - len(shown)} more.")
+            lines.append(f"  ... and {self.total - len(shown):,} more.")
+            if self.counts:
+                tally = ", ".join(f"{rule} {n:,}" for rule, n in sorted(self.counts.items(), key=lambda kv: -kv[1]))
+                lines.append(f"  Problems by rule: {tally}.")
         lines.append("Nothing was scored or written. 'hint-eval describe' shows the expected format.")
         return "\n".join(lines)
 

@@ -153,21 +153,29 @@ class _Collector:
         self.fixed: list[Problem] = []
         self.rows: list[tuple[int, int, Problem]] = []
         self.total = 0
+        self.counts: dict[str, int] = {}
+
+    def _count(self, rule: str, n: int) -> None:
+        self.total += n
+        if n:
+            self.counts[rule] = self.counts.get(rule, 0) + n
 
     def add_fixed(self, problem: Problem) -> None:
         self.fixed.append(problem)
-        self.total += 1
+        self._count(problem.rule, 1)
 
     def add_rows(self, mask: np.ndarray, make: Callable[[int], Problem]) -> None:
         """Record every row where ``mask`` is True; build Problems only for the first ``cap`` of them."""
         index = np.flatnonzero(mask)
-        self.total += index.size
-        for i in index[: self.cap]:
-            self.rows.append((int(i), len(self.rows), make(int(i))))
+        examples = [make(int(i)) for i in index[: self.cap]]
+        for i, problem in zip(index, examples, strict=False):
+            self.rows.append((int(i), len(self.rows), problem))
+        if examples:
+            self._count(examples[0].rule, index.size)
 
     def add_missing(self, count: int, examples: list[Problem]) -> None:
-        self.total += count
         self.fixed.extend(examples[: self.cap])
+        self._count("x-hint.coverage", count)
 
     def line(self, row: int) -> int:
         """The 1-based line of data row ``row`` as a user sees it in the CSV (header = line 1)."""
@@ -181,7 +189,7 @@ class _Collector:
         ordered = header + [p for _, _, p in sorted(self.rows, key=lambda r: (r[0], r[1]))] + rest
         if self.kind != "csv":
             source += " (line numbers count as in a CSV with a header: line 2 is the first row, index 0)"
-        raise SubmissionError(source, ordered[: self.cap], total=self.total, cap=self.cap)
+        raise SubmissionError(source, ordered[: self.cap], total=self.total, cap=self.cap, counts=self.counts)
 
 
 def expected_phrase(name: str, rule: dict[str, Any]) -> str:

@@ -174,7 +174,9 @@ def test_problems_are_capped_with_a_count_of_the_rest(fake_release, good, tmp_pa
         validate(path, data=fake_release, cap=10)
     assert len(info.value.problems) == 10
     assert info.value.total >= len(good)
-    assert f"and {info.value.total - 10} more" in str(info.value)
+    assert f"and {info.value.total - 10:,} more" in str(info.value)
+    assert info.value.counts["properties.p_neutral.maximum"] == len(good)
+    assert "Problems by rule: " in str(info.value)
 
 
 def test_a_missing_noise_level_is_allowed_and_reported(fake_release, tmp_path):
