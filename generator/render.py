@@ -209,13 +209,22 @@ def _render_command() -> Any:
     @click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
     @click.option("--every", type=click.IntRange(min=1), default=2, show_default=True,
                   help="GIF: draw every N-th frame.")
+    @click.option("--release", "release_dir", type=click.Path(file_okay=False), default=None,
+                  help="Draw a recorded test episode of this release folder instead (EPISODE: its episode id, "
+                       "default the first): LiDAR track over the ground truth and one skeleton frame.")
     @reports_errors
     def render(episode: str | None, out: str, intent: str | None, seed: int | None, policy_dir: str | None,
-               config_path: str | None, every: int) -> None:
+               config_path: str | None, every: int, release_dir: str | None) -> None:
         """Simulate EPISODE (INTENT:SEED, e.g. adversarial:0) with the shipped policy and draw it.
 
-        A .png shows the whole path coloured by time; a .gif animates it.
+        A .png shows the whole path coloured by time; a .gif animates it. With --release DIR,
+        EPISODE is a test episode id of that release and the picture shows what the sensors saw.
         """
+        if release_dir is not None:
+            from generator.release.render_release import render_release_episode
+
+            click.echo(str(render_release_episode(release_dir, out, episode)))
+            return
         from generator.agents import load_policies
         from generator.config import load_config
         from generator.recorder import record_episodes

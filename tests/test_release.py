@@ -224,3 +224,17 @@ def test_cli_errors_exit_1_without_traceback(tmp_path):
     usage = subprocess.run([str(hint_gen), "dataset", "--version", "mini", "--out", str(tmp_path), "--workers", "0"],
                            capture_output=True, text=True)
     assert usage.returncode == 2
+
+
+def test_render_draws_a_release_episode(mini, tmp_path):
+    from click.testing import CliRunner
+    from PIL import Image
+
+    from generator.cli import cli
+
+    out = tmp_path / "episode.png"
+    result = CliRunner().invoke(cli, ["render", "--release", str(mini), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert Image.open(out).size[0] > 800
+    bad = CliRunner().invoke(cli, ["render", "not-an-id", "--release", str(mini), "--out", str(out)])
+    assert bad.exit_code == 1 and "is not a test episode" in bad.output
