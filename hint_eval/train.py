@@ -27,6 +27,23 @@ def _fit(model: Model, train: Any, val: Any, seed: int, progress: bool) -> Model
     return model.fit(train, val, seed=seed, **kwargs)
 
 
+def validation_accuracy(model: Model, val: Any, stride: int = 5) -> float:
+    """Accuracy of ``model`` on every ``stride``-th frame of the ``val`` episodes (causal windows)."""
+    import numpy as np
+
+    from hint_data.windows import causal_windows
+    from hint_eval.api import batch_keys
+
+    keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
+    hits = total = 0
+    for e, f, batch in causal_windows(val, model.window, keys, batch_size=8192):
+        keep = f % stride == 0
+        pred = np.asarray(model.predict_proba({k: v[keep] for k, v in batch.items()})).argmax(axis=1)
+        hits += int((pred == val.label[e[keep]]).sum())
+        total += int(keep.sum())
+    return round(hits / max(total, 1), 5)
+
+
 def _destination(cls: type[Model], out: str | Path | None) -> Path | None:
     return Path(out) / cls.name if out is not None else cls.default_weights_path()
 
@@ -58,7 +75,8 @@ def train_models(
         if cls.components:
             parts = {c: train_one(canonical_name(c)) for c in cls.components}
             model = cls.from_components(parts)
-            info = {"components": {c: getattr(m, "training_info", {}) for c, m in parts.items()}}
+            info = {"components": {c: getattr(m, "training_info", {}) for c, m in parts.items()},
+                    "val_accuracy": validation_accuracy(model, val)}
         else:
             model = _fit(cls.for_checks() if quick else cls(), train, val, seed, progress)
             info = dict(getattr(model, "training_info", {}) or {})
