@@ -126,6 +126,17 @@ def check_summary(df: pd.DataFrame, source: str | Path = "summary") -> pd.DataFr
         out[col] = numeric.astype(float)
     out["device"] = out["device"].map(normalise_device)
     out["metric"] = out["metric"].astype(str).str.strip()
+    key = out[["model", "trigger_type", "trigger_value", "noise", "device", "metric"]].fillna(-1.0)
+    # only rows with a value count: an empty "absent device" row beside a measured one is harmless
+    valued = key.loc[out["value"].notna()]
+    dup = valued.duplicated(keep=False).reindex(key.index, fill_value=False).to_numpy()
+    if dup.any():
+        lines = [int(i) + 2 for i in out.index[dup][:2]]
+        row = out.loc[out.index[dup][0]]
+        cell = " ".join(str(x) for x in (row["trigger_type"], _num(row["trigger_value"]), row["device"]) if x)
+        raise _bad(source, f"lines {lines[0]} and {lines[1]} are the same cell (model {row['model']!r}, {cell}, "
+                   f"noise {row['noise']}, metric {row['metric']!r}) twice", "Two runs of one model were probably "
+                   "concatenated: give each its own model name ('hint-eval score --model NAME') or keep one.")
     return out
 
 

@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from hint_eval.cli import cli
 from hint_eval.errors import ReportError
 from hint_eval.report import NO_CONFUSION_NOTE, build_report
-from hint_eval.report_data import SUMMARY_COLUMNS, Estimate, Summary, read_summary
+from hint_eval.report_data import SUMMARY_COLUMNS, Estimate, Summary, check_summary, read_summary
 from hint_eval.report_meta import latency_source, merge_meta, meta_from_json, registry_meta
 from hint_eval.report_paper import comparisons, paper_model, paper_results, ranking_checks
 from hint_eval.report_tables import ColumnSpec, ModelMeta, format_cell, table1, table2, table3
@@ -253,3 +253,14 @@ def test_report_from_scored_submission_gives_the_scorers_reason_for_missing_mtcp
     assert "n/a (a)" in table2_md and "lack predictions" in table2_md  # the scorer's own note, not 0
     row = next(line for line in table2_md.splitlines() if line.startswith("| triggers-only"))
     assert " 0.00 " not in row
+
+
+def test_the_same_cell_twice_is_refused_not_merged(tmp_path):
+    df = pd.DataFrame(synthetic_rows(), columns=list(SUMMARY_COLUMNS))
+    twice = pd.concat([df, df.iloc[[0]].assign(value=0.1)], ignore_index=True)
+    path = tmp_path / "twice.csv"
+    twice.to_csv(path, index=False)
+    with pytest.raises(ReportError, match=r"lines 2 and \d+ are the same cell \(model 'geo'"):
+        read_summary(path)
+    empty_beside = pd.concat([df, df.iloc[[0]].assign(value=np.nan)], ignore_index=True)
+    assert len(Summary(check_summary(empty_beside)).df) == len(df) + 1  # an empty duplicate is harmless
