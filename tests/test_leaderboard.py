@@ -274,3 +274,13 @@ def test_entries_naming_the_same_model_are_told_apart_by_folder(tmp_path):
         (tmp_path / folder / "p.parquet").write_bytes(b"")
         (tmp_path / folder / "meta.json").write_text(json.dumps({"model": "same"}))
     assert sorted(e.name for e in discover_entries(tmp_path)) == ["same (run-a)", "same (run-b)"]
+
+
+def test_board_with_only_rejected_entries_still_explains_itself(tmp_path):
+    board = rank_entries([_entry(tmp_path, "bad", None).reject("no meta.json: ...")], "1.0")
+    out = write_leaderboard(board, tmp_path / "lb")
+    names = {p.name for p in out.files}
+    assert names == {"leaderboard.md", "leaderboard.csv", "index.html"}
+    assert "(no scored entries)" in (out.out_dir / "leaderboard.md").read_text()
+    page = (out.out_dir / "index.html").read_text()
+    assert page.count('<tr class="entry') == 0 and '<tr class="rejected">' in page and "no meta.json" in page
