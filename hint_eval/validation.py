@@ -399,10 +399,16 @@ def _check_column(
         tol = float(row_schema()["x-hint"].get("noise_tolerance", 0.0))
         if name == "noise":  # the schema lists every level; a release may offer fewer
             allowed = np.array([s for s in testset.noise_levels if np.any(np.abs(allowed - s) <= tol)], np.float64)
-        distance = np.abs(safe[:, None] - allowed[None, :]) if allowed.size else np.full((n, 1), np.inf)
-        flag(distance.min(axis=1) > tol, "enum")
-        if name == "noise":
-            return distance.argmin(axis=1).astype(np.float64), ok
+        nearest = np.zeros(n, np.int64)
+        best = np.full(n, np.inf)
+        for k, level in enumerate(allowed):  # a few levels: one pass each beats an (n, k) matrix
+            gap = np.abs(safe - level)
+            closer = gap < best
+            nearest[closer], best[closer] = k, gap[closer]
+        flag(best > tol, "enum")
+        if name == "noise":  # index into testset.noise_levels
+            index = np.array([testset.noise_levels.index(level) for level in allowed] or [0], np.int64)
+            return index[nearest].astype(np.float64), ok
     return safe, ok
 
 
