@@ -90,8 +90,13 @@ def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Pa
     out = ReportOutput(Path(out_dir))
     out.tables = all_tables(summary, meta)
     out.figures = all_figures(summary, confusions)
-    if not confusions:
+    if confusions is None:
         out.notes.append(NO_CONFUSION_NOTE)
+    else:
+        lacking = [m for m in summary.models() if m not in confusions]
+        if lacking:
+            out.notes.append(f"No confusion matrix for {', '.join(lacking)}: no scored entry with sigma-0 "
+                             "predictions under that model name was given (the name is meta.json's 'model').")
 
     def put(name: str, content: str | bytes) -> None:
         path = out.out_dir / name

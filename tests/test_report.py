@@ -264,3 +264,11 @@ def test_the_same_cell_twice_is_refused_not_merged(tmp_path):
         read_summary(path)
     empty_beside = pd.concat([df, df.iloc[[0]].assign(value=np.nan)], ignore_index=True)
     assert len(Summary(check_summary(empty_beside)).df) == len(df) + 1  # an empty duplicate is harmless
+
+
+def test_report_names_models_without_a_confusion_matrix(summary_csv, tmp_path):
+    out = build_report(summary_csv, tmp_path / "rep", confusions={"geo": np.eye(3)})
+    assert any("No confusion matrix for lstm, fusion" in n for n in out.notes)
+    none = build_report(summary_csv, tmp_path / "rep2", confusions={})
+    assert "figures/confusion.png" not in {p.relative_to(none.out_dir).as_posix() for p in none.files}
+    assert any("No confusion matrix for geo, lstm, fusion" in n for n in none.notes)
