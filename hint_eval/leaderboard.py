@@ -28,7 +28,15 @@ import pandas as pd
 from hint_data.release import open_release
 from hint_eval.bootstrap import percentile_interval, resample_counts
 from hint_eval.errors import EvalError, ReportError
-from hint_eval.report_data import NOISE_LEVELS, REFERENCE_NOISE, Estimate, Summary, check_summary, notes_from_rows
+from hint_eval.report_data import (
+    NOISE_LEVELS,
+    REFERENCE_NOISE,
+    Estimate,
+    Summary,
+    check_summary,
+    normalise_device,
+    notes_from_rows,
+)
 from hint_eval.report_meta import latency_source, meta_from_json
 from hint_eval.report_tables import ModelMeta
 from hint_eval.submission import META_NAME, SUFFIXES
@@ -252,7 +260,7 @@ def _scores(summary: Summary, model: str, meta_doc: Mapping[str, Any]) -> tuple[
         drop = None if a0 is None or a1 is None else Estimate(a0.value - a1.value)
     latency, source = None, ""
     for item in meta_doc.get("latency", []) or []:
-        if isinstance(item, Mapping) and str(item.get("device", "")).lower() == "cpu" and "mean_ms" in item:
+        if isinstance(item, Mapping) and normalise_device(item.get("device")).startswith("cpu") and "mean_ms" in item:
             latency, source = Estimate(float(item["mean_ms"])), latency_source(item.get("measured_by"))
             break
     if latency is None and (measured := summary.latency(model, "cpu")) is not None:
