@@ -20,6 +20,7 @@ import time
 import urllib.error
 import urllib.parse
 import urllib.request
+from collections.abc import Callable
 from pathlib import Path
 
 from hint_data.errors import ChecksumError, DownloadError
@@ -116,14 +117,17 @@ def _sidecar_matches(side: Path, url: str, sha256: str) -> bool:
     return state.get("url") == url and state.get("sha256") == sha256 and bool(state.get("ranges"))
 
 
-def _transfer(url: str, part: Path, offset: int, timeout: float, progress: bool, state: dict) -> None:
+def _transfer(url: str, part: Path, offset: int, timeout: float, progress: bool, state: dict,
+              on_headers: Callable[[], None]) -> None:
     """One attempt: append to ``part`` from ``offset`` (or rewrite it when the server ignores the range).
 
-    Sets ``state["ranges"]`` as soon as the response headers say whether the server supports ranges.
+    Sets ``state["ranges"]`` and calls ``on_headers`` as soon as the response headers say whether
+    the server supports ranges (so that even an interrupted transfer can be resumed later).
     """
     with _open(url, offset, timeout) as response:
         status = getattr(response, "status", None) or 200
         state["ranges"] = response.headers.get("Accept-Ranges", "").lower() == "bytes" or status == 206
+        on_headers()
         resumed = offset > 0 and status == 206 and (response.headers.get("Content-Range") or "").startswith(
             f"bytes {offset}-"
         )
@@ -167,11 +171,15 @@ def download(
         part.unlink(missing_ok=True)
     last: BaseException | None = None
     attempts = 0
+
+    def record() -> None:
+        side.write_text(json.dumps({"url": url, "sha256": sha256, "ranges": state["ranges"]}), encoding="utf-8")
+
     for attempt in range(max(1, retries)):
         attempts = attempt + 1
         offset = part.stat().st_size if part.exists() and state["ranges"] else 0
         try:
-            _transfer(url, part, offset, timeout, progress, state)
+            _transfer(url, part, offset, timeout, progress, state, record)
             last = None
             break
         except urllib.error.HTTPError as exc:
@@ -188,7 +196,7 @@ def download(
         except (http.client.HTTPException, OSError) as exc:  # cut connection, reset, timeout mid-stream
             last = exc
         if part.exists():
-            side.write_text(json.dumps({"url": url, "sha256": sha256, "ranges": state["ranges"]}), encoding="utf-8")
+            record()
         if attempt + 1 < retries:
             time.sleep(backoff * (attempt + 1))
     if last is not None:

@@ -187,3 +187,59 @@ def test_cli_get_unreachable_url_exits_1(hint_data_home):
     assert result.exit_code == 1
     assert "could not download" in result.output and "--source regenerate" in result.output
     assert not (hint_data_home / "hint-mini").exists()
+
+
+def _with_mirrors(monkeypatch, mirrors: list[str], archive_sha256: str) -> None:
+    """Pretend the registry lists ``mirrors`` for 'mini' (the real registry has no hosting yet)."""
+    from hint_data import registry
+
+    info = registry.get_version("mini")
+    hosted_info = registry.VersionInfo(**{**info.__dict__, "mirrors": tuple(mirrors),
+                                          "archive_sha256": archive_sha256})
+    monkeypatch.setattr(acquire, "get_version", lambda v: hosted_info if v == "mini" else registry.get_version(v))
+
+
+def test_registry_mirrors_are_tried_in_order(monkeypatch, hosted, hint_data_home):
+    with serve(hosted.path.parent) as server:
+        _with_mirrors(monkeypatch, [closed_port_url(), f"{server.url}/{hosted.path.name}"], hosted.sha256)
+        result = acquire.obtain("mini", source="download", progress=False)
+    assert result.how == "download" and server.url in result.detail and result.report.ok
+    assert leftovers(hint_data_home) == []
+
+
+def test_auto_falls_back_to_regeneration_when_every_mirror_fails(monkeypatch, hosted, fake_generator,
+                                                                 hint_data_home):
+    with serve(hosted.path.parent) as server:
+        _with_mirrors(monkeypatch, [closed_port_url(), f"{server.url}/{hosted.path.name}"], "e" * 64)
+        result = acquire.obtain("mini", progress=False)
+    assert result.how == "regenerate" and len(fake_generator.calls) == 1
+    failures = [n for n in result.notes if n.startswith("mirror failed")]
+    assert len(failures) == 2 and "refused" in failures[0].lower() and "sha256" in failures[1]
+    assert leftovers(hint_data_home) == []
+
+
+def test_download_source_reports_every_failed_mirror(monkeypatch, hint_data_home):
+    _with_mirrors(monkeypatch, [closed_port_url("a.tar.gz"), closed_port_url("b.tar.gz")], "e" * 64)
+    result = CliRunner().invoke(cli, ["get", "mini", "--source", "download", "--no-progress"])
+    assert result.exit_code == 1
+    assert "a.tar.gz" in result.output and "b.tar.gz" in result.output and "--source regenerate" in result.output
+    assert not (hint_data_home / "hint-mini").exists()
+
+
+def test_download_interrupted_by_ctrl_c_resumes_on_the_next_call(site, tmp_path, monkeypatch):
+    from hint_data import download as module
+
+    def interrupt(self, n):
+        raise KeyboardInterrupt
+
+    with serve(site, ranges=True) as server:
+        url = f"{server.url}/blob.bin"
+        with monkeypatch.context() as patch:
+            patch.setattr(module._Progress, "update", interrupt)
+            with pytest.raises(KeyboardInterrupt):
+                download(url, tmp_path / "blob.bin", _sha(PAYLOAD), progress=False)
+        kept = (tmp_path / "blob.bin.part").stat().st_size
+        assert 0 < kept < len(PAYLOAD)
+        out = download(url, tmp_path / "blob.bin", _sha(PAYLOAD), progress=False)
+        assert server.requests[-1][1] == f"bytes={kept}-"
+    assert out.read_bytes() == PAYLOAD
