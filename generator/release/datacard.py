@@ -98,11 +98,15 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
                               t.label == lab) for lab, name in enumerate(LABELS)}
             counts[ttype][str(v)] = cell
             rows.append([f"{ttype} {v} {'m' if ttype == 'spatial' else 's'}", *cell.values(), sum(cell.values())])
-            for name in LABELS:
+            for lab, name in enumerate(LABELS):
                 missing = p.test_per_class - cell[name]
                 if missing:
                     why = (f"{missing} of {p.test_per_class} {name} episodes never came within {v} m of the robot"
                            if ttype == "spatial" else f"{missing} {name} episodes are shorter than {v} s")
+                    if ttype == "spatial":
+                        closest = test["d_hr"][test["labels"] == lab].min(axis=1)
+                        closest = closest[closest > v]
+                        why += f"; their closest approach: median {np.median(closest):.2f} m, lowest {closest.min():.2f} m"
                     if ttype == "spatial" and name == "adversarial" and v <= clearance:
                         why += f" (adversarial agents keep at least {clearance:g} m from the robot by design)"
                     if ttype == "spatial" and name == "neutral":
