@@ -106,7 +106,8 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
                     if ttype == "spatial":
                         closest = test["d_hr"][test["labels"] == lab].min(axis=1)
                         closest = closest[closest > v]
-                        why += f"; their closest approach: median {np.median(closest):.2f} m, lowest {closest.min():.2f} m"
+                        why += (f"; their closest approach: median {np.median(closest):.2f} m, "
+                                f"lowest {closest.min():.2f} m")
                     if ttype == "spatial" and name == "adversarial" and v <= clearance:
                         why += f" (adversarial agents keep at least {clearance:g} m from the robot by design)"
                     if ttype == "spatial" and name == "neutral":
