@@ -105,7 +105,7 @@ def _install(built: Path, version: str, info: VersionInfo | None, how: str, note
     if target.exists() or target.is_symlink():
         old_holder = Path(tempfile.mkdtemp(prefix=f".old-hint-{version}-", dir=target.parent))
         target.replace(old_holder / "old")
-        notes.append(f"replaced the copy that was at {target} (it was incomplete or did not verify)")
+        notes.append(f"replaced the previous copy at {target}")
     try:
         built.replace(target)
     except OSError:

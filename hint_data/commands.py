@@ -77,8 +77,9 @@ def _contents(manifest: dict[str, Any]) -> list[str]:
         lines.append(f"snapshots: {len(snapshots)} .pkl files, {_mb(sum(f['size'] for f in snapshots))}")
     if manifest.get("episodes_per_class"):
         lines.append(f"episodes per class: {json.dumps(manifest['episodes_per_class'], sort_keys=True)}")
-    if manifest.get("counts"):
-        lines.append(f"counts: {json.dumps(manifest['counts'], sort_keys=True)}")
+    for key, value in sorted((manifest.get("counts") or {}).items()):
+        text = json.dumps(value, sort_keys=True)
+        lines.append(f"{key}: {text if len(text) <= 100 else text[:97] + '... (see --json)'}")
     return lines
 
 
@@ -105,8 +106,8 @@ def info_command(version: str, as_json: bool) -> None:
     if as_json:
         click.echo(json.dumps({
             "registry": info.as_dict() if info else None, "path": str(target), "cache": state,
-            "verify": report.as_dict() if report else None, "manifest": manifest and {
-                k: v for k, v in manifest.items() if k != "files"},
+            "verify": report.as_dict() if report else None,
+            "manifest": {k: v for k, v in manifest.items() if k != "files"} if manifest else None,
         }, indent=2, default=str))
         return
     if info is None:

@@ -243,3 +243,13 @@ def test_download_interrupted_by_ctrl_c_resumes_on_the_next_call(site, tmp_path,
         out = download(url, tmp_path / "blob.bin", _sha(PAYLOAD), progress=False)
         assert server.requests[-1][1] == f"bytes={kept}-"
     assert out.read_bytes() == PAYLOAD
+
+
+def test_cli_get_with_a_mismatching_digest_exits_1_and_deletes_the_file(hosted, hint_data_home):
+    with serve(hosted.path.parent) as server:
+        result = CliRunner().invoke(cli, ["get", "mini", "--url", f"{server.url}/{hosted.path.name}",
+                                          "--sha256", "0" * 64, "--no-progress"])
+    assert result.exit_code == 1
+    assert "It was deleted and nothing was extracted" in result.output and "--sha256" in result.output
+    assert not (hint_data_home / "hint-mini").exists() and leftovers(hint_data_home) == []
+    assert list((hint_data_home / ".incoming").iterdir()) == []
