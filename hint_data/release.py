@@ -41,12 +41,19 @@ class Release:
     def manifest(self) -> dict[str, Any]:
         path = self.root / LAYOUT["files"]["manifest"]
         try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
+            manifest = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise CorruptFileError(
                 f"{path} is not valid JSON ({exc}). The release is damaged: delete {self.root} and run "
                 f"'hint-data get <version>' again."
             ) from None
+        if not isinstance(manifest, dict) or not isinstance(manifest.get("files", []), list):
+            raise CorruptFileError(
+                f"{path} is not a release manifest (expected a JSON object with a 'files' list, see "
+                f"schemas/manifest.schema.json). The release is damaged: delete {self.root} and run "
+                f"'hint-data get <version>' again."
+            )
+        return manifest
 
     @property
     def version(self) -> str:
@@ -59,7 +66,8 @@ class Release:
     @cached_property
     def file_index(self) -> dict[str, dict[str, Any]]:
         """The manifest's file entries by POSIX path relative to the release folder."""
-        return {entry["path"]: entry for entry in self.manifest.get("files", [])}
+        files = self.manifest.get("files", [])
+        return {e["path"]: e for e in files if isinstance(e, dict) and isinstance(e.get("path"), str)}
 
     def path(self, key: str, **fields: Any) -> Path:
         """The path of layout file ``key`` (see ``schemas/layout.json`` ``files``), formatted with ``fields``."""

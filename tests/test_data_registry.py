@@ -102,3 +102,18 @@ def test_verify_of_an_incomplete_folder(tmp_path):
     (tmp_path / "hint-mini").mkdir()
     with pytest.raises(ReleaseNotFoundError, match="incomplete"):
         verify_release(tmp_path / "hint-mini")
+
+
+@pytest.mark.parametrize("text", ["[1, 2]", "{not json", '{"files": "nope"}'], ids=["list", "broken", "files"])
+def test_verify_of_a_foreign_manifest_is_a_clear_error(mini_source, tmp_path, text):
+    from click.testing import CliRunner
+
+    from hint_data.cli import cli
+    from hint_data.errors import CorruptFileError
+
+    root = install(mini_source, tmp_path / "copy")
+    (root / "manifest.json").write_text(text)
+    with pytest.raises(CorruptFileError, match=r"manifest|JSON"):
+        verify_release(root)
+    result = CliRunner().invoke(cli, ["verify", str(root)])
+    assert result.exit_code == 1 and "hint-data get" in result.output
