@@ -253,3 +253,13 @@ def test_cli_get_with_a_mismatching_digest_exits_1_and_deletes_the_file(hosted, 
     assert "It was deleted and nothing was extracted" in result.output and "--sha256" in result.output
     assert not (hint_data_home / "hint-mini").exists() and leftovers(hint_data_home) == []
     assert list((hint_data_home / ".incoming").iterdir()) == []
+
+
+def test_https_download_checks_the_certificate(site, tmp_path, self_signed_cert, monkeypatch):
+    with serve(site, tls=self_signed_cert) as server:
+        url = f"{server.url}/blob.bin"
+        with pytest.raises(DownloadError, match=r"(?i)certificate"):
+            download(url, tmp_path / "blob.bin", _sha(PAYLOAD), progress=False)
+        monkeypatch.setenv("SSL_CERT_FILE", str(self_signed_cert[0]))  # trust it, as a private CA would be
+        out = download(url, tmp_path / "blob.bin", _sha(PAYLOAD), progress=False)
+    assert out.read_bytes() == PAYLOAD

@@ -8,6 +8,8 @@ from __future__ import annotations
 import contextlib
 import shutil
 import socket
+import ssl
+import subprocess
 import sys
 import threading
 import types
@@ -118,11 +120,21 @@ class _Handler(BaseHTTPRequestHandler):
 
 
 @contextlib.contextmanager
-def serve(root: Path, *, ranges: bool = True, cuts: int = 0) -> Iterator[_Server]:
-    """Run a real HTTP server on 127.0.0.1 serving ``root`` in a thread; yields it (``.url``, ``.requests``)."""
+def serve(root: Path, *, ranges: bool = True, cuts: int = 0, tls: tuple[Path, Path] | None = None,
+          ) -> Iterator[_Server]:
+    """Run a real HTTP server on 127.0.0.1 serving ``root`` in a thread; yields it (``.url``, ``.requests``).
+
+    ``tls=(cert, key)`` serves HTTPS with that certificate.
+    """
     server = _Server(("127.0.0.1", 0), _Handler)
     server.root, server.ranges, server.cuts_left, server.requests = Path(root), ranges, cuts, []
-    server.url = f"http://127.0.0.1:{server.server_address[1]}"
+    scheme = "http"
+    if tls is not None:
+        context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+        context.load_cert_chain(*tls)
+        server.socket = context.wrap_socket(server.socket, server_side=True)
+        scheme = "https"
+    server.url = f"{scheme}://127.0.0.1:{server.server_address[1]}"
     thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.02}, daemon=True)
     thread.start()
     try:
@@ -131,6 +143,21 @@ def serve(root: Path, *, ranges: bool = True, cuts: int = 0) -> Iterator[_Server
         server.shutdown()
         server.server_close()
         thread.join(timeout=5)
+
+
+@pytest.fixture(scope="session")
+def self_signed_cert(tmp_path_factory) -> tuple[Path, Path]:
+    """A throw-away certificate for 127.0.0.1 made with the openssl command (skips where it is missing)."""
+    if shutil.which("openssl") is None:
+        pytest.skip("the openssl command is not installed")
+    folder = tmp_path_factory.mktemp("tls")
+    cert, key = folder / "cert.pem", folder / "key.pem"
+    subprocess.run(
+        ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
+         "-days", "2", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
+        check=True, capture_output=True, timeout=60,
+    )
+    return cert, key
 
 
 def closed_port_url(name: str = "hint-mini.tar.gz") -> str:
