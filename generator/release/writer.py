@@ -26,7 +26,7 @@ from generator.errors import ReleaseError
 from generator.release import tables
 from generator.release.datacard import render_datacard
 from generator.release.files import FileLog
-from generator.release.simulate import Chunk, Recorder, check_shipped_policies, make_chunks, run_chunks
+from generator.release.simulate import Recorder, check_shipped_policies, make_chunks, run_chunks
 from generator.release.triggers import find_triggers, snapshot_bytes, trigger_table
 from generator.release.versions import (
     SEED_RULE,
@@ -142,15 +142,6 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     return final
 
 
-def _collect(chunks: list[Chunk], config: dict[str, Any], workers: int, recorder: Recorder | None,
-             bar: Any) -> list[dict[str, Any]]:
-    results: list[dict[str, Any] | None] = [None] * len(chunks)
-    for i, result in run_chunks(chunks, recorder, config, workers):
-        results[i] = result
-        bar.update(len(chunks[i].ks))
-    return [r for r in results if r is not None]
-
-
 def _stack(results: list[dict[str, Any]], key: str, level: int | None = None, axis: int = 0) -> np.ndarray:
     """Join one array of every chunk along the episode axis (axis 1 for column-major (C, E, T) arrays)."""
     if level is None:
@@ -162,53 +153,95 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
            progress: bool, recorder: Recorder | None) -> None:
     from tqdm import tqdm
 
-    train_chunks = make_chunks("train", p.train_per_class, lambda lab, k: episode_seed(p.seed, "train", lab, k),
-                               (0.0,))
     test_chunks = make_chunks("test", p.test_per_class, lambda lab, k: episode_seed(p.seed, "test", lab, k),
                               NOISE_LEVELS)
-    chunks = train_chunks + test_chunks
-    total = 3 * (p.train_per_class + p.test_per_class)
-    with tqdm(total=total, desc=f"hint-{p.version}: episodes", unit="ep", disable=not progress,
-              file=sys.stderr) as bar:
-        results = _collect(chunks, config, workers, recorder, bar)
-    train, test = results[: len(train_chunks)], results[len(train_chunks):]
-    rate = int(train[0]["rate_hz"] if train else test[0]["rate_hz"])
-    robot_pose = (train or test)[0]["robot_pose"]
+    train_chunks = make_chunks("train", p.train_per_class, lambda lab, k: episode_seed(p.seed, "train", lab, k),
+                               (0.0,))
+    # The heavier test chunks (three noise levels) go first: the parent writes the test set while the
+    # workers simulate the training episodes, and the last chunks to finish are the short ones.
+    chunks = test_chunks + train_chunks
     log = FileLog(root)
     meta = {"hint.dataset_version": p.version, "hint.format_version": LAYOUT["format_version"],
             "hint.config_digest": digest, "hint.generator_version": generator.__version__}
+    results: list[dict[str, Any] | None] = [None] * len(chunks)
+    n_test = len(test_chunks)
+    test_card: dict[str, Any] | None = None
+    with tqdm(total=3 * (p.train_per_class + p.test_per_class), desc=f"hint-{p.version}: episodes", unit="ep",
+              disable=not progress, file=sys.stderr) as bar:
+        for i, result in run_chunks(chunks, recorder, config, workers):
+            results[i] = result
+            bar.update(len(chunks[i].ks))
+            if test_card is None and all(r is not None for r in results[:n_test]):
+                test_card = _write_test(p, [r for r in results[:n_test] if r is not None], log, meta, progress)
+    train = [r for r in results[n_test:] if r is not None]
+    assert test_card is not None and len(train) == len(train_chunks)
+    train_card = _write_train(p, train, log, meta)
+    card_inputs = {"preset": p, "config": config, "digest": digest, "rate_hz": test_card["rate_hz"],
+                   "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
+    card, summary = render_datacard(card_inputs)
+    log.write_bytes(FILES["datacard"], card.encode("utf-8"))
 
-    # training corpus: 60/20/20 split by episode within each class
-    train_labels = np.concatenate([np.full(len(r["chunk"].ks), r["chunk"].label, np.int8) for r in train])
-    train_ks = [k for r in train for k in r["chunk"].ks]
-    train_ids = [train_episode_id(LABELS[lab], k) for lab, k in zip(train_labels, train_ks, strict=True)]
-    splits = [split_of(k, p.train_per_class) for k in train_ks]
+    n_snapshots = len(test_card["triggers"])
+    manifest = dict(identity)
+    manifest.update({
+        "public": False,
+        "description": p.description,
+        "counts": {"snapshots": n_snapshots, "snapshot_files": n_snapshots * len(NOISE_LEVELS),
+                   "rows": {e["path"]: e["rows"] for e in log.manifest_files() if e["rows"] is not None},
+                   **summary},
+        "files": log.manifest_files(),
+    })
+    text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    tmp = root / f".{FILES['manifest']}.tmp"
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, root / FILES["manifest"])
+
+
+def _labels_and_ks(results: list[dict[str, Any]]) -> tuple[np.ndarray, list[int]]:
+    labels = np.concatenate([np.full(len(r["chunk"].ks), r["chunk"].label, np.int8) for r in results])
+    return labels, [k for r in results for k in r["chunk"].ks]
+
+
+def _write_train(p: Preset, train: list[dict[str, Any]], log: FileLog, meta: dict[str, str]) -> dict[str, Any]:
+    """The training corpus, split 60/20/20 by episode within each class; returns the data card's inputs."""
+    rate = int(train[0]["rate_hz"])
+    labels, ks = _labels_and_ks(train)
+    ids = [train_episode_id(LABELS[lab], k) for lab, k in zip(labels, ks, strict=True)]
+    splits = [split_of(k, p.train_per_class) for k in ks]
+    lidar, valid = _stack(train, "lidar", 0, axis=1), _stack(train, "valid", 0)
     log.write_table(FILES["train_lidar"], tables.lidar_table(
-        train_ids, _stack(train, "lidar", 0, axis=1), _stack(train, "valid", 0), rate, splits, train_labels,
-        _stack(train, "actions", axis=1)), meta)
-    train_skeleton = _stack(train, "skeleton", 0, axis=1)
-    log.write_table(FILES["train_skeleton"], tables.skeleton_table(
-        train_ids, train_skeleton, rate, splits, train_labels), meta)
+        ids, lidar, valid, rate, splits, labels, _stack(train, "actions", axis=1)), meta)
+    skeleton = _stack(train, "skeleton", 0, axis=1)
+    log.write_table(FILES["train_skeleton"], tables.skeleton_table(ids, skeleton, rate, splits, labels), meta)
+    return {"labels": labels, "splits": splits, "human_xy": _stack(train, "human_xy"),
+            "speed": _stack(train, "human_speed"), "d_hr": _stack(train, "d_hr"), "lidar": lidar, "valid": valid,
+            "skeleton": skeleton}
 
-    # test set: opaque ids, rows sorted by id (not grouped by class)
-    test_labels = np.concatenate([np.full(len(r["chunk"].ks), r["chunk"].label, np.int8) for r in test])
-    test_ks = [k for r in test for k in r["chunk"].ks]
-    ids = [test_episode_id(p.version, p.seed, int(lab), k) for lab, k in zip(test_labels, test_ks, strict=True)]
+
+def _write_test(p: Preset, test: list[dict[str, Any]], log: FileLog, meta: dict[str, str],
+                progress: bool) -> dict[str, Any]:
+    """The test set (opaque ids, rows sorted by id), triggers and snapshots; returns the data card's inputs."""
+    from tqdm import tqdm
+
+    rate = int(test[0]["rate_hz"])
+    robot_pose = test[0]["robot_pose"]
+    labels, ks = _labels_and_ks(test)
+    ids = [test_episode_id(p.version, p.seed, int(lab), k) for lab, k in zip(labels, ks, strict=True)]
     if len(set(ids)) != len(ids):
         raise ReleaseError("two test episodes got the same opaque id; choose another --seed.")
     order = np.argsort(np.array(ids))
     test_ids = [ids[i] for i in order]
-    test_labels = test_labels[order]
+    labels = labels[order]
     human_xy, human_yaw = _stack(test, "human_xy")[order], _stack(test, "human_yaw")[order]
     d_hr, phase = _stack(test, "d_hr")[order], _stack(test, "phase")[order]
-    log.write_table(FILES["test_labels"], tables.labels_table(test_ids, test_labels), meta)
+    log.write_table(FILES["test_labels"], tables.labels_table(test_ids, labels), meta)
     log.write_table(FILES["test_truth"], tables.truth_table(test_ids, robot_pose, human_xy, human_yaw, d_hr, phase,
                                                            rate), meta)
-    triggers = find_triggers(test_ids, test_labels, d_hr, rate)
+    triggers = find_triggers(test_ids, labels, d_hr, rate)
     log.write_table(FILES["test_triggers"], trigger_table(triggers, rate), meta)
     levels = {}
     with tqdm(total=len(triggers) * len(NOISE_LEVELS), desc=f"hint-{p.version}: snapshots", unit="snap",
-              disable=not progress, file=sys.stderr) as bar:
+              disable=not progress, file=sys.stderr, leave=False) as bar:
         for level, sigma in enumerate(NOISE_LEVELS):
             lidar, valid = _stack(test, "lidar", level, axis=1)[:, order], _stack(test, "valid", level)[order]
             skeleton = _stack(test, "skeleton", level, axis=1)[:, order]
@@ -223,31 +256,5 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
                                                          snapshot_id=trig.snapshot_id), data)
                 bar.update(1)
             levels[sigma] = {"lidar": lidar, "valid": valid, "skeleton": skeleton}
-            del lidar, valid, skeleton
-
-    card_inputs = {
-        "preset": p, "config": config, "digest": digest, "rate_hz": rate, "robot_pose": robot_pose,
-        "train": {"labels": train_labels, "splits": splits, "human_xy": _stack(train, "human_xy"),
-                  "speed": _stack(train, "human_speed"), "d_hr": _stack(train, "d_hr"),
-                  "lidar": _stack(train, "lidar", 0, axis=1), "valid": _stack(train, "valid", 0),
-                  "skeleton": train_skeleton},
-        "test": {"labels": test_labels, "human_xy": human_xy, "speed": _stack(test, "human_speed")[order],
-                 "d_hr": d_hr, "levels": levels},
-        "triggers": triggers,
-    }
-    card, summary = render_datacard(card_inputs)
-    log.write_bytes(FILES["datacard"], card.encode("utf-8"))
-
-    manifest = dict(identity)
-    manifest.update({
-        "public": False,
-        "description": p.description,
-        "counts": {"snapshots": len(triggers), "snapshot_files": len(triggers) * len(NOISE_LEVELS),
-                   "rows": {e["path"]: e["rows"] for e in log.manifest_files() if e["rows"] is not None},
-                   **summary},
-        "files": log.manifest_files(),
-    })
-    text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
-    tmp = root / f".{FILES['manifest']}.tmp"
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, root / FILES["manifest"])
+    return {"labels": labels, "human_xy": human_xy, "speed": _stack(test, "human_speed")[order], "d_hr": d_hr,
+            "levels": levels, "triggers": triggers, "rate_hz": rate}
