@@ -15,6 +15,7 @@ import http.client
 import json
 import re
 import socket
+import ssl
 import sys
 import time
 import urllib.error
@@ -61,6 +62,9 @@ def _describe(exc: BaseException) -> str:
     if isinstance(exc, urllib.error.HTTPError):
         return f"HTTP {exc.code} {exc.reason}"
     if isinstance(exc, urllib.error.URLError):
+        if isinstance(exc.reason, ssl.SSLCertVerificationError):
+            return (f"{exc.reason} (the server's certificate is not trusted; for a private certificate authority "
+                    f"point SSL_CERT_FILE at its certificate)")
         return f"{exc.reason}"
     return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
 

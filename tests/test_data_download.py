@@ -258,7 +258,7 @@ def test_cli_get_with_a_mismatching_digest_exits_1_and_deletes_the_file(hosted, 
 def test_https_download_checks_the_certificate(site, tmp_path, self_signed_cert, monkeypatch):
     with serve(site, tls=self_signed_cert) as server:
         url = f"{server.url}/blob.bin"
-        with pytest.raises(DownloadError, match=r"(?i)certificate"):
+        with pytest.raises(DownloadError, match="SSL_CERT_FILE"):
             download(url, tmp_path / "blob.bin", _sha(PAYLOAD), progress=False)
         monkeypatch.setenv("SSL_CERT_FILE", str(self_signed_cert[0]))  # trust it, as a private CA would be
         out = download(url, tmp_path / "blob.bin", _sha(PAYLOAD), progress=False)
