@@ -18,10 +18,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
-from pathlib import Path
-
-REAL_TIME_S = 600 * 60.0  # the paper's Gazebo collection: 600 episodes of 60 s in real time
 
 CHILD = r"""
 import functools, json, resource, sys, time
@@ -39,8 +35,11 @@ path = build_release(version, out, workers=workers, progress=False, recorder=rec
 wall = time.perf_counter() - t0
 manifest = json.loads((path / "manifest.json").read_text())
 size = sum(f["size"] for f in manifest["files"])
-rss = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
-print(json.dumps({"wall_s": wall, "files": len(manifest["files"]), "bytes": size, "max_rss_mb": rss / 1024,
+me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+rss = max(me.ru_maxrss, kids.ru_maxrss)
+cpu = me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+print(json.dumps({"wall_s": wall, "cpu_s": cpu, "files": len(manifest["files"]), "bytes": size,
+                  "max_rss_mb": rss / 1024,
                   "episodes": 3 * sum(manifest["episodes_per_class"].values()),
                   "tracker_rms_m": manifest["counts"]["tracker_rms_m"]}))
 """
@@ -70,20 +69,23 @@ def main() -> int:
         shipped = all(policy_paths(i)["zip"].is_file() for i in INTENTS)
         source = "shipped" if shipped else "scripted-policies"
     cores = os.cpu_count() or 1
-    print(f"machine: {cores} cores; episodes from the recorder with {source} policies")
+    print(f"machine: {cores} cores, load average before {os.getloadavg()[0]:.1f}; episodes from the recorder "
+          f"with {source} policies")
     rows = []
     ref = run("mini", 1, source)
     rows.append(("mini", 1, ref))
     rows.append(("mini", cores, run("mini", cores, source)))
     if not args.skip_full:
         rows.append(("1.0", cores, run("1.0", cores, source)))
-    print("| release | workers | episodes | wall s | ratio to mini x1 | real-time collection / wall | files | MB | "
-          "peak RSS MB |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| release | workers | episodes | wall s | CPU s (all processes) | wall / mini x1 wall | "
+          "real-time collection / wall | files | MB | peak RSS MB |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for version, workers, r in rows:
         real = r["episodes"] * 60.0
-        print(f"| {version} | {workers} | {r['episodes']} | {r['wall_s']:.1f} | {r['wall_s'] / ref['wall_s']:.2f} | "
+        print(f"| {version} | {workers} | {r['episodes']} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
+              f"{r['wall_s'] / ref['wall_s']:.2f} | "
               f"{real / r['wall_s']:.0f}x | {r['files']} | {r['bytes'] / 1e6:.0f} | {r['max_rss_mb']:.0f} |")
+    print(f"load average after: {os.getloadavg()[0]:.1f} (other processes share these cores)")
     for version, workers, r in rows:
         print(f"tracker RMS ({version}, workers {workers}): {json.dumps(r['tracker_rms_m'])}")
     return 0
