@@ -44,3 +44,7 @@ class RegenerateError(DataError):
 
 class LabelsHiddenError(DataError):
     """Labels or ground truth asked of a public export, which leaves them out."""
+
+
+class UnsupportedFormatError(DataError):
+    """A release written in a format version this package does not read."""

@@ -18,7 +18,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import schemas
-from hint_data.errors import CorruptFileError, ReleaseNotFoundError
+from hint_data.errors import CorruptFileError, ReleaseNotFoundError, UnsupportedFormatError
 from hint_data.paths import release_dir
 from hint_data.registry import is_registered, unknown_version_error
 
@@ -52,6 +52,14 @@ class Release:
                 f"{path} is not a release manifest (expected a JSON object with a 'files' list, see "
                 f"schemas/manifest.schema.json). The release is damaged: delete {self.root} and run "
                 f"'hint-data get <version>' again."
+            )
+        found = manifest.get("format_version")
+        if found is not None and str(found) != LAYOUT["format_version"]:
+            raise UnsupportedFormatError(
+                f"{path} says release format {found!r}, but this hint-bench reads format "
+                f"{LAYOUT['format_version']!r} only. Install the hint-bench version that wrote it (generator "
+                f"{manifest.get('generator_version', '?')}) or get a current copy with 'hint-data get "
+                f"{manifest.get('version', '<version>')} --source regenerate'."
             )
         return manifest
 

@@ -151,3 +151,17 @@ def test_public_api_is_lazy_and_every_name_resolves():
 
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_release_of_another_format_version_is_refused_with_both_versions(mini_source, tmp_path):
+    import json
+
+    from hint_data.errors import UnsupportedFormatError
+
+    root = install(mini_source, tmp_path / "copy")
+    manifest = json.loads((root / "manifest.json").read_text())
+    manifest["format_version"] = "2"
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(UnsupportedFormatError) as err:
+        hint_data.load_train(root)
+    assert "'2'" in str(err.value) and "'1'" in str(err.value)
