@@ -8,8 +8,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import schemas
 from hint_data.errors import InvalidParameterError
-from hint_data.release import LAYOUT, NOISE_LEVELS
+
+LAYOUT: dict[str, Any] = schemas.layout()  # not hint_data.release: keep the CLI's --help free of pandas
+NOISE_LEVELS: tuple[float, ...] = tuple(LAYOUT["noise_levels"])
 
 MODALITIES: tuple[str, ...] = ("lidar", "skeleton", "both")
 SPLITS: tuple[str, ...] = tuple(LAYOUT["splits"])
