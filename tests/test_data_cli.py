@@ -122,3 +122,18 @@ def test_console_script_prints_no_traceback(hint_data_home):
                           capture_output=True, text=True, env=env, timeout=60)
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr and "unknown dataset version 'nope'" in proc.stderr
+
+
+def test_help_lists_every_command_without_loading_pandas():
+    code = (
+        "import sys\n"
+        "from hint_data.cli import cli\n"
+        "try:\n"
+        "    cli(['--help'], standalone_mode=False)\n"
+        "finally:\n"
+        "    assert 'pandas' not in sys.modules and 'pyarrow' not in sys.modules\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("list", "info", "verify", "get", "pack", "export-public"):
+        assert f"  {name} " in proc.stdout
