@@ -18,6 +18,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 
 CHILD = r"""
 import functools, json, resource, sys, time
@@ -45,14 +46,46 @@ print(json.dumps({"wall_s": wall, "cpu_s": cpu, "files": len(manifest["files"]),
 """
 
 
+def _tree_rss_mb(root: int) -> float:
+    """Resident memory (MB) of process ``root`` and all its descendants, from /proc."""
+    parent, rss = {}, {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+            with open(f"/proc/{entry}/statm") as fh:
+                pages = int(fh.read().split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        parent[int(entry)] = int(fields[1])
+        rss[int(entry)] = pages * os.sysconf("SC_PAGE_SIZE")
+    tree, frontier = {root}, [root]
+    while frontier:
+        pid = frontier.pop()
+        for child, ppid in parent.items():
+            if ppid == pid and child not in tree:
+                tree.add(child)
+                frontier.append(child)
+    return sum(rss.get(pid, 0) for pid in tree) / 2**20
+
+
 def run(version: str, workers: int, source: str) -> dict:
-    """Build ``version`` in a child process; return its timing and size figures."""
+    """Build ``version`` in a child process; return its timing and size figures and the peak tree memory."""
     with tempfile.TemporaryDirectory() as tmp:
-        out = subprocess.run([sys.executable, "-c", CHILD, version, tmp, str(workers), source],
-                             capture_output=True, text=True, check=False)
-    if out.returncode != 0:
-        raise SystemExit(f"build of {version} failed:\n{out.stderr}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+        proc = subprocess.Popen([sys.executable, "-c", CHILD, version, tmp, str(workers), source],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        peak = 0.0
+        while proc.poll() is None:
+            peak = max(peak, _tree_rss_mb(proc.pid))
+            time.sleep(0.2)
+        stdout, stderr = proc.communicate()
+    if proc.returncode != 0:
+        raise SystemExit(f"build of {version} failed:\n{stderr}")
+    result = json.loads(stdout.strip().splitlines()[-1])
+    result["tree_rss_mb"] = peak
+    return result
 
 
 def main() -> int:
@@ -78,13 +111,13 @@ def main() -> int:
     if not args.skip_full:
         rows.append(("1.0", cores, run("1.0", cores, source)))
     print("| release | workers | episodes | wall s | CPU s (all processes) | wall / mini x1 wall | "
-          "real-time collection / wall | files | MB | peak RSS MB |")
+          "real-time collection / wall | files | MB | peak memory MB (all processes) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for version, workers, r in rows:
         real = r["episodes"] * 60.0
         print(f"| {version} | {workers} | {r['episodes']} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
               f"{r['wall_s'] / ref['wall_s']:.2f} | "
-              f"{real / r['wall_s']:.0f}x | {r['files']} | {r['bytes'] / 1e6:.0f} | {r['max_rss_mb']:.0f} |")
+              f"{real / r['wall_s']:.0f}x | {r['files']} | {r['bytes'] / 1e6:.0f} | {r['tree_rss_mb']:.0f} |")
     print(f"load average after: {os.getloadavg()[0]:.1f} (other processes share these cores)")
     for version, workers, r in rows:
         print(f"tracker RMS ({version}, workers {workers}): {json.dumps(r['tracker_rms_m'])}")
