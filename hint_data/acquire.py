@@ -191,34 +191,48 @@ def obtain(
         report = _download_one(version, url, digest, digest_source, info, notes, progress, retries, timeout)
         return Acquired(version, release_dir(version), "download", f"from {url}, sha256 checked", report, notes)
 
-    assert info is not None
+    info = info or get_version(version)  # None only for an unregistered version with a url, handled above
     if source in ("auto", "download"):
-        failures: list[str] = []
-        if info.mirrors and not info.archive_sha256:
-            failures.append("the registry lists mirrors but no archive_sha256, so nothing can be verified")
-        elif info.archive_sha256:
-            for mirror in info.mirrors:
-                try:
-                    report = _download_one(version, mirror, info.archive_sha256, "registry's", info, notes,
-                                           progress, retries, timeout)
-                    return Acquired(version, release_dir(version), "download", f"from {mirror}, sha256 checked",
-                                    report, notes)
-                except _FAILED as exc:
-                    failures.append(str(exc))
-        if source == "download":
-            why = " ".join(failures) if failures else f"the registry has no mirror for {version!r}"
-            raise DownloadError(
-                f"could not download release {version!r}: {why}. Pass --url URL (and --sha256 HEX) of a hosted "
-                f"archive, or run 'hint-data get {version} --source regenerate'."
-            )
-        notes.extend(f"mirror failed: {f}" for f in failures)
-        if not info.mirrors:
-            notes.append(f"no download mirror is registered for {version!r}; regenerating with the generator")
+        downloaded = _from_mirrors(version, info, source, notes, progress, retries, timeout)
+        if downloaded is not None:
+            return downloaded
 
     report = _regenerate(version, info, notes, progress, workers)
-    counts = ", ".join(f"{n} {split}" for split, n in info.episodes_per_class.items())
-    detail = f"generator config {info.config!r}, seed {info.seed}, {counts} episodes per class"
+    # describe what was built (the manifest), not what was asked for
+    manifest = open_release(report.root).manifest
+    seeds = manifest.get("seeds") if isinstance(manifest.get("seeds"), dict) else {}
+    built = manifest.get("episodes_per_class") if isinstance(manifest.get("episodes_per_class"), dict) else {}
+    counts = ", ".join(f"{n} {split}" for split, n in sorted((built or info.episodes_per_class).items(), reverse=True))
+    detail = f"generator config {info.config!r}, seed {seeds.get('base', info.seed)}, {counts} episodes per class"
     return Acquired(version, release_dir(version), "regenerate", detail, report, notes)
+
+
+def _from_mirrors(
+    version: str, info: VersionInfo, source: str, notes: list[str], progress: bool, retries: int, timeout: float,
+) -> Acquired | None:
+    """Try the registry's mirrors in order; None when ``source="auto"`` should fall back to regeneration."""
+    failures: list[str] = []
+    if info.mirrors and not info.archive_sha256:
+        failures.append("the registry lists mirrors but no archive_sha256, so nothing can be verified")
+    elif info.archive_sha256:
+        for mirror in info.mirrors:
+            try:
+                report = _download_one(version, mirror, info.archive_sha256, "registry's", info, notes,
+                                       progress, retries, timeout)
+                return Acquired(version, release_dir(version), "download", f"from {mirror}, sha256 checked",
+                                report, notes)
+            except _FAILED as exc:
+                failures.append(str(exc))
+    if source == "download":
+        why = " ".join(failures) if failures else f"the registry has no mirror for {version!r}"
+        raise DownloadError(
+            f"could not download release {version!r}: {why}. Pass --url URL (and --sha256 HEX) of a hosted "
+            f"archive, or run 'hint-data get {version} --source regenerate'."
+        )
+    notes.extend(f"mirror failed: {f}" for f in failures)
+    if not info.mirrors:
+        notes.append(f"no download mirror is registered for {version!r}; regenerating with the generator")
+    return None
 
 
 def get(

@@ -26,7 +26,7 @@ def test_regenerate_builds_verifies_and_installs(fake_generator, hint_data_home)
     version, out_dir, kwargs = fake_generator.calls[0]
     assert version == "mini" and out_dir.parent == hint_data_home and out_dir.name.startswith(".tmp-hint-mini-")
     assert kwargs == {"workers": None, "progress": False}
-    assert "seed 2" in result.describe()
+    assert "seed 0, 2 train, 2 test episodes per class" in result.describe(), "what the manifest says was built"
     assert leftovers(hint_data_home) == []
 
 
@@ -158,6 +158,7 @@ def test_regenerate_mini_with_the_real_release_writer(monkeypatch, hint_data_hom
     assert result.report.ok and result.report.files_checked > 100
     manifest = json.loads((result.path / "manifest.json").read_text())
     assert manifest["version"] == "mini" and manifest["seeds"]["base"] == 2
+    assert "seed 2, 5 train, 3 test episodes per class" in result.describe()
     train = hint_data.load_train("mini", modality="both", split="train")
     assert train["label"].nunique() == 3 and len(train.columns) == 5 + 9 + 3 + 135
     snaps = list(hint_data.iter_snapshots("mini", noise=0.05, trigger_type="temporal", trigger_value=5))
