@@ -116,8 +116,16 @@ class Release:
         return self.read_arrow(key, columns, filters, **fields).to_pandas()
 
 
-def open_release(version_or_path: str | Path) -> Release:
-    """Open a complete release given a version (looked up in the data root) or a folder path."""
+def open_release(version_or_path: str | Path | Release) -> Release:
+    """Open a complete release given a version (looked up in the data root) or a folder path.
+
+    An already opened :class:`Release` is returned as it is.
+    """
+    if isinstance(version_or_path, Release):
+        return version_or_path
+    if not isinstance(version_or_path, str | Path):
+        raise TypeError(f"open_release expects a version string, a folder path or a Release, got "
+                        f"{type(version_or_path).__name__}")
     candidate = Path(version_or_path)
     looks_like_path = isinstance(version_or_path, Path) or "/" in str(version_or_path) or candidate.is_dir()
     root = candidate if looks_like_path else release_dir(str(version_or_path))

@@ -165,3 +165,9 @@ def test_release_of_another_format_version_is_refused_with_both_versions(mini_so
     with pytest.raises(UnsupportedFormatError) as err:
         hint_data.load_train(root)
     assert "'2'" in str(err.value) and "'1'" in str(err.value)
+
+
+def test_an_opened_release_works_as_the_version(mini_source):
+    release = hint_data.open_release(mini_source)
+    assert hint_data.open_release(release) is release
+    assert len(hint_data.load_triggers(release)) == len(hint_data.load_triggers(mini_source))
