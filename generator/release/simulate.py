@@ -62,6 +62,9 @@ def shipped_recorder(labels: np.ndarray, seeds: np.ndarray, config: dict[str, An
 
     if not _POLICIES:
         _POLICIES.update(load_policies())
+        import torch
+
+        torch.set_num_threads(1)  # one thread per worker: the workers already use every core
     kwargs.pop("policies", None)
     return record_episodes(labels, seeds, config=config, policies=_POLICIES, **kwargs)
 
