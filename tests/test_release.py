@@ -238,3 +238,23 @@ def test_render_draws_a_release_episode(mini, tmp_path):
     assert Image.open(out).size[0] > 800
     bad = CliRunner().invoke(cli, ["render", "not-an-id", "--release", str(mini), "--out", str(out)])
     assert bad.exit_code == 1 and "is not a test episode" in bad.output
+
+
+@pytest.mark.slow
+def test_release_from_the_physics_recorder(tmp_path):
+    """The writer on the real recorder (pymunk world), driven by the scripted stand-in policies."""
+    import functools
+
+    from generator.agents.scripted import scripted_policies
+    from generator.config import load_config
+    from generator.recorder import record_episodes
+
+    recorder = functools.partial(record_episodes, policies=scripted_policies(load_config()))
+    root = build_release("mini", tmp_path, episodes_per_class=1, workers=1, recorder=recorder, progress=False)
+    rel = open_release(root)
+    truth = rel.read_numpy_table("test_truth")
+    lidar = rel.read_numpy_table("test_lidar", noise=0.0)
+    ok = lidar["track_valid"].to_numpy()
+    err = np.hypot(lidar["x_H"] - truth["x_H"], lidar["y_H"] - truth["y_H"]).to_numpy()[ok]
+    assert ok.mean() > 0.5 and np.sqrt(np.mean(err**2)) < 0.15
+    assert set(truth["phase"]) <= {"approach", "engaged", "deliver", "explore", "failed"}
