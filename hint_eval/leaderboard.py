@@ -139,6 +139,8 @@ class Leaderboard:
     rejected: list[Entry]
     bootstrap: int
     seed: int
+    stamp: dict[str, str] = field(default_factory=dict)
+    """What the board was made with: toolkit version, dataset version and config digest, bootstrap, seed."""
 
     @property
     def summary(self) -> pd.DataFrame:
@@ -350,7 +352,11 @@ def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_B
                 standings[i - 1].shared = True
             standings[i].rank = rank
     rejected = [e for e in entries if e.status == "rejected"]
-    return Leaderboard(str(data), standings + unranked, rejected, bootstrap, seed)
+    from hint_eval.results import toolkit_version
+
+    stamp = {"toolkit_version": toolkit_version(), "dataset_version": str(data), "bootstrap": str(bootstrap),
+             "seed": str(seed)}
+    return Leaderboard(str(data), standings + unranked, rejected, bootstrap, seed, stamp)
 
 
 def build_leaderboard(submissions_dir: str | Path, data: str | Path = "1.0", bootstrap: int = DEFAULT_BOOTSTRAP,
@@ -366,7 +372,9 @@ def build_leaderboard(submissions_dir: str | Path, data: str | Path = "1.0", boo
             f"hidden from submitters but needs them itself. Run 'hint-data get {release.version}' on the host."
         )
     score_entries(entries, data, bootstrap=bootstrap, seed=seed, scorer=scorer, progress=progress)
-    return rank_entries(entries, release.version, bootstrap=bootstrap, seed=seed)
+    board = rank_entries(entries, release.version, bootstrap=bootstrap, seed=seed)
+    board.stamp["dataset_config_digest"] = str(release.manifest.get("config_digest", ""))
+    return board
 
 
 def confusions(board: Leaderboard) -> dict[str, np.ndarray]:

@@ -29,6 +29,11 @@ def rank_label(standing: Standing) -> str:
     return f"={standing.rank}" if standing.shared else str(standing.rank)
 
 
+def stamp_text(board: Leaderboard) -> str:
+    """``key value`` pairs of the board's stamp, for the Markdown header and the page footer."""
+    return ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in board.stamp.items() if v)
+
+
 def format_score(est: Estimate | None, metric: LeaderboardMetric) -> str:
     """``"82.3 [79.1, 85.0]"`` in the metric's unit, ``"n/a"`` when missing."""
     if est is None:
@@ -62,7 +67,8 @@ def leaderboard_markdown(board: Leaderboard) -> str:
              f"triggers, sigma 0). Intervals are 95 % bootstrap intervals over test episodes. Each entry is compared "
              f"with the one above it by a paired bootstrap over episodes ({board.bootstrap} resamples, seed "
              f"{board.seed}); entries whose accuracy difference is not separable from 0 share a rank (`=n`).", "",
-             "Directions: " + "; ".join(f"{m.header}: {DIRECTION_WORDS[m.direction]}" for m in METRICS) + ".", ""]
+             "Directions: " + "; ".join(f"{m.header}: {DIRECTION_WORDS[m.direction]}" for m in METRICS) + ".", "",
+             f"Made with: {stamp_text(board)}.", ""]
     header = ["Rank", "Model", *(m.header for m in METRICS[:-1]), "Latency CPU (ms)", "vs entry above",
               "Modality", "Params"]
     lines += ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] * len(header)) + "|"]
