@@ -202,6 +202,7 @@ def test_outputs_md_csv_html_and_report(board_and_release, site):
     assert rows[4]["reason"] and rows[5]["reason"]
     md = (out.out_dir / "leaderboard.md").read_text()
     assert "## Rejected entries" in md and "higher is better" in md and "lower is better" in md
+    assert "toolkit version" in md and "dataset config digest " + "0" * 64 in md  # the fake release's digest
     page = (out.out_dir / "index.html").read_text()
     assert page.count('<tr class="entry') == 4
     assert page.count("data:image/png;base64,") == 5
