@@ -69,6 +69,7 @@ sensors:
   tracker:
     accel_std: 3.0            # m/s^2, constant-velocity process noise
     measurement_std: 0.05     # m, detection position std assumed by the filter (plus the level's sigma)
+    single_leg_std: 0.15      # m, extra std of a detection made from one leg (the other hidden)
     gate_chi2: 13.8           # Mahalanobis gate (99.9 % for 2 dof)
     max_misses: 5             # frames without an associated detection before the track is lost
     valid_misses: 2           # frames of coasting still reported as track_valid

@@ -20,6 +20,14 @@ from generator.sensors.lidar import LidarGeometry, ScanWindows
 MAX_CLUSTERS = 4  # leg clusters kept per frame (one person has at most two; the rest is margin)
 _PAIRS = tuple(itertools.combinations(range(MAX_CLUSTERS), 2))
 MAX_DETECTIONS = len(_PAIRS) + MAX_CLUSTERS
+SINGLE_FROM = len(_PAIRS)  # detection slots from here on hold lone legs, before it leg pairs
+
+
+def slot_std(single_leg_std: float) -> np.ndarray:
+    """(D,) extra measurement std of each detection slot: ``single_leg_std`` for the lone-leg slots."""
+    out = np.zeros(MAX_DETECTIONS)
+    out[SINGLE_FROM:] = single_leg_std
+    return out
 
 
 def detect_people(geometry: LidarGeometry, scan: ScanWindows) -> np.ndarray:

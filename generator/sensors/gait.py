@@ -45,12 +45,39 @@ def gait(speed: np.ndarray, height: float, rate_hz: int, phase0: np.ndarray) -> 
     return Gait(phase=phase, amplitude=amplitude, cycle_length=cycle)
 
 
-def foot_offsets(g: Gait) -> np.ndarray:
-    """(E, T, 2) fore-aft offsets of the left and right ankle from the pelvis (m, + forward).
+def pelvis_height(g: Gait, height: float) -> np.ndarray:
+    """(E, T) pelvis height (m): the leg length, bobbing down at twice the step frequency."""
+    return LEG_LENGTH * height - 0.015 * height * g.amplitude * (1 + np.cos(2 * g.phase)) / 2
 
-    Each foot sweeps about a quarter of the cycle length either side of the pelvis, in opposite
-    phase, so the midpoint of the two feet stays under the pelvis.
+
+def leg_joints(g: Gait, height: float, side: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hip, knee and ankle of leg ``side`` (0 left, 1 right) as (E, T, 2) (forward, up) in the body frame.
+
+    Hip flexion swings +-0.45 rad around a forward bias of 0.15 rad at full amplitude (as in human
+    gait, where flexion reaches further than extension; the bias also keeps the midpoint of the two
+    shins under the pelvis on average); the knee flexes most in the swing phase (while the hip
+    flexion grows); the right leg is half a cycle behind the left; standing, both legs are straight.
     """
-    reach = 0.25 * g.cycle_length
-    left = reach * np.sin(g.phase)
-    return np.stack([left, -left], axis=-1)
+    p = g.phase + (0.0 if side == 0 else np.pi)
+    amp = g.amplitude
+    hip_flex = amp * (0.15 + 0.45 * np.sin(p))
+    knee_flex = amp * (0.25 + 0.55 * np.clip(np.cos(p), 0.0, None))
+    hip = np.stack([np.zeros_like(amp), pelvis_height(g, height)], -1)
+    knee = hip + THIGH * height * np.stack([np.sin(hip_flex), -np.cos(hip_flex)], -1)
+    shin = hip_flex - knee_flex
+    ankle = knee + SHANK * height * np.stack([np.sin(shin), -np.cos(shin)], -1)
+    return hip, knee, ankle
+
+
+def shin_offsets(g: Gait, height: float, at: float) -> np.ndarray:
+    """(E, T, 2) fore-aft offsets (m, + forward) of the left and right shin at height ``at`` above the floor.
+
+    The point of the knee-ankle segment at that height (the ankle if the leg is shorter).
+    """
+    out = []
+    for side in (0, 1):
+        _, knee, ankle = leg_joints(g, height, side)
+        span = np.maximum(knee[..., 1] - ankle[..., 1], 1e-6)
+        frac = np.clip((knee[..., 1] - at) / span, 0.0, 1.0)
+        out.append(knee[..., 0] + frac * (ankle[..., 0] - knee[..., 0]))
+    return np.stack(out, axis=-1)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from generator.sensors.gait import HIP_WIDTH, LEG_LENGTH, Gait, foot_offsets
+from generator.sensors.gait import HIP_WIDTH, Gait, shin_offsets
 
 
 @dataclass(frozen=True)
@@ -75,14 +75,13 @@ def leg_positions(human_xy: np.ndarray, human_yaw: np.ndarray, g: Gait, config: 
     """(E, T, 2, 2) lab-frame centres of the left and right shin at the laser's height.
 
     The shins sit half a hip width either side of the body centre and swing fore and aft with the
-    gait; at the laser height ``h`` the swing is the ankle's, scaled by ``1 - h / leg length``.
+    same leg kinematics as the skeleton (:func:`generator.sensors.gait.leg_joints`), cut at the
+    laser's height.
     """
     height = config["human"]["height"]
-    h = config["sensors"]["lidar"]["height"]
-    scale = max(0.0, 1.0 - h / (LEG_LENGTH * height))
     fwd = np.stack([np.cos(human_yaw), np.sin(human_yaw)], axis=-1)  # (E, T, 2)
     left = np.stack([-np.sin(human_yaw), np.cos(human_yaw)], axis=-1)
-    swing = foot_offsets(g) * scale  # (E, T, 2)
+    swing = shin_offsets(g, height, config["sensors"]["lidar"]["height"])  # (E, T, 2)
     lateral = np.array([0.5, -0.5]) * HIP_WIDTH * height  # left, right
     return (human_xy[:, :, None, :] + swing[..., None] * fwd[:, :, None, :]
             + lateral[None, None, :, None] * left[:, :, None, :])

@@ -9,7 +9,7 @@ import numpy as np
 
 from generator.episodes import EpisodeBatch
 from generator.sensors import noise
-from generator.sensors.detection import detect_people
+from generator.sensors.detection import detect_people, slot_std
 from generator.sensors.gait import gait
 from generator.sensors.lidar import leg_positions, lidar_geometry, scan_legs, window_size
 from generator.sensors.skeleton import BodyMotion, behaviour_cues, observe_skeleton
@@ -60,7 +60,8 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
 
     # All noise levels are tracked in one pass (stacked along the episode axis).
     noisy = np.concatenate([noise.detection_noise(detections, seeds, s) for s in sigmas])
-    track = track_people(noisy, config, batch.rate_hz, np.repeat(np.asarray(sigmas, float), e))
+    track = track_people(noisy, config, batch.rate_hz, np.repeat(np.asarray(sigmas, float), e),
+                         slot_std(config["sensors"]["tracker"]["single_leg_std"]))
     out = []
     for k, (sigma, skeleton) in enumerate(zip(sigmas, skeletons, strict=True)):
         state, valid = track.state[k * e:(k + 1) * e], track.valid[k * e:(k + 1) * e]

@@ -106,19 +106,18 @@ def body_landmarks(motion: BodyMotion, height: float) -> np.ndarray:
     ph = g.phase
     body = np.zeros((e, t, N_LANDMARKS, 3))  # (forward, left, up) in the torso frame
 
-    hip_h = gm.LEG_LENGTH * height - 0.015 * height * amp * (1 + np.cos(2 * ph)) / 2
-    shoulder_h = gm.SHOULDER_HEIGHT * height - 0.015 * height * amp * (1 + np.cos(2 * ph)) / 2
+    shoulder_h = gm.SHOULDER_HEIGHT * height - (gm.LEG_LENGTH * height - gm.pelvis_height(g, height))
     hw, sw = gm.HIP_WIDTH * height / 2, gm.SHOULDER_WIDTH * height / 2
-    thigh, shank = gm.THIGH * height, gm.SHANK * height
     upper, fore = gm.UPPER_ARM * height, gm.FOREARM * height
+
+    def lift(point: np.ndarray, lateral: float) -> np.ndarray:
+        """(forward, up) -> (forward, left, up)."""
+        return np.stack([point[..., 0], np.full_like(point[..., 0], lateral), point[..., 1]], -1)
+
     for side, sign, offset in ((0, 1.0, 0.0), (1, -1.0, math.pi)):
         p = ph + offset
-        hip_flex = 0.45 * amp * np.sin(p)
-        knee_flex = 0.1 + amp * (0.15 + 0.55 * np.clip(np.cos(p), 0.0, None))
-        hip = np.stack([np.zeros_like(amp), np.full_like(amp, sign * hw), hip_h], -1)
-        knee = hip + thigh * np.stack([np.sin(hip_flex), np.zeros_like(amp), -np.cos(hip_flex)], -1)
-        shin = hip_flex - knee_flex
-        ankle = knee + shank * np.stack([np.sin(shin), np.zeros_like(amp), -np.cos(shin)], -1)
+        hip2, knee2, ankle2 = gm.leg_joints(g, height, side)
+        hip, knee, ankle = lift(hip2, sign * hw), lift(knee2, sign * hw), lift(ankle2, sign * hw)
         heel = ankle + scale * np.array([-0.05, 0.0, -0.05])
         toe = ankle + scale * np.array([0.14, 0.0, -0.06])
         shoulder = np.stack([np.zeros_like(amp), np.full_like(amp, sign * sw), shoulder_h], -1)
@@ -152,7 +151,7 @@ def body_landmarks(motion: BodyMotion, height: float) -> np.ndarray:
     lab[..., :2] = (motion.xy[:, :, None, :] + body[..., 0:1] * fwd[:, :, None, :]
                     + body[..., 1:2] * left[:, :, None, :])
     lab[..., 2] = body[..., 2]
-    head_z = gm.HEAD_HEIGHT * height - 0.06 * scale - 0.015 * height * amp * (1 + np.cos(2 * ph)) / 2
+    head_z = gm.HEAD_HEIGHT * height - 0.06 * scale - (gm.LEG_LENGTH * height - gm.pelvis_height(g, height))
     hyaw = motion.head_yaw
     hf = np.stack([np.cos(hyaw), np.sin(hyaw)], -1)
     hl = np.stack([-np.sin(hyaw), np.cos(hyaw)], -1)

@@ -34,15 +34,17 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 
 def track_people(detections: np.ndarray, config: dict[str, Any], rate_hz: int,
-                 extra_std: float | np.ndarray = 0.0) -> Track:
+                 extra_std: float | np.ndarray = 0.0, slot_std: np.ndarray | None = None) -> Track:
     """Track the person through ``detections`` (E, T, D, 2; NaN = no detection).
 
     ``extra_std`` (scalar or (E,)) is the noise level's sigma added to the detections: the
     filter's measurement noise grows with it so that the gate stays calibrated. Episodes are
     independent, so several noise levels can be tracked in one call by stacking them along E.
+    ``slot_std`` (D,) adds a measurement std per detection slot (a lone leg is a less precise
+    detection of the person than the midpoint of two legs).
     """
     cfg = config["sensors"]["tracker"]
-    e, t, _d, _ = detections.shape
+    e, t, d, _ = detections.shape
     dt = 1.0 / rate_hz
     f = np.eye(4)
     f[0, 2] = f[1, 3] = dt
@@ -51,6 +53,7 @@ def track_people(detections: np.ndarray, config: dict[str, Any], rate_hz: int,
     q[np.ix_([0, 2], [0, 2])] = q1
     q[np.ix_([1, 3], [1, 3])] = q1
     r_var = cfg["measurement_std"] ** 2 + np.broadcast_to(np.asarray(extra_std, float) ** 2, (e,))
+    slot_var = np.zeros(d) if slot_std is None else np.asarray(slot_std, float) ** 2
     x = np.zeros((e, 4))
     p = np.tile(np.eye(4), (e, 1, 1))
     active = np.zeros(e, bool)
@@ -68,17 +71,19 @@ def track_people(detections: np.ndarray, config: dict[str, Any], rate_hz: int,
         # predict
         x = x @ f.T
         p = f @ p @ f.T + q
-        s00, s01, s11 = p[:, 0, 0] + r_var, p[:, 0, 1], p[:, 1, 1] + r_var
-        det = s00 * s11 - s01**2
+        r_d = r_var[:, None] + slot_var[None, :]  # (E, D)
+        s00d, s11d = p[:, 0, 0, None] + r_d, p[:, 1, 1, None] + r_d
+        s01 = p[:, 0, 1]
+        det_d = s00d * s11d - s01[:, None] ** 2
         nu = z - x[:, None, :2]
-        m2 = (s11[:, None] * nu[..., 0] ** 2 - 2 * s01[:, None] * nu[..., 0] * nu[..., 1]
-              + s00[:, None] * nu[..., 1] ** 2) / det[:, None]
+        m2 = (s11d * nu[..., 0] ** 2 - 2 * s01[:, None] * nu[..., 0] * nu[..., 1] + s00d * nu[..., 1] ** 2) / det_d
         m2 = np.where(present, m2, np.inf)
         best = np.argmin(m2, axis=1)
         best_m2 = m2[rows, best]
         gated = active & (best_m2 <= cfg["gate_chi2"])
-        # update the gated tracks
+        # update the gated tracks with the measurement noise of the chosen slot
         zb = z[rows, best]
+        s00, s11, det = s00d[rows, best], s11d[rows, best], det_d[rows, best]
         s_inv = np.stack([np.stack([s11, -s01], -1), np.stack([-s01, s00], -1)], -2) / det[:, None, None]
         k_gain = p[:, :, :2] @ s_inv  # (E, 4, 2)
         innov = np.where(gated[:, None], zb - x[:, :2], 0.0)
