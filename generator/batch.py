@@ -4,15 +4,17 @@
 (:mod:`generator.env`) is a batch of one and the recorder (:mod:`generator.recorder`) a batch of
 many, so the two cannot disagree.
 
-Observation (12-D, float32), the same layout for every intent; ``S = 0.2`` scales metres:
+Observation (12-D, float32), egocentric and the same layout for every intent (only the target
+differs); ``S = 0.2`` scales metres, bearings are measured from the heading, counter-clockwise:
 
 ====  =====================================================================
-0-1   current target in the body frame (x forward, y left) times ``S``
-2-3   robot centre in the body frame times ``S``
-4     forward speed ``v / v_max``
-5     yaw rate ``omega / omega_max``
-6-9   clearance to the walls at x = 0, x = W, y = 0, y = L (lab frame) times ``S``
-10-11 ``cos(yaw)``, ``sin(yaw)`` (lab heading, so the wall clearances can be read)
+0     distance to the current target times ``S``
+1-2   sin, cos of the target's bearing
+3     distance to the robot centre times ``S``
+4-5   sin, cos of the robot's bearing
+6     forward speed ``v / v_max``
+7     yaw rate ``omega / omega_max``
+8-11  distance to the walls straight ahead, to the left, to the right and behind, times ``S``
 ====  =====================================================================
 
 Actions ``(a1, a2)`` in [-1, 1] command ``v = (a1 + 1) / 2 * v_max`` and
@@ -137,20 +139,13 @@ class LabBatch:
         """(n, 12) float32 observation of the current state (layout in the module docstring)."""
         assert self.state is not None, "reset() first"
         xy, yaw = self.xy, self.world.yaw
-        c, s = np.cos(yaw), np.sin(yaw)
-
-        def body(point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            d = point - xy
-            return c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
-
-        tx, ty = body(self.state.target)
-        rx, ry = body(np.broadcast_to(self.world.robot_xy, xy.shape))
-        w, length = self.world.width, self.world.length
+        target = _polar(self.state.target - xy, yaw)
+        robot = _polar(self.world.robot_xy - xy, yaw)
+        walls = [_wall_distance(xy, yaw + turn, self.world.width, self.world.length)
+                 for turn in (0.0, np.pi / 2, -np.pi / 2, np.pi)]
         obs = np.stack([
-            tx * OBS_SCALE, ty * OBS_SCALE, rx * OBS_SCALE, ry * OBS_SCALE,
-            self.v / self.v_max, self.omega / self.omega_max,
-            xy[:, 0] * OBS_SCALE, (w - xy[:, 0]) * OBS_SCALE, xy[:, 1] * OBS_SCALE, (length - xy[:, 1]) * OBS_SCALE,
-            c, s,
+            target[0] * OBS_SCALE, target[1], target[2], robot[0] * OBS_SCALE, robot[1], robot[2],
+            self.v / self.v_max, self.omega / self.omega_max, *(w * OBS_SCALE for w in walls),
         ], axis=1)
         return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
@@ -180,22 +175,55 @@ class LabBatch:
                           actions=actions.astype(np.float32), outcome=outcome)
 
 
+def _polar(delta: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance and (sin, cos) of the bearing of lab-frame offsets ``delta`` (n, 2) seen from heading ``yaw``."""
+    distance = np.hypot(delta[:, 0], delta[:, 1])
+    bearing = np.arctan2(delta[:, 1], delta[:, 0]) - yaw
+    return distance, np.sin(bearing), np.cos(bearing)
+
+
+def _wall_distance(xy: np.ndarray, direction: np.ndarray, width: float, length: float) -> np.ndarray:
+    """(n,) distance from ``xy`` along ``direction`` (rad, lab frame) to the lab boundary, at most 2 * OBS_BOUND / S."""
+    limit = OBS_BOUND / OBS_SCALE
+    out = np.full(len(xy), limit)
+    for axis, size in ((0, width), (1, length)):
+        u = np.cos(direction) if axis == 0 else np.sin(direction)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(u > 1e-9, (size - xy[:, axis]) / u, np.where(u < -1e-9, -xy[:, axis] / u, limit))
+        out = np.minimum(out, np.maximum(t, 0.0))
+    return out
+
+
 def _train_start(i: int, rng: np.random.Generator, xy: np.ndarray, state: bh.BehaviourState,
                  config: dict[str, Any]) -> None:
-    """Training start states: every leg the policy walks in data generation, not only the first.
+    """Training start states: every leg the policy walks in data generation, and recoveries.
 
-    Adversarial: 30 % start at a drop-off (with 0.2 m jitter) heading for the other one (the
-    alternation legs). Neutral: 50 % start anywhere in the room (later waypoints start there).
-    Collaborative: the spawn region only.
+    Adversarial: 30 % start at a drop-off (0.2 m jitter) heading for the other one (the
+    alternation legs), 20 % anywhere in the room outside 1.5 m of the robot. Neutral: 50 %
+    anywhere (later waypoints start there). Collaborative: 30 % anywhere outside 1.5 m of the
+    robot (recovering from an overshoot). The rest start in the spawn region.
     """
     label = state.labels[i]
-    if label == bh.ADV and rng.random() < 0.3:
+    draw = rng.random()
+    robot = np.array([config["robot"]["x"], config["robot"]["y"]])
+
+    def anywhere(min_robot: float) -> np.ndarray:
+        for _ in range(64):
+            point = bh.sample_waypoint(rng, config, np.array([-10.0, -10.0]))
+            if np.linalg.norm(point - robot) >= min_robot:
+                return point
+        return xy[i]
+
+    if label == bh.ADV and draw < 0.3:
         drops = bh.dropoffs(config)
         start = int(rng.integers(len(drops)))
         xy[i] = drops[start] + rng.uniform(-0.2, 0.2, size=2)
         state.dropoff_index[i] = (start + 1) % len(drops)
         state.target[i] = drops[state.dropoff_index[i]]
-    elif label == bh.NEU and rng.random() < 0.5:
-        here = bh.sample_waypoint(rng, config, np.array([-10.0, -10.0]))
-        xy[i] = here
-        state.target[i] = bh.sample_waypoint(rng, config, here)
+    elif label == bh.ADV and draw < 0.5:
+        xy[i] = anywhere(1.5)
+    elif label == bh.NEU and draw < 0.5:
+        xy[i] = anywhere(0.0)
+        state.target[i] = bh.sample_waypoint(rng, config, xy[i])
+    elif label == bh.COL and draw < 0.3:
+        xy[i] = anywhere(1.5)

@@ -4,21 +4,25 @@
     >>> env = gymnasium.make("hint/Lab-v0", intent="adversarial")
     >>> obs, info = env.reset(seed=3)
 
-Observation (12-D float32 Box in [-5, 5]), the same for all intents (only the target differs:
-the approach point, the current drop-off, the current waypoint); ``S = 0.2`` scales metres:
+Observation (12-D float32 Box in [-5, 5]), egocentric, the same for all intents (only the
+target differs: the approach point, the current drop-off, the current waypoint); ``S = 0.2``
+scales metres; bearings are counter-clockwise from the person's heading:
 
 ====  =====================================================================
-0-1   current target in the body frame (x forward, y left), times ``S``
-2-3   robot centre in the body frame, times ``S``
-4     forward speed ``v / v_max`` (0..1)
-5     yaw rate ``omega / omega_max`` (-1..1)
-6-9   clearance to the walls x = 0, x = W, y = 0, y = L (lab frame), times ``S``
-10-11 ``cos(yaw)``, ``sin(yaw)`` of the lab heading
+0     distance to the current target, times ``S``
+1-2   sin, cos of the target's bearing
+3     distance to the robot centre, times ``S``
+4-5   sin, cos of the robot's bearing
+6     forward speed ``v / v_max`` (0..1)
+7     yaw rate ``omega / omega_max`` (-1..1)
+8-11  distance to the walls straight ahead, left, right and behind, times ``S``
 ====  =====================================================================
 
-There is no time-fraction entry: the behaviours are stationary (goals are re-targeted, not
-timed), and a clock would make the 30 s training episodes look different from the 60 s
-recorded ones.
+This is the design's "body-frame relative target and robot, own speeds, wall clearances" in
+polar form: the bearing's sine and cosine steer directly, and nothing depends on the lab frame,
+so one policy serves every leg (any drop-off, any waypoint). There is no time-fraction entry:
+the behaviours are stationary (goals are re-targeted, not timed), and a clock would make the
+30 s training episodes look different from the 60 s recorded ones.
 
 Action: ``(a1, a2)`` in [-1, 1]^2, mapped to ``v = (a1 + 1) / 2 * 1.4`` m/s and
 ``omega = 1.1 * a2`` rad/s, reached with bounded acceleration (``human.accel_max``,

@@ -64,8 +64,8 @@ class ScriptedPolicy:
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
         obs = obs.reshape(-1, obs.shape[-1])
-        target = obs[:, 0:2] / OBS_SCALE
-        robot = obs[:, 2:4] / OBS_SCALE
+        target = obs[:, 0:1] / OBS_SCALE * obs[:, [2, 1]]  # (forward, left) from distance and bearing
+        robot = obs[:, 3:4] / OBS_SCALE * obs[:, [5, 4]]
         heading = keep_out_heading(target, robot, self.keep_out)
         error = np.arctan2(np.sin(heading), np.cos(heading))
         turn = np.clip(2.5 * error, -1.0, 1.0)

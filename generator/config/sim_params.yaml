@@ -40,7 +40,7 @@ behaviours:
   collaborative:
     approach_offset: 0.8    # m in front of the robot
     engaged_radius: 1.2     # m: stays engaged within this distance, facing the robot
-    arrival_radius: 0.35    # m: counts as reached
+    arrival_radius: 0.4     # m: counts as reached (approach point + 0.4 = engaged radius)
   adversarial:
     dropoffs: [[0.8, 0.8], [5.2, 0.8]]
     clearance: 1.0          # m: closer to the robot is a failed delivery
