@@ -22,14 +22,25 @@ $(STAMP): pyproject.toml constraints.txt
 venv: $(STAMP)
 
 test: $(STAMP)
+	bash tests/system_setup.sh
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
+MODELS := geo trans lstm stgcnn simlpe fusion
+
+# The main job on the default data: get (regenerate) the release, run the six shipped baselines,
+# score them, and build the leaderboard and the paper's tables. Submissions made here go to
+# $(RESULTS)/submissions; the reference ones committed under submissions/ are not touched.
 reproduce: $(STAMP)
-	$(BIN)/hint-gen agents eval --episodes 10 --seed 0
-	$(BIN)/hint-gen render --intent adversarial --seed 0 --out $(RESULTS)/episode-adversarial.png
+	$(BIN)/hint-data get $(DATA)
+	$(BIN)/hint-eval run --models $(MODELS) --noise 0.0 0.05 0.1 --devices cpu gpu --data $(DATA) \
+		--submissions $(RESULTS)/submissions --out $(RESULTS)/summary.csv
+	$(BIN)/hint-eval leaderboard $(RESULTS)/submissions --data $(DATA) --out $(RESULTS)/leaderboard
+	$(BIN)/hint-eval report $(RESULTS)/summary.csv --submissions $(RESULTS)/submissions --data $(DATA) \
+		--out $(RESULTS)/report
+	cat $(RESULTS)/leaderboard/leaderboard.md
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
