@@ -42,6 +42,13 @@ def skeleton_rates(skeleton: np.ndarray) -> dict[str, float]:
     return out
 
 
+def _behaviour_text(behaviour: dict[str, Any]) -> str:
+    policies = behaviour.get("policies", {})
+    shown = ", ".join(f"{k} `{str(v)[:12]}`" for k, v in policies.items())
+    sampling = f", {behaviour['sampling']} actions" if "sampling" in behaviour else ""
+    return f"`{behaviour['recorder']}`{sampling}" + (f"; policies: {shown}" if shown else "")
+
+
 def _fmt(x: float, digits: int = 3) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
 
@@ -61,7 +68,11 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
         ["base seed", p.seed], ["episodes per class", f"{p.train_per_class} training, {p.test_per_class} test"],
         ["episode length", f"{n_frames} frames at {rate} Hz ({n_frames / rate:g} s), never cut short"],
         ["noise levels (test)", ", ".join(f"{s:g} m" for s in noise_levels)],
+        ["episodes from", _behaviour_text(inputs["behaviour"])],
     ]))
+    if "sampling" not in inputs["behaviour"]:
+        out.append("\n**These episodes were not made by the shipped SAC policies** (a stand-in recorder, for tests "
+                   "and benchmarks): do not use them to train or compare models.\n")
     out.append("\nThe training corpus (`train/`) is split 60/20/20 by episode within each class into "
                "`split` = train / val / test: its `test` split is the paper's 20 % hold-out of the training "
                "corpus. The `test/` folder is the separate test set of "

@@ -69,6 +69,23 @@ def shipped_recorder(labels: np.ndarray, seeds: np.ndarray, config: dict[str, An
     return record_episodes(labels, seeds, config=config, policies=_POLICIES, **kwargs)
 
 
+def behaviour_source(recorder: Recorder | None) -> dict[str, Any]:
+    """What drove the episodes, for the manifest: the shipped policies' sha256, or the custom recorder's name."""
+    if recorder is None:
+        from generator.agents.policy_io import policy_paths, sha256_file
+        from generator.episodes import INTENTS
+
+        return {"recorder": "generator.recorder.record_episodes", "sampling": "stochastic",
+                "policies": {i: sha256_file(policy_paths(i)["zip"]) for i in INTENTS}}
+    func = getattr(recorder, "func", recorder)  # functools.partial
+    name = f"{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', type(func).__name__)}"
+    policies = getattr(recorder, "keywords", {}).get("policies")
+    out: dict[str, Any] = {"recorder": name}
+    if policies is not None:
+        out["policies"] = {k: type(v).__name__ for k, v in sorted(policies.items())}
+    return out
+
+
 def check_shipped_policies() -> None:
     """Refuse early (before any worker starts) when a shipped policy file is missing."""
     from generator.agents.policy_io import policy_paths

@@ -26,7 +26,7 @@ from generator.errors import ReleaseError
 from generator.release import tables
 from generator.release.datacard import render_datacard
 from generator.release.files import FileLog
-from generator.release.simulate import Recorder, check_shipped_policies, make_chunks, run_chunks
+from generator.release.simulate import Recorder, behaviour_source, check_shipped_policies, make_chunks, run_chunks
 from generator.release.triggers import find_triggers, snapshot_bytes, trigger_table
 from generator.release.versions import (
     SEED_RULE,
@@ -45,9 +45,10 @@ NOISE_LEVELS: tuple[float, ...] = tuple(float(s) for s in LAYOUT["noise_levels"]
 FILES = LAYOUT["files"]
 
 
-def _identity(p: Preset, digest: str) -> dict[str, Any]:
+def _identity(p: Preset, digest: str, recorder: Recorder | None) -> dict[str, Any]:
     return {"format_version": LAYOUT["format_version"], "version": p.version,
             "generator_version": generator.__version__, "config_digest": digest,
+            "behaviour": behaviour_source(recorder),
             "seeds": {"base": p.seed, "rule": SEED_RULE, "split_offset": dict(SPLIT_OFFSET)},
             "episodes_per_class": {"train": p.train_per_class, "test": p.test_per_class}}
 
@@ -109,7 +110,9 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
                            f"schemas/versions.json.")
     config = load_config()
     digest = config_digest(config)
-    identity = _identity(p, digest)
+    if recorder is None:
+        check_shipped_policies()
+    identity = _identity(p, digest, recorder)
     out_dir = Path(out_dir).expanduser()
     final = out_dir / f"hint-{version}"
     if _check_existing(final, identity):
@@ -119,8 +122,6 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ReleaseError(f"--workers must be at least 1, got {workers}. Leave it out to use all cores.")
-    if recorder is None:
-        check_shipped_policies()
     partial = out_dir / f".hint-{version}.partial-{os.getpid()}"
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -177,6 +178,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
     assert test_card is not None and len(train) == len(train_chunks)
     train_card = _write_train(p, train, log, meta)
     card_inputs = {"preset": p, "config": config, "digest": digest, "rate_hz": test_card["rate_hz"],
+                   "behaviour": identity["behaviour"],
                    "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
     card, summary = render_datacard(card_inputs)
     log.write_bytes(FILES["datacard"], card.encode("utf-8"))
