@@ -46,9 +46,14 @@ class FusionModel(Model):
         return self
 
     def predict_proba(self, batch: Batch) -> np.ndarray:
-        a = self.lidar_model.predict_proba(batch)
-        b = self.skeleton_model.predict_proba(batch)
-        return (np.asarray(a, np.float32) + np.asarray(b, np.float32)) / 2.0
+        return self.combine({m.name: m.predict_proba(batch) for m in self.parts})
+
+    @classmethod
+    def combine(cls, probabilities: dict[str, np.ndarray]) -> np.ndarray:
+        """The mean of the ``lstm`` and ``stgcnn`` probabilities."""
+        a = np.asarray(probabilities[LSTMModel.name], np.float32)
+        b = np.asarray(probabilities[STGCNNModel.name], np.float32)
+        return (a + b) / 2.0
 
     @classmethod
     def from_components(cls, trained: dict[str, Model]) -> FusionModel:

@@ -33,33 +33,23 @@ def dct_matrix(n: int) -> torch.Tensor:
     return d.float()
 
 
-class FeatureNorm(nn.Module):
-    """LayerNorm over the feature axis of (B, D, T), as siMLPe's spatial LN."""
-
-    def __init__(self, dim: int, eps: float = 1e-5) -> None:
-        super().__init__()
-        self.alpha = nn.Parameter(torch.ones(1, dim, 1))
-        self.beta = nn.Parameter(torch.zeros(1, dim, 1))
-        self.eps = eps
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        mean = x.mean(dim=1, keepdim=True)
-        var = ((x - mean) ** 2).mean(dim=1, keepdim=True)
-        return (x - mean) / torch.sqrt(var + self.eps) * self.alpha + self.beta
-
-
 class MLPBlock(nn.Module):
-    """``x + LN(Linear_T(x))`` on (B, D, T), the linear layer initialised near zero."""
+    """``x + LN(W x + b)`` on (B, T, D): a linear map along time, LayerNorm over the features.
+
+    The same block as siMLPe's (which keeps (B, D, T) and normalises over D); holding time on
+    axis 1 makes the temporal map one batched matrix product and the LayerNorm a contiguous,
+    fused one. ``W`` starts near zero (xavier, gain 1e-8), so each block starts near identity.
+    """
 
     def __init__(self, frames: int, dim: int) -> None:
         super().__init__()
-        self.fc = nn.Linear(frames, frames)
-        nn.init.xavier_uniform_(self.fc.weight, gain=1e-8)
-        nn.init.zeros_(self.fc.bias)
-        self.norm = FeatureNorm(dim)
+        self.weight = nn.Parameter(torch.empty(frames, frames))
+        nn.init.xavier_uniform_(self.weight, gain=1e-8)
+        self.bias = nn.Parameter(torch.zeros(frames, 1))
+        self.norm = nn.LayerNorm(dim)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + self.norm(self.fc(x))
+        return x + self.norm(torch.matmul(self.weight, x) + self.bias)
 
 
 class SiMLPeNet(nn.Module):
@@ -82,19 +72,22 @@ class SiMLPeNet(nn.Module):
 
     def encode(self, skeleton: torch.Tensor, valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         x = self.inp(skeleton, valid).flatten(2)  # (B, T, 132) standardised
-        h = self.fc_in(torch.matmul(self.dct, x)).transpose(1, 2)  # (B, D, T) in the DCT domain
+        h = self.fc_in(torch.matmul(self.dct, x))  # (B, T, D): T DCT coefficients
         return x, self.blocks(h)
+
+    def pooled(self, h: torch.Tensor) -> torch.Tensor:
+        return torch.matmul(self.time_pool.weight, h)[:, 0] + self.time_pool.bias  # (B, D)
 
     def logits(self, skeleton: torch.Tensor, valid: torch.Tensor) -> dict[str, torch.Tensor]:
         x, h = self.encode(skeleton, valid)
-        intent = self.intent(self.time_pool(h)[..., 0])
-        motion = torch.matmul(self.dct.t(), self.fc_out(h.transpose(1, 2)))  # (B, T, D) back in time
+        intent = self.intent(self.pooled(h))
+        motion = torch.matmul(self.dct.t(), self.fc_out(h))  # (B, T, D) back in time
         future = x[:, -1:, :] + motion[:, : self.future]
         return {"intent": intent, "future": future}
 
     def forward(self, skeleton: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         _, h = self.encode(skeleton, valid)
-        return torch.softmax(self.intent(self.time_pool(h)[..., 0]), dim=-1)
+        return torch.softmax(self.intent(self.pooled(h)), dim=-1)
 
 
 class SiMLPeModel(TorchBaseline):
@@ -103,7 +96,8 @@ class SiMLPeModel(TorchBaseline):
     name: ClassVar[str] = "simlpe"
     modality: ClassVar[str] = "skeleton"
     window: ClassVar[int] = 20
-    defaults: ClassVar[dict] = {"blocks": 12, "future": 5, "hidden": 64, "pose_weight": 0.1}
+    defaults: ClassVar[dict] = {"blocks": 12, "future": 5, "hidden": 64, "pose_weight": 0.1,
+                                "samples_per_epoch": 12000, "max_seconds": 200.0}
 
     def build_net(self) -> nn.Module:
         return SiMLPeNet(self.window, self.cfg["blocks"], self.cfg["future"], self.cfg["hidden"])

@@ -69,21 +69,25 @@ def spatial_partitions(edges: tuple[tuple[int, int], ...] = POSE_EDGES + BRIDGES
 
 
 class GraphConv(nn.Module):
-    """``sum_k (W_k x) A_k`` over joints, with a learnable importance mask on the adjacency."""
+    """``sum_k W_k x A_k`` over joints, with a learnable importance mask on the adjacency.
+
+    The joints are aggregated first (``x A_k`` on the input channels) and one 1x1 convolution
+    over the ``K * c_in`` aggregated channels then applies every ``W_k``: the same operator as
+    ST-GCN's conv-then-aggregate, with fewer operations whenever ``c_in <= c_out``.
+    """
 
     def __init__(self, c_in: int, c_out: int, partitions: torch.Tensor) -> None:
         super().__init__()
         self.k = partitions.shape[0]
         self.register_buffer("A", partitions)
         self.importance = nn.Parameter(torch.ones_like(partitions))
-        self.conv = nn.Conv2d(c_in, c_out * self.k, 1)
-        self.c_out = c_out
+        self.conv = nn.Conv2d(c_in * self.k, c_out, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # x (B, C, T, V)
-        b, _, t, v = x.shape
-        y = self.conv(x).reshape(b, self.k, self.c_out * t, v)
-        y = torch.matmul(y, (self.A * self.importance).unsqueeze(0)).sum(dim=1)
-        return y.reshape(b, self.c_out, t, v)
+        b, c, t, v = x.shape
+        a = (self.A * self.importance).unsqueeze(0)  # (1, K, V, V)
+        y = torch.matmul(x.reshape(b, 1, c * t, v), a)  # (B, K, C*T, V)
+        return self.conv(y.reshape(b, self.k * c, t, v))
 
 
 class STBlock(nn.Module):
@@ -136,7 +140,8 @@ class STGCNNModel(TorchBaseline):
     name: ClassVar[str] = "stgcnn"
     modality: ClassVar[str] = "skeleton"
     window: ClassVar[int] = 10
-    defaults: ClassVar[dict] = {"channels": [16, 16, 32], "kernel": 3, "dropout": 0.1}
+    defaults: ClassVar[dict] = {"channels": [16, 16, 32], "kernel": 3, "dropout": 0.1,
+                                "samples_per_epoch": 8000, "max_seconds": 220.0}
 
     def build_net(self) -> nn.Module:
         return STGCNNet(tuple(self.cfg["channels"]), self.cfg["kernel"], self.cfg["dropout"])

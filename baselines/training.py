@@ -3,7 +3,8 @@
 Each epoch draws ``samples_per_epoch`` random windows (every frame of every training episode
 is a candidate end frame, front padding included); after each epoch the model is scored on a
 fixed set of validation windows and the best state (by validation accuracy, then loss) is kept.
-Training stops after ``patience`` epochs without improvement, ``max_epochs`` or ``max_seconds``.
+Training stops after ``patience`` epochs without improvement, ``max_epochs`` or ``max_seconds``
+(checked before every batch, so an epoch can end early; that partial epoch is still validated).
 """
 
 from __future__ import annotations
@@ -76,7 +77,11 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
         model.net.train()
         order = torch.randperm(len(train_ds), generator=generator)[: settings["samples_per_epoch"]]
         total, count = 0.0, 0
+        out_of_time = False
         for lo in range(0, len(order), settings["batch_size"]):
+            if time.perf_counter() - start > settings["max_seconds"]:
+                out_of_time = True  # stop mid-epoch; the partial epoch is still validated
+                break
             batch = train_ds.gather(order[lo : lo + settings["batch_size"]])
             loss = model.loss(model.net, batch)
             optimiser.zero_grad()
@@ -86,7 +91,10 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
             total += loss.item() * len(batch["label"])
             count += len(batch["label"])
         val_acc, val_loss = evaluate(model, val_ds) if val_ds is not None else (float("nan"), total / count)
-        history.append({"epoch": epoch + 1, "train_loss": round(total / max(count, 1), 5),
+        if count == 0:
+            stopped = "max_seconds"
+            break
+        history.append({"epoch": epoch + 1, "train_loss": round(total / max(count, 1), 5), "windows": count,
                         "val_accuracy": round(val_acc, 5), "val_loss": round(val_loss, 5)})
         key = (val_acc if val_ds is not None else 0.0, -val_loss)
         if best_key is None or key > best_key:
@@ -99,7 +107,7 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
         if bad >= settings["patience"]:
             stopped = "early_stopping"
             break
-        if time.perf_counter() - start > settings["max_seconds"]:
+        if out_of_time or time.perf_counter() - start > settings["max_seconds"]:
             stopped = "max_seconds"
             break
     if bar is not None:

@@ -127,6 +127,15 @@ class Model(ABC):
         raise NotImplementedError(f"model {getattr(cls, 'name', cls.__name__)!r} has no components")
 
     @classmethod
+    def combine(cls, probabilities: dict[str, np.ndarray]) -> np.ndarray:
+        """This model's output from its ``components``' outputs on the same windows (late fusion).
+
+        The runner uses it to skip recomputing components it has just predicted with the same
+        weights; models without components raise :class:`NotImplementedError`.
+        """
+        raise NotImplementedError(f"model {getattr(cls, 'name', cls.__name__)!r} has no components")
+
+    @classmethod
     def for_checks(cls) -> Model:
         """A fresh instance that fits in seconds on tiny data, used by ``hint-eval check-model``."""
         return cls()

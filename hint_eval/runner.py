@@ -53,7 +53,7 @@ class RunResult:
     out: Path | None = None
 
 
-def predict_episodes(model: Model, episodes: Episodes, batch_size: int = 4096,
+def predict_episodes(model: Model, episodes: Episodes, batch_size: int = 2048,
                      progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(episode index, frame, probabilities) for every present frame of ``episodes``, from causal windows."""
     keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
@@ -108,6 +108,20 @@ def build_meta(model: Model, version: str, latencies: Sequence[lat.Latency], see
     return meta
 
 
+def _combined(model: Model, name: str, level: float, cache: dict, weights: dict) -> tuple | None:
+    """A fused model's predictions from its components' cached ones (all with shipped weights), else None."""
+    parts = tuple(getattr(model, "components", ()) or ())
+    if not parts or name in weights or any(p in weights or (p, level) not in cache for p in parts):
+        return None
+    e, f, _ = cache[(parts[0], level)]
+    if any(not (np.array_equal(cache[(p, level)][0], e) and np.array_equal(cache[(p, level)][1], f)) for p in parts):
+        return None
+    try:
+        return e, f, np.asarray(type(model).combine({p: cache[(p, level)][2] for p in parts}), np.float64)
+    except NotImplementedError:
+        return None
+
+
 def _absent_rows(name: str, latencies: Sequence[lat.Latency]) -> pd.DataFrame:
     rows = []
     for x in latencies:
@@ -156,7 +170,7 @@ def run(
     models: Sequence[str], data: str | Path = "1.0", noise: Sequence[float] = NOISE_LEVELS,
     devices: Sequence[str] = ("cpu",), out: str | Path | None = "results/summary.csv",
     submissions: str | Path = "submissions", latency_runs: int = 10_000, latency_warmup: int = 500,
-    batch_size: int = 4096, bootstrap: int = 1000, seed: int = 0, weights: dict[str, str | Path] | None = None,
+    batch_size: int = 2048, bootstrap: int = 1000, seed: int = 0, weights: dict[str, str | Path] | None = None,
     echo: Callable[[str], None] = print, progress: bool = True, score: bool = True,
 ) -> RunResult:
     """Predict, time, write and score each of ``models`` on release ``data``; write one summary to ``out``."""
@@ -173,6 +187,7 @@ def run(
         raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
     result = RunResult()
     summaries = []
+    cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # shipped-weight predictions
     for name in names:
         model = create(name, weights=(weights or {}).get(name))
         if getattr(model, "trainable", True) and getattr(model, "fitted", True) is False:
@@ -188,7 +203,15 @@ def run(
 
                 bar = tqdm(total=int(episodes.present.sum()) * len(levels), desc=f"predict {name}", unit="frame",
                            unit_scale=True, leave=False)
-            e, f, p = predict_episodes(model, episodes, batch_size, bar.update if bar is not None else None)
+            reused = _combined(model, name, level, cache, weights or {})
+            if reused is not None:
+                e, f, p = reused
+                if bar is not None:
+                    bar.update(len(e))
+            else:
+                e, f, p = predict_episodes(model, episodes, batch_size, bar.update if bar is not None else None)
+            if name not in (weights or {}):
+                cache[(name, level)] = (e, f, p)
             p = round_probabilities(p)
             frames.append(pd.DataFrame({
                 "episode_id": episodes.episode_id[e], "frame": f.astype(np.int32), "noise": np.float64(level),

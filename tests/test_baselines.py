@@ -77,8 +77,8 @@ def test_simlpe_dct_is_orthonormal_and_blocks_start_near_identity():
     d = dct_matrix(20)
     np.testing.assert_allclose((d @ d.T).numpy(), np.eye(20), atol=1e-5)
     block = MLPBlock(20, 8)
-    x = torch.randn(2, 8, 20)
-    assert torch.allclose(block(x), x + block.norm.beta, atol=1e-3)
+    x = torch.randn(2, 20, 8)
+    assert torch.allclose(block(x), x + block.norm.bias, atol=1e-3)
 
 
 def test_geo_batch_one_path_matches_the_vectorised_rule():

@@ -150,3 +150,25 @@ def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tm
     # without the plugin on the path the name is unknown, with a clear message and exit 1
     missing = subprocess.run([*hint_eval, "check-model", "approach"], capture_output=True, text=True, timeout=120)
     assert missing.returncode == 1 and "unknown model 'approach'" in missing.stderr
+
+
+@pytest.mark.slow
+def test_fusion_reuses_its_components_predictions(fake_release, quick_weights, tmp_path, monkeypatch):
+    from baselines import torch_base
+
+    monkeypatch.setattr(torch_base, "WEIGHTS_DIR", quick_weights)  # the "shipped" weights of this test
+    run(["lstm", "stgcnn", "fusion"], data=fake_release, noise=[0.05], out=None, submissions=tmp_path,
+        latency_runs=5, latency_warmup=1, progress=False, score=False, echo=lambda s: None)
+    cols = ["p_adversarial", "p_collaborative", "p_neutral"]
+    sub = {n: pq.read_table(tmp_path / n / "predictions.parquet").to_pandas()[cols].to_numpy() for n in
+           ["lstm", "stgcnn", "fusion"]}
+    np.testing.assert_allclose(sub["fusion"], (sub["lstm"] + sub["stgcnn"]) / 2, atol=2e-4)
+    # and it is what the fusion model itself predicts
+    from hint_data.release import open_release
+    from hint_data.windows import causal_windows, load_test_inputs
+    from hint_eval.models import create
+
+    fusion = create("fusion")
+    episodes = load_test_inputs(open_release(fake_release), 0.05)
+    _, _, batch = next(causal_windows(episodes, fusion.window, ("lidar", "skeleton"), batch_size=300))
+    np.testing.assert_allclose(sub["fusion"][:300], fusion.predict_proba(batch), atol=2e-4)
