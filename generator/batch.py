@@ -115,12 +115,13 @@ class LabBatch:
             xy[i] = rng.uniform(spawn["x_min"], spawn["x_max"]), rng.uniform(spawn["y_min"], spawn["y_max"])
             yaw[i] = rng.uniform(-np.pi, np.pi)
         state = bh.initial_state(labels, rngs, xy, self.config)
+        speed = np.zeros(self.n)
         if self.mode == "train":
             for i, rng in enumerate(rngs):
-                _train_start(i, rng, xy, state, self.config)
+                speed[i] = _train_start(i, rng, xy, state, self.config)
         self.world.place(np.arange(self.n), xy, yaw)
         self.xy = self.world.positions()
-        self.v[:] = 0.0
+        self.v[:] = speed
         self.omega[:] = 0.0
         self.steps = 0
         state.min_robot_distance = np.linalg.norm(self.xy - self.world.robot_xy, axis=1)
@@ -195,13 +196,15 @@ def _wall_distance(xy: np.ndarray, direction: np.ndarray, width: float, length: 
 
 
 def _train_start(i: int, rng: np.random.Generator, xy: np.ndarray, state: bh.BehaviourState,
-                 config: dict[str, Any]) -> None:
+                 config: dict[str, Any]) -> float:
     """Training start states: every leg the policy walks in data generation, and recoveries.
 
     Adversarial: 30 % start at a drop-off (0.2 m jitter) heading for the other one (the
-    alternation legs), 20 % anywhere in the room outside 1.5 m of the robot. Neutral: 50 %
+    alternation legs), already walking at a random speed in [0, v_max] in a random direction
+    (as after a delivery), 20 % anywhere in the room outside 1.5 m of the robot. Neutral: 50 %
     anywhere (later waypoints start there). Collaborative: 30 % anywhere outside 1.5 m of the
-    robot (recovering from an overshoot). The rest start in the spawn region.
+    robot (recovering from an overshoot). The rest start in the spawn region, at rest.
+    Returns the initial forward speed.
     """
     label = state.labels[i]
     draw = rng.random()
@@ -220,10 +223,12 @@ def _train_start(i: int, rng: np.random.Generator, xy: np.ndarray, state: bh.Beh
         xy[i] = drops[start] + rng.uniform(-0.2, 0.2, size=2)
         state.dropoff_index[i] = (start + 1) % len(drops)
         state.target[i] = drops[state.dropoff_index[i]]
-    elif label == bh.ADV and draw < 0.5:
+        return float(rng.uniform(0.0, config["human"]["v_max"]))
+    if label == bh.ADV and draw < 0.5:
         xy[i] = anywhere(1.5)
     elif label == bh.NEU and draw < 0.5:
         xy[i] = anywhere(0.0)
         state.target[i] = bh.sample_waypoint(rng, config, xy[i])
     elif label == bh.COL and draw < 0.3:
         xy[i] = anywhere(1.5)
+    return 0.0

@@ -23,6 +23,9 @@ Reward per 0.1 s control step: ``5 * progress - 2 * |omega| * dt`` (collaborativ
 |omega|) * dt`` for neutral (the paper's ``-2(|v| + |omega|)`` alone teaches standing still, so
 neutral also earns progress toward its waypoint: a documented deviation), +100 per goal reached
 (arrival, completed delivery, visited waypoint), -100 for a failed delivery or for leaving the lab.
+Adversaries also pay ``margin_penalty * clip((clearance + margin - d) / margin, 0, 1)`` per step
+at distance ``d`` from the robot (a shaping term that keeps them off the edge of the clearance
+disc; a documented addition to the paper's reward).
 """
 
 from __future__ import annotations
@@ -159,6 +162,10 @@ def update(state: BehaviourState, prev_xy: np.ndarray, xy: np.ndarray, v: np.nda
     state.failures += failed
     state.phase[failed] = P_FAILED
     reward += np.where(failed, FAIL_PENALTY, 0.0)
+    adv = config["behaviours"]["adversarial"]
+    if adv["margin_penalty"] > 0.0:  # shaping: discourage skimming the clearance disc
+        inside = np.clip((clearance + adv["margin"] - d_robot) / max(adv["margin"], 1e-9), 0.0, 1.0)
+        reward -= np.where(labels == ADV, adv["margin_penalty"] * inside, 0.0)
 
     left = ~in_bounds & ~state.out_of_bounds
     state.out_of_bounds |= ~in_bounds

@@ -178,3 +178,15 @@ def test_scripted_adversary_walks_around_the_keep_out_disc():
     assert (stats["deliveries"] >= 1).all()
     assert (stats["min_robot_distance"] >= CONFIG["behaviours"]["adversarial"]["clearance"]).all()
     assert batch.n_frames == 600
+
+
+def test_adversarial_margin_shaping_penalizes_skimming_the_clearance_disc():
+    def reward_at(x, label):
+        batch = LabBatch(CONFIG, 1)
+        batch.reset(np.array([label], dtype=np.int8), np.array([0]))
+        batch.place(0, [3.0 + x, 2.0], 0.0)  # standing still: no progress, no turning
+        return batch.step(np.array([[-1.0, 0.0]])).reward[0]
+
+    assert reward_at(1.1, bh.ADV) < -0.5          # 1.1 m from the robot: inside the 0.5 m band
+    assert reward_at(2.5, bh.ADV) == 0.0           # outside the band: nothing
+    assert reward_at(1.1, bh.NEU) == 0.0           # only adversaries are shaped
