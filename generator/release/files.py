@@ -19,16 +19,16 @@ class FileLog:
     root: Path
     entries: dict[str, dict[str, Any]] = field(default_factory=dict)
 
-    def write_bytes(self, relative: str, data: bytes, rows: int | None = None) -> None:
-        """Write ``data`` to ``root/relative`` through a temporary name and record it."""
+    def write_bytes(self, relative: str, data: bytes, rows: int | None = None, sha256: str | None = None) -> None:
+        """Write ``data`` to ``root/relative`` through a temporary name and record it (``sha256`` if known)."""
         path = self.root / relative
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.tmp")
         with open(tmp, "wb") as fh:
             fh.write(data)
         os.replace(tmp, path)
-        self.entries[relative] = {"path": relative, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
-                                  "rows": rows}
+        digest = sha256 or hashlib.sha256(data).hexdigest()
+        self.entries[relative] = {"path": relative, "size": len(data), "sha256": digest, "rows": rows}
 
     def write_table(self, relative: str, table: pa.Table, metadata: dict[str, str]) -> None:
         """Write ``table`` as Parquet with ``metadata`` merged into its key-value metadata."""
@@ -37,7 +37,7 @@ class FileLog:
         sink = pa.BufferOutputStream()
         # Dictionary encoding only pays for the string columns; trying it on 135 float columns is slow.
         strings = [f.name for f in table.schema if pa.types.is_string(f.type)]
-        pq.write_table(table.replace_schema_metadata(meta), sink, compression="snappy", use_dictionary=strings)
+        pq.write_table(table.replace_schema_metadata(meta), sink, compression="zstd", use_dictionary=strings)
         self.write_bytes(relative, sink.getvalue().to_pybytes(), rows=table.num_rows)
 
     def manifest_files(self) -> list[dict[str, Any]]:

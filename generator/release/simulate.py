@@ -8,6 +8,7 @@ its episodes) and observed by the sensors at the split's noise levels.
 
 from __future__ import annotations
 
+import hashlib
 import multiprocessing
 import os
 import sys
@@ -18,8 +19,15 @@ from typing import Any
 
 import numpy as np
 
+import schemas
 from generator.episodes import EpisodeBatch
+from generator.release.triggers import find_triggers, snapshot_bytes
+from generator.release.versions import episode_seed, test_episode_id, train_episode_id
 from generator.sensors.pipeline import observe
+
+LAYOUT = schemas.layout()
+LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
+FILES = LAYOUT["files"]
 
 CHUNK = 50
 Recorder = Callable[..., EpisodeBatch]
@@ -27,23 +35,32 @@ Recorder = Callable[..., EpisodeBatch]
 
 @dataclass(frozen=True)
 class Chunk:
-    """Episodes ``ks`` of class ``label`` in ``split``, observed at ``sigmas``."""
+    """Episodes ``ks`` of class ``label`` in ``split`` of release ``version``, observed at ``sigmas``."""
 
     split: str
     label: int
     ks: tuple[int, ...]
     seeds: tuple[int, ...]
     sigmas: tuple[float, ...]
+    version: str
+    base_seed: int
+
+    @property
+    def episode_ids(self) -> list[str]:
+        """The episodes' ids (opaque for the test set)."""
+        if self.split == "test":
+            return [test_episode_id(self.version, self.base_seed, self.label, k) for k in self.ks]
+        return [train_episode_id(LABELS[self.label], k) for k in self.ks]
 
 
-def make_chunks(split: str, per_class: int, seed_of: Callable[[int, int], int],
-                sigmas: tuple[float, ...]) -> list[Chunk]:
+def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas: tuple[float, ...]) -> list[Chunk]:
     """The chunks of one split: per class, ``per_class`` episodes in runs of ``CHUNK``."""
     chunks = []
     for label in range(3):
         for lo in range(0, per_class, CHUNK):
             ks = tuple(range(lo, min(per_class, lo + CHUNK)))
-            chunks.append(Chunk(split, label, ks, tuple(seed_of(label, k) for k in ks), sigmas))
+            seeds = tuple(episode_seed(base_seed, split, label, k) for k in ks)
+            chunks.append(Chunk(split, label, ks, seeds, sigmas, version, base_seed))
     return chunks
 
 
@@ -107,7 +124,9 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any]) -
     labels = np.full(len(chunk.ks), chunk.label, np.int8)
     batch = record(labels, np.array(chunk.seeds, np.int64), config=config, deterministic=False, progress=False)
     observations = observe(batch, config, chunk.sigmas)
+    snapshots = _snapshots(chunk, batch, observations) if chunk.split == "test" else []
     return {
+        "snapshots": snapshots,
         "chunk": chunk,
         "robot_pose": batch.robot_pose, "rate_hz": batch.rate_hz,
         "human_xy": batch.human_xy.astype(np.float64), "human_yaw": batch.human_yaw.astype(np.float64),
@@ -118,6 +137,19 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any]) -
         "obs": [{"sigma": o.sigma, "lidar": np.ascontiguousarray(o.lidar.transpose(2, 0, 1)), "valid": o.track_valid,
                  "skeleton": np.ascontiguousarray(o.skeleton.transpose(2, 0, 1))} for o in observations],
     }
+
+
+def _snapshots(chunk: Chunk, batch: EpisodeBatch, observations: list[Any]) -> list[tuple[str, bytes, str]]:
+    """Every snapshot file of a test chunk, made here in the worker: (relative path, bytes, sha256)."""
+    triggers = find_triggers(chunk.episode_ids, batch.labels, batch.distance_to_robot(), batch.rate_hz)
+    out = []
+    for o in observations:
+        for trig in triggers:
+            data = snapshot_bytes(trig, o.lidar[trig.episode], o.skeleton[trig.episode], o.sigma, chunk.version,
+                                  batch.rate_hz)
+            path = FILES["snapshot"].format(noise=o.sigma, trigger_type=trig.trigger_type, snapshot_id=trig.snapshot_id)
+            out.append((path, data, hashlib.sha256(data).hexdigest()))
+    return out
 
 
 def _init_worker() -> None:

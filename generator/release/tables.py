@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pyarrow as pa
 
@@ -14,8 +16,17 @@ SKELETON_COLUMNS: tuple[str, ...] = tuple(
     LAYOUT["skeleton_column_format"].format(i) for i in range(LAYOUT["skeleton_columns_count"]))
 
 
+@lru_cache(maxsize=8)
+def _repeated_cached(values: tuple[str, ...], n_frames: int) -> pa.Array:
+    return _repeated_strings_uncached(list(values), n_frames)
+
+
 def _repeated_strings(values: list[str], n_frames: int) -> pa.Array:
-    """Each of ``values`` repeated ``n_frames`` times, as a plain string column (built through a dictionary)."""
+    """Each of ``values`` repeated ``n_frames`` times, as a plain string column (cached: the test tables share it)."""
+    return _repeated_cached(tuple(values), n_frames)
+
+
+def _repeated_strings_uncached(values: list[str], n_frames: int) -> pa.Array:
     unique, codes = np.unique(np.array(values, dtype=object).astype(str), return_inverse=True)
     indices = pa.array(np.repeat(codes.astype(np.int32), n_frames))
     return pa.DictionaryArray.from_arrays(indices, pa.array(unique.tolist(), pa.string())).cast(pa.string())
@@ -52,10 +63,10 @@ def lidar_table(episode_ids: list[str], lidar: np.ndarray, valid: np.ndarray, ra
     cols = _keys(episode_ids, n_frames, rate_hz)
     if splits is not None and labels is not None:
         cols.update(_split_label(splits, labels, n_frames))
-    cols.update(_columns(STATE_COLUMNS, lidar.astype(np.float32)))
+    cols.update(_columns(STATE_COLUMNS, lidar.astype(np.float32, copy=False)))
     cols["track_valid"] = pa.array(valid.reshape(-1))
     if actions is not None:
-        cols.update(_columns(tuple(LAYOUT["action_columns"]), actions.astype(np.float32)))
+        cols.update(_columns(tuple(LAYOUT["action_columns"]), actions.astype(np.float32, copy=False)))
     return pa.table(cols)
 
 
@@ -66,7 +77,7 @@ def skeleton_table(episode_ids: list[str], skeleton: np.ndarray, rate_hz: int, s
     cols = _keys(episode_ids, n_frames, rate_hz)
     if splits is not None and labels is not None:
         cols.update(_split_label(splits, labels, n_frames))
-    cols.update(_columns(SKELETON_COLUMNS, skeleton.astype(np.float32)))
+    cols.update(_columns(SKELETON_COLUMNS, skeleton.astype(np.float32, copy=False)))
     return pa.table(cols)
 
 

@@ -27,16 +27,13 @@ from generator.release import tables
 from generator.release.datacard import render_datacard
 from generator.release.files import FileLog
 from generator.release.simulate import Recorder, behaviour_source, check_shipped_policies, make_chunks, run_chunks
-from generator.release.triggers import find_triggers, snapshot_bytes, trigger_table
+from generator.release.triggers import find_triggers, trigger_table
 from generator.release.versions import (
     SEED_RULE,
     SPLIT_OFFSET,
     Preset,
-    episode_seed,
     preset,
     split_of,
-    test_episode_id,
-    train_episode_id,
 )
 
 LAYOUT = schemas.layout()
@@ -154,10 +151,8 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
            progress: bool, recorder: Recorder | None) -> None:
     from tqdm import tqdm
 
-    test_chunks = make_chunks("test", p.test_per_class, lambda lab, k: episode_seed(p.seed, "test", lab, k),
-                              NOISE_LEVELS)
-    train_chunks = make_chunks("train", p.train_per_class, lambda lab, k: episode_seed(p.seed, "train", lab, k),
-                               (0.0,))
+    test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS)
+    train_chunks = make_chunks(p.version, p.seed, "train", p.train_per_class, (0.0,))
     # The heavier test chunks (three noise levels) go first: the parent writes the test set while the
     # workers simulate the training episodes, and the last chunks to finish are the short ones.
     chunks = test_chunks + train_chunks
@@ -208,7 +203,7 @@ def _write_train(p: Preset, train: list[dict[str, Any]], log: FileLog, meta: dic
     """The training corpus, split 60/20/20 by episode within each class; returns the data card's inputs."""
     rate = int(train[0]["rate_hz"])
     labels, ks = _labels_and_ks(train)
-    ids = [train_episode_id(LABELS[lab], k) for lab, k in zip(labels, ks, strict=True)]
+    ids = [eid for r in train for eid in r["chunk"].episode_ids]
     splits = [split_of(k, p.train_per_class) for k in ks]
     lidar, valid = _stack(train, "lidar", 0, axis=1), _stack(train, "valid", 0)
     log.write_table(FILES["train_lidar"], tables.lidar_table(
@@ -227,8 +222,8 @@ def _write_test(p: Preset, test: list[dict[str, Any]], log: FileLog, meta: dict[
 
     rate = int(test[0]["rate_hz"])
     robot_pose = test[0]["robot_pose"]
-    labels, ks = _labels_and_ks(test)
-    ids = [test_episode_id(p.version, p.seed, int(lab), k) for lab, k in zip(labels, ks, strict=True)]
+    labels, _ = _labels_and_ks(test)
+    ids = [eid for r in test for eid in r["chunk"].episode_ids]
     if len(set(ids)) != len(ids):
         raise ReleaseError("two test episodes got the same opaque id; choose another --seed.")
     order = np.argsort(np.array(ids))
@@ -242,21 +237,22 @@ def _write_test(p: Preset, test: list[dict[str, Any]], log: FileLog, meta: dict[
     triggers = find_triggers(test_ids, labels, d_hr, rate)
     log.write_table(FILES["test_triggers"], trigger_table(triggers, rate), meta)
     levels = {}
-    with tqdm(total=len(triggers) * len(NOISE_LEVELS), desc=f"hint-{p.version}: snapshots", unit="snap",
+    for level, sigma in enumerate(NOISE_LEVELS):
+        lidar, valid = _stack(test, "lidar", level, axis=1)[:, order], _stack(test, "valid", level)[order]
+        skeleton = _stack(test, "skeleton", level, axis=1)[:, order]
+        log.write_table(FILES["test_lidar"].format(noise=sigma), tables.lidar_table(test_ids, lidar, valid, rate), meta)
+        log.write_table(FILES["test_skeleton"].format(noise=sigma), tables.skeleton_table(test_ids, skeleton, rate),
+                        meta)
+        levels[sigma] = {"lidar": lidar, "valid": valid, "skeleton": skeleton}
+    # the snapshot files were cut in the workers; here they are only written
+    with tqdm(total=sum(len(r["snapshots"]) for r in test), desc=f"hint-{p.version}: snapshots", unit="snap",
               disable=not progress, file=sys.stderr, leave=False) as bar:
-        for level, sigma in enumerate(NOISE_LEVELS):
-            lidar, valid = _stack(test, "lidar", level, axis=1)[:, order], _stack(test, "valid", level)[order]
-            skeleton = _stack(test, "skeleton", level, axis=1)[:, order]
-            log.write_table(FILES["test_lidar"].format(noise=sigma), tables.lidar_table(test_ids, lidar, valid, rate),
-                            meta)
-            log.write_table(FILES["test_skeleton"].format(noise=sigma), tables.skeleton_table(test_ids, skeleton, rate),
-                            meta)
-            for trig in triggers:
-                data = snapshot_bytes(trig, lidar[:, trig.episode].T, skeleton[:, trig.episode].T, sigma, p.version,
-                                      rate)
-                log.write_bytes(FILES["snapshot"].format(noise=sigma, trigger_type=trig.trigger_type,
-                                                         snapshot_id=trig.snapshot_id), data)
+        for r in test:
+            for path, data, sha in r["snapshots"]:
+                log.write_bytes(path, data, sha256=sha)
                 bar.update(1)
-            levels[sigma] = {"lidar": lidar, "valid": valid, "skeleton": skeleton}
+            r["snapshots"] = []
+    if sum(1 for f in log.entries if f.endswith(".pkl")) != len(triggers) * len(NOISE_LEVELS):
+        raise ReleaseError("the snapshot files do not match the trigger table; this is a bug, please report it.")
     return {"labels": labels, "human_xy": human_xy, "speed": _stack(test, "human_speed")[order], "d_hr": d_hr,
             "levels": levels, "triggers": triggers, "rate_hz": rate}
