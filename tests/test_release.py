@@ -258,3 +258,20 @@ def test_release_from_the_physics_recorder(tmp_path):
     err = np.hypot(lidar["x_H"] - truth["x_H"], lidar["y_H"] - truth["y_H"]).to_numpy()[ok]
     assert ok.mean() > 0.5 and np.sqrt(np.mean(err**2)) < 0.15
     assert set(truth["phase"]) <= {"approach", "engaged", "deliver", "explore", "failed"}
+
+
+def test_cli_writes_a_release_and_prints_its_folder(tmp_path, monkeypatch):
+    import functools
+
+    from click.testing import CliRunner
+
+    from generator.cli import cli
+
+    monkeypatch.setattr(writer_mod, "build_release",
+                        functools.partial(writer_mod.build_release, recorder=scripted_episodes))
+    result = CliRunner().invoke(cli, ["dataset", "--version", "mini", "--out", str(tmp_path), "--episodes-per-class",
+                                      "1", "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    assert result.stdout.strip() == str(tmp_path / "hint-mini")
+    assert "episodes" in result.stderr  # the progress bar
+    assert open_release(tmp_path / "hint-mini").manifest["episodes_per_class"] == {"train": 1, "test": 1}
