@@ -7,9 +7,9 @@ This is the interface the sensors and the release writer call::
 Every episode runs the config's ``episode.duration_s`` (600 frames at 10 Hz) whatever happens in
 it (a failed adversarial delivery is recorded, not cut short). Each episode's spawn, targets,
 waypoints and action noise come from its own seed, so the same ``(labels, seeds)`` give
-bit-identical arrays. The policies' forward passes are batched per intent; the actions depend on
-the batch only through floating-point rounding of the batched matrix product (torch on CPU gives
-the same rows for any batch size in the checks of ``tests/test_env.py``).
+bit-identical arrays, and an episode is the same alone or in any batch (any chunking of the
+episodes gives the same data): the policies' forward passes are batched per intent but computed
+row-independently (see :mod:`generator.agents.sampling`).
 """
 
 from __future__ import annotations

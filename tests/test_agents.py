@@ -13,7 +13,7 @@ from generator.agents import load_policies
 from generator.agents.evaluate import bar_failures, evaluate_agents
 from generator.agents.policy_io import FORMAT, load_policy, policy_paths, read_meta, sha256_file
 from generator.agents.scripted import scripted_policies
-from generator.agents.training import demo_count
+from generator.agents.training import behaviour_digest, demo_count
 from generator.cli import cli
 from generator.config import load_config
 from generator.episodes import INTENTS
@@ -69,12 +69,13 @@ def test_recorded_sac_episodes_are_reproducible(tiny_policies):
     from generator.recorder import record_episodes
 
     policies = load_policies(INTENTS, tiny_policies)
-    labels, seeds = np.array([0, 1, 2]), np.array([5, 6, 7])
+    labels, seeds = np.array([0, 1, 2] + [1] * 37), np.arange(40) + 5
     a = record_episodes(labels, seeds, CONFIG, policies=policies)
     b = record_episodes(labels, seeds, CONFIG, policies=policies)
     assert np.array_equal(a.human_xy, b.human_xy) and np.array_equal(a.actions, b.actions)
     one = record_episodes(labels[1:2], seeds[1:2], CONFIG, policies=policies)
-    assert np.array_equal(one.human_xy[0], a.human_xy[1])  # per-episode noise: batch-independent
+    # per-episode noise and row-independent forward passes: alone == in a batch of 38 of its kind
+    assert np.array_equal(one.human_xy[0], a.human_xy[1]) and np.array_equal(one.actions[0], a.actions[1])
 
 
 def test_missing_and_corrupt_policy_files_are_refused(tmp_path, tiny_policies):
@@ -157,3 +158,14 @@ def test_bad_input_gets_one_paragraph_and_exit_1(tmp_path, args, words):
 def test_usage_errors_exit_2():
     result = CliRunner().invoke(cli, ["agents", "eval", "--episodes", "0"])
     assert result.exit_code == 2 and "--episodes" in result.output
+
+
+@pytest.mark.slow
+def test_shipped_policies_meet_the_behaviour_bars():
+    """The policies in the repository, evaluated like `hint-gen agents eval --episodes 50`."""
+    result = evaluate_agents(episodes=50, seed=0, config=CONFIG, policies=load_policies())
+    assert bar_failures(result) == [], result
+    for intent in INTENTS:
+        meta = read_meta(intent)
+        assert meta["behaviour_config_digest"] == behaviour_digest(CONFIG), f"{intent}: trained with another config"
+        assert policy_paths(intent)["zip"].stat().st_size < 1_000_000

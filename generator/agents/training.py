@@ -24,7 +24,15 @@ DEMO_FRACTION = 0.2
 TRAIN_EPISODE_S = 30.0
 CURVE_EVERY = 100
 NET_ARCH = (64, 64)
-DEFAULT_STEPS = {"adversarial": 15_000, "collaborative": 15_000, "neutral": 15_000}
+DEFAULT_STEPS = {"adversarial": 20_000, "collaborative": 15_000, "neutral": 15_000}
+
+
+BEHAVIOUR_SECTIONS = ("world", "robot", "human", "spawn", "rates", "episode", "behaviours")
+
+
+def behaviour_digest(config: dict[str, Any]) -> str:
+    """Digest of the config sections that shape behaviour (not the sensors): a policy is stale when it changes."""
+    return config_digest({key: config[key] for key in BEHAVIOUR_SECTIONS if key in config})
 
 
 def demo_count(steps: int) -> int:
@@ -109,6 +117,7 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
                 "batch_size": 256,
                 "learning_rate": model.learning_rate, "gamma": model.gamma, "tau": model.tau},
         "train_episode_s": TRAIN_EPISODE_S, "config_digest": config_digest(config),
+        "behaviour_config_digest": behaviour_digest(config),
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
                      "numpy": np.__version__, "python": platform.python_version()},
         "machine": {"platform": platform.platform(), "torch_threads": torch.get_num_threads()},
