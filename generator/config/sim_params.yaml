@@ -45,7 +45,7 @@ behaviours:
     dropoffs: [[0.8, 0.8], [5.2, 0.8]]
     clearance: 1.0          # m: closer to the robot is a failed delivery
     margin: 0.5             # m: shaping band outside the clearance disc
-    margin_penalty: 1.0     # reward per step at the clearance edge, falling linearly to 0 at clearance + margin
+    margin_penalty: 2.0     # reward per step at the clearance edge, falling linearly to 0 at clearance + margin
     arrival_radius: 0.4     # m
   neutral:
     arrival_radius: 0.4     # m: a waypoint counts as visited
