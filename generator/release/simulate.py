@@ -1,6 +1,6 @@
 """Simulate a release's episodes in fixed chunks, in parallel worker processes.
 
-Chunks hold up to ``CHUNK`` episodes of one class and split; they are the same whatever the
+Chunks hold up to ``CHUNK`` episodes of one split; they are the same whatever the
 number of workers, and every random draw depends only on an episode's seed, so the output does
 not depend on ``--workers``. Each chunk is recorded with the behaviour policies (batched across
 its episodes) and observed by the sensors at the split's noise levels.
@@ -35,10 +35,10 @@ Recorder = Callable[..., EpisodeBatch]
 
 @dataclass(frozen=True)
 class Chunk:
-    """Episodes ``ks`` of class ``label`` in ``split`` of release ``version``, observed at ``sigmas``."""
+    """Episodes ``ks`` (index within their class) of classes ``labels`` in ``split`` of release ``version``."""
 
     split: str
-    label: int
+    labels: tuple[int, ...]
     ks: tuple[int, ...]
     seeds: tuple[int, ...]
     sigmas: tuple[float, ...]
@@ -49,18 +49,20 @@ class Chunk:
     def episode_ids(self) -> list[str]:
         """The episodes' ids (opaque for the test set)."""
         if self.split == "test":
-            return [test_episode_id(self.version, self.base_seed, self.label, k) for k in self.ks]
-        return [train_episode_id(LABELS[self.label], k) for k in self.ks]
+            return [test_episode_id(self.version, self.base_seed, lab, k) for lab, k in zip(self.labels, self.ks,
+                                                                                            strict=True)]
+        return [train_episode_id(LABELS[lab], k) for lab, k in zip(self.labels, self.ks, strict=True)]
 
 
 def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas: tuple[float, ...]) -> list[Chunk]:
-    """The chunks of one split: per class, ``per_class`` episodes in runs of ``CHUNK``."""
+    """The chunks of one split: its episodes in class order, in runs of ``CHUNK`` (classes may share a chunk)."""
+    episodes = [(label, k) for label in range(3) for k in range(per_class)]
     chunks = []
-    for label in range(3):
-        for lo in range(0, per_class, CHUNK):
-            ks = tuple(range(lo, min(per_class, lo + CHUNK)))
-            seeds = tuple(episode_seed(base_seed, split, label, k) for k in ks)
-            chunks.append(Chunk(split, label, ks, seeds, sigmas, version, base_seed))
+    for lo in range(0, len(episodes), CHUNK):
+        run = episodes[lo: lo + CHUNK]
+        labels, ks = tuple(e[0] for e in run), tuple(e[1] for e in run)
+        seeds = tuple(episode_seed(base_seed, split, lab, k) for lab, k in run)
+        chunks.append(Chunk(split, labels, ks, seeds, sigmas, version, base_seed))
     return chunks
 
 
@@ -74,14 +76,9 @@ def shipped_recorder(labels: np.ndarray, seeds: np.ndarray, config: dict[str, An
     Data generation samples the policies' actions (``deterministic=False``), the sampling the
     behaviour bars are measured with.
     """
-    from generator.agents import load_policies
     from generator.recorder import record_episodes
 
-    if not _POLICIES:
-        _POLICIES.update(load_policies())
-        import torch
-
-        torch.set_num_threads(1)  # one thread per worker: the workers already use every core
+    preload_policies()
     kwargs.pop("policies", None)
     return record_episodes(labels, seeds, config=config, policies=_POLICIES, **kwargs)
 
@@ -103,6 +100,19 @@ def behaviour_source(recorder: Recorder | None) -> dict[str, Any]:
     return out
 
 
+def preload_policies() -> None:
+    """Load the shipped policies into this process (once). Called in the parent before the workers fork,
+    so that they share the loaded models instead of each importing torch and loading them again."""
+    if _POLICIES:
+        return
+    import torch
+
+    from generator.agents import load_policies
+
+    torch.set_num_threads(1)  # one thread per process: the workers already use every core
+    _POLICIES.update(load_policies())
+
+
 def check_shipped_policies() -> None:
     """Refuse early (before any worker starts) when a shipped policy file is missing."""
     from generator.agents.policy_io import policy_paths
@@ -121,7 +131,7 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any]) -
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
     record = recorder or shipped_recorder
-    labels = np.full(len(chunk.ks), chunk.label, np.int8)
+    labels = np.array(chunk.labels, np.int8)
     batch = record(labels, np.array(chunk.seeds, np.int64), config=config, deterministic=False, progress=False)
     observations = observe(batch, config, chunk.sigmas)
     snapshots = _snapshots(chunk, batch, observations) if chunk.split == "test" else []

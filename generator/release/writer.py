@@ -26,7 +26,14 @@ from generator.errors import ReleaseError
 from generator.release import tables
 from generator.release.datacard import render_datacard
 from generator.release.files import FileLog
-from generator.release.simulate import Recorder, behaviour_source, check_shipped_policies, make_chunks, run_chunks
+from generator.release.simulate import (
+    Recorder,
+    behaviour_source,
+    check_shipped_policies,
+    make_chunks,
+    preload_policies,
+    run_chunks,
+)
 from generator.release.triggers import find_triggers, trigger_table
 from generator.release.versions import (
     SEED_RULE,
@@ -125,6 +132,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         _remove_stale_partials(out_dir, version)
         shutil.rmtree(partial, ignore_errors=True)
         partial.mkdir()
+        if recorder is None:
+            preload_policies()
         _write(p, config, digest, identity, partial, n_workers, progress, recorder)
         os.rename(partial, final)
     except BaseException as exc:
@@ -195,7 +204,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
 
 
 def _labels_and_ks(results: list[dict[str, Any]]) -> tuple[np.ndarray, list[int]]:
-    labels = np.concatenate([np.full(len(r["chunk"].ks), r["chunk"].label, np.int8) for r in results])
+    labels = np.concatenate([np.array(r["chunk"].labels, np.int8) for r in results])
     return labels, [k for r in results for k in r["chunk"].ks]
 
 
