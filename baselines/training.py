@@ -22,7 +22,40 @@ from hint_data.windows import Episodes
 TRAIN_DEFAULTS: dict[str, Any] = {
     "lr": 2e-3, "weight_decay": 1e-4, "batch_size": 256, "max_epochs": 40, "patience": 5,
     "samples_per_epoch": 30000, "max_seconds": 150.0, "val_stride": 5, "future": 0,
+    "noise_augment": 0.1, "velocity_noise_factor": 3.0,
 }
+
+
+def augment(batch: dict[str, torch.Tensor], max_sigma: float, velocity_factor: float,
+            generator: torch.Generator) -> dict[str, torch.Tensor]:
+    """Sensor-noise augmentation after DESIGN.md section 4: per window a sigma ~ U(0, ``max_sigma``) m.
+
+    Gaussian noise of that std goes on the human and robot positions, ``velocity_factor`` times
+    it on the human velocities (the tracker differentiates noisy detections) and the same std
+    on the x, y, z of every visible skeleton landmark. Padding and unseen landmarks stay zero;
+    labels and future-pose targets stay clean.
+    """
+    if max_sigma <= 0:
+        return batch
+    out = dict(batch)
+    n = batch["label"].shape[0]
+    sigma = torch.rand(n, generator=generator) * max_sigma
+    valid = batch["valid"].float()
+    if "lidar" in batch:
+        lidar = batch["lidar"].float()
+        noise = torch.randn(lidar.shape, generator=generator) * sigma[:, None, None]
+        scale = torch.zeros(9)
+        scale[[0, 1, 3, 4]] = 1.0
+        scale[[6, 7]] = velocity_factor
+        out["lidar"] = lidar + noise * scale * valid[..., None]
+    if "skeleton" in batch:
+        skel = batch["skeleton"].float()
+        joints = skel[..., :132].reshape(*skel.shape[:2], 33, 4)
+        seen = (joints[..., 3:4] > 0).float()
+        noise = torch.randn(joints[..., :3].shape, generator=generator) * sigma[:, None, None, None]
+        noisy = torch.cat([joints[..., :3] + noise * seen, joints[..., 3:]], dim=-1)
+        out["skeleton"] = torch.cat([noisy.reshape(*skel.shape[:2], 132), skel[..., 132:]], dim=-1)
+    return out
 
 
 def _settings(model: Any) -> dict[str, Any]:
@@ -82,7 +115,8 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
             if time.perf_counter() - start > settings["max_seconds"]:
                 out_of_time = True  # stop mid-epoch; the partial epoch is still validated
                 break
-            batch = train_ds.gather(order[lo : lo + settings["batch_size"]])
+            batch = augment(train_ds.gather(order[lo : lo + settings["batch_size"]]), settings["noise_augment"],
+                            settings["velocity_noise_factor"], generator)
             loss = model.loss(model.net, batch)
             optimiser.zero_grad()
             loss.backward()

@@ -133,3 +133,23 @@ def test_baselines_are_sized_in_tens_of_thousands_of_parameters():
 def test_unknown_hyper_parameter_is_refused():
     with pytest.raises(ValueError, match="unknown hyper-parameter"):
         model_class("trans")(d_modle=16)
+
+
+def test_noise_augmentation_keeps_padding_unseen_landmarks_and_labels():
+    from baselines.training import augment
+
+    g = torch.Generator().manual_seed(0)
+    lidar = torch.ones(4, 5, 9)
+    skel = torch.zeros(4, 5, 135)
+    skel[:, :, 3] = 1.0  # landmark 0 visible, the others unseen (all zero)
+    valid = torch.tensor([[False, True, True, True, True]] * 4)
+    lidar[~valid] = 0
+    batch = {"lidar": lidar, "skeleton": skel, "valid": valid, "label": torch.tensor([0, 1, 2, 0])}
+    out = augment(batch, 0.1, 3.0, g)
+    assert torch.equal(out["label"], batch["label"])
+    assert (out["lidar"][:, 0] == 0).all()  # padding untouched
+    assert not torch.equal(out["lidar"][:, 1:, 3], lidar[:, 1:, 3])  # human position noisy
+    assert torch.equal(out["lidar"][..., 2], lidar[..., 2])  # yaw untouched
+    assert (out["skeleton"][..., 4:] == 0).all()  # unseen landmarks stay zero
+    assert not torch.equal(out["skeleton"][..., :3], skel[..., :3])
+    assert augment(batch, 0.0, 3.0, g) is batch
