@@ -46,21 +46,30 @@ print(json.dumps({"wall_s": wall, "cpu_s": cpu, "files": len(manifest["files"]),
 """
 
 
+def _pss_bytes(pid: str) -> int | None:
+    """Proportional set size of ``pid`` (shared pages split between the processes sharing them)."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup") as fh:
+            for line in fh:
+                if line.startswith("Pss:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
 def _tree_rss_mb(root: int) -> float:
-    """Resident memory (MB) of process ``root`` and all its descendants, from /proc."""
-    parent, rss = {}, {}
+    """Memory (MB) of process ``root`` and all its descendants, from /proc: the sum of their PSS
+    (so pages the forked workers share with the parent count once), or of their RSS where PSS is
+    not available."""
+    parent = {}
     for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as fh:
-                fields = fh.read().rsplit(")", 1)[1].split()
-            with open(f"/proc/{entry}/statm") as fh:
-                pages = int(fh.read().split()[1])
-        except (OSError, IndexError, ValueError):
-            continue
-        parent[int(entry)] = int(fields[1])
-        rss[int(entry)] = pages * os.sysconf("SC_PAGE_SIZE")
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    parent[int(entry)] = int(fh.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
     tree, frontier = {root}, [root]
     while frontier:
         pid = frontier.pop()
@@ -68,7 +77,17 @@ def _tree_rss_mb(root: int) -> float:
             if ppid == pid and child not in tree:
                 tree.add(child)
                 frontier.append(child)
-    return sum(rss.get(pid, 0) for pid in tree) / 2**20
+    total = 0
+    for pid in tree:
+        pss = _pss_bytes(str(pid))
+        if pss is None:
+            try:
+                with open(f"/proc/{pid}/statm") as fh:
+                    pss = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+            except (OSError, IndexError, ValueError):
+                pss = 0
+        total += pss
+    return total / 2**20
 
 
 def run(version: str, workers: int, source: str) -> dict:
@@ -111,7 +130,7 @@ def main() -> int:
     if not args.skip_full:
         rows.append(("1.0", cores, run("1.0", cores, source)))
     print("| release | workers | episodes | wall s | CPU s (all processes) | wall / mini x1 wall | "
-          "real-time collection / wall | files | MB | peak memory MB (all processes) |")
+          "real-time collection / wall | files | MB | peak memory MB (PSS, all processes) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for version, workers, r in rows:
         real = r["episodes"] * 60.0
