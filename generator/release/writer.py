@@ -177,7 +177,9 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
             results[i] = result
             bar.update(len(chunks[i].ks))
             if test_card is None and all(r is not None for r in results[:n_test]):
-                test_card = _write_test(p, [r for r in results[:n_test] if r is not None], log, meta, progress)
+                bar.set_postfix_str("writing the test set")
+                test_card = _write_test(p, [r for r in results[:n_test] if r is not None], log, meta)
+                bar.set_postfix_str("")
     train = [r for r in results[n_test:] if r is not None]
     assert test_card is not None and len(train) == len(train_chunks)
     train_card = _write_train(p, train, log, meta)
@@ -224,11 +226,8 @@ def _write_train(p: Preset, train: list[dict[str, Any]], log: FileLog, meta: dic
             "skeleton": skeleton}
 
 
-def _write_test(p: Preset, test: list[dict[str, Any]], log: FileLog, meta: dict[str, str],
-                progress: bool) -> dict[str, Any]:
+def _write_test(p: Preset, test: list[dict[str, Any]], log: FileLog, meta: dict[str, str]) -> dict[str, Any]:
     """The test set (opaque ids, rows sorted by id), triggers and snapshots; returns the data card's inputs."""
-    from tqdm import tqdm
-
     rate = int(test[0]["rate_hz"])
     robot_pose = test[0]["robot_pose"]
     labels, _ = _labels_and_ks(test)
@@ -254,13 +253,10 @@ def _write_test(p: Preset, test: list[dict[str, Any]], log: FileLog, meta: dict[
                         meta)
         levels[sigma] = {"lidar": lidar, "valid": valid, "skeleton": skeleton}
     # the snapshot files were cut in the workers; here they are only written
-    with tqdm(total=sum(len(r["snapshots"]) for r in test), desc=f"hint-{p.version}: snapshots", unit="snap",
-              disable=not progress, file=sys.stderr, leave=False) as bar:
-        for r in test:
-            for path, data, sha in r["snapshots"]:
-                log.write_bytes(path, data, sha256=sha)
-                bar.update(1)
-            r["snapshots"] = []
+    for r in test:
+        for path, data, sha in r["snapshots"]:
+            log.write_bytes(path, data, sha256=sha)
+        r["snapshots"] = []
     if sum(1 for f in log.entries if f.endswith(".pkl")) != len(triggers) * len(NOISE_LEVELS):
         raise ReleaseError("the snapshot files do not match the trigger table; this is a bug, please report it.")
     return {"labels": labels, "human_xy": human_xy, "speed": _stack(test, "human_speed")[order], "d_hr": d_hr,
