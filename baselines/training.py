@@ -20,7 +20,7 @@ from hint_data.torch_data import WindowDataset
 from hint_data.windows import Episodes
 
 TRAIN_DEFAULTS: dict[str, Any] = {
-    "lr": 2e-3, "weight_decay": 1e-4, "batch_size": 256, "max_epochs": 40, "patience": 5,
+    "lr": 2e-3, "weight_decay": 1e-4, "batch_size": 256, "max_epochs": 40, "patience": 8,
     "samples_per_epoch": 30000, "max_seconds": 150.0, "val_stride": 5, "future": 0,
     "noise_augment": 0.1, "velocity_noise_factor": 3.0,
 }
