@@ -64,6 +64,7 @@ def train_models(
     echo(f"loading the train and val splits of {release.root} ...")
     train, val = load_split(release, "train"), load_split(release, "val")
     stamp = {"data_version": release.version, "data_config_digest": release.manifest.get("config_digest"),
+             "data_behaviour": release.manifest.get("behaviour"),
              "train_episodes": train.n_episodes, "val_episodes": val.n_episodes, "torch_threads": int(threads)}
     trained: dict[str, Model] = {}
 
