@@ -10,8 +10,10 @@ Over the last ``window`` frames (1 s) of the LiDAR state:
 
 Rule: ``R < r_min`` -> neutral; else ``c_R >= c_high`` -> collaborative; ``c_R <= c_low`` ->
 adversarial; otherwise neutral. The three thresholds are the grid point with the best accuracy
-on every frame of the validation split (``fit``). The rule gives a hard class; its probability
-is ``confidence`` and the other two share the rest (so the argmax is exactly the rule).
+on the validation split's trigger frames (``fit``; the protocol's spatial and temporal
+triggers located on the val episodes' own tracked state, :func:`trigger_frames`). The rule
+gives a hard class; its probability is ``confidence`` and the other two share the rest (so
+the argmax is exactly the rule).
 """
 
 from __future__ import annotations
@@ -27,8 +29,35 @@ from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 
 WEIGHTS = Path(__file__).resolve().parent / "weights" / "geo"
 GRID_R = np.round(np.linspace(0.2, 0.95, 16), 3)
-GRID_HIGH = np.round(np.linspace(0.5, 0.975, 20), 3)
-GRID_LOW = np.round(np.linspace(0.025, 0.5, 20), 3)
+GRID_HIGH = np.round(np.linspace(0.5, 0.995, 34), 3)
+GRID_LOW = np.round(np.linspace(0.025, 0.95, 38), 3)
+
+
+def trigger_frames(episodes: Any) -> np.ndarray:
+    """(E, T) mask of the frames the test protocol probes, found on ``episodes``' own tracked state.
+
+    Temporal: frames 10, 30, 50, 70, 90 (1-9 s). Spatial: the first frame at which the tracked
+    distance to the robot is <= 1, 2, 3, 4, 5 m. On the validation split, never the test set.
+    """
+    import schemas
+
+    layout = schemas.layout()
+    rate = int(layout["rate_hz"])
+    mask = np.zeros(episodes.present.shape, bool)
+    for tau in layout["triggers"]["temporal"]:
+        if tau * rate < mask.shape[1]:
+            mask[:, tau * rate] = True
+    lidar = episodes.lidar
+    d = np.hypot(lidar[..., 3] - lidar[..., 0], lidar[..., 4] - lidar[..., 1])
+    ok = episodes.present & (d > 0)
+    if episodes.track_valid is not None:
+        ok &= episodes.track_valid
+    for radius in layout["triggers"]["spatial"]:
+        hit = ok & (d <= radius)
+        first = hit.argmax(axis=1)
+        rows = np.flatnonzero(hit.any(axis=1))
+        mask[rows, first[rows]] = True
+    return mask & episodes.present
 
 
 class GeoModel(Model):
@@ -118,12 +147,14 @@ class GeoModel(Model):
         from hint_data.windows import causal_windows
 
         data = val if val is not None and val.n_episodes else train
+        keep = trigger_frames(data)
         cs, rs, ys = [], [], []
-        for e, _f, batch in causal_windows(data, self.window, ("lidar",), batch_size=65536):
-            c, r = self.scores(batch)
+        for e, f, batch in causal_windows(data, self.window, ("lidar",), batch_size=65536):
+            sel = keep[e, f]
+            c, r = self.scores({k: v[sel] for k, v in batch.items()})
             cs.append(c)
             rs.append(r)
-            ys.append(data.label[e])
+            ys.append(data.label[e[sel]])
         c, r, y = np.concatenate(cs), np.concatenate(rs), np.concatenate(ys)
         best = (-1.0, None)
         for r_min, c_high, c_low in itertools.product(GRID_R, GRID_HIGH, GRID_LOW):
@@ -133,7 +164,8 @@ class GeoModel(Model):
             if acc > best[0]:
                 best = (acc, (float(r_min), float(c_high), float(c_low)))
         self.r_min, self.c_high, self.c_low = best[1]
-        self.training_info = {"selected_on": "val" if data is val else "train", "val_accuracy": round(best[0], 5),
+        self.training_info = {"selected_on": ("val" if data is val else "train") + " trigger frames",
+                              "val_accuracy": round(best[0], 5),
                               "frames": len(y), "seed": seed, "grid": {"r_min": GRID_R.tolist(),
                               "c_high": GRID_HIGH.tolist(), "c_low": GRID_LOW.tolist()}}
         return self

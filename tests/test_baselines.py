@@ -98,7 +98,7 @@ def test_geo_thresholds_are_chosen_on_val():
     from baselines.geo import GeoModel
 
     geo = GeoModel().fit(synthetic_episodes(2, 80, 0), synthetic_episodes(2, 80, 1))
-    assert geo.training_info["selected_on"] == "val"
+    assert geo.training_info["selected_on"] == "val trigger frames"
     assert geo.training_info["val_accuracy"] > 0.5
     assert geo.c_low < geo.c_high
 

@@ -42,7 +42,7 @@ def test_train_writes_weights_with_config_data_version_and_val_scores(quick_weig
         assert 0.0 <= info["val_accuracy"] <= 1.0
         assert info["config"] and info["seed"] == 0 and info["history"]
         assert (quick_weights / name / "model.pt").is_file()
-    assert json.loads((quick_weights / "geo" / "training.json").read_text())["selected_on"] == "val"
+    assert json.loads((quick_weights / "geo" / "training.json").read_text())["selected_on"] == "val trigger frames"
     assert (quick_weights / "fusion" / "lstm" / "model.pt").is_file()
 
 
