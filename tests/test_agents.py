@@ -97,6 +97,10 @@ def test_missing_and_corrupt_policy_files_are_refused(tmp_path, tiny_policies):
     (tmp_path / "adversarial.json").write_text(json.dumps(meta))
     with pytest.raises(PolicyError, match="could not be read as an SB3 SAC model"):
         load_policy("adversarial", tmp_path)
+    meta["versions"]["stable_baselines3"] = "1.8.0"
+    (tmp_path / "adversarial.json").write_text(json.dumps(meta))
+    with pytest.raises(PolicyError, match=r"saved by stable-baselines3 1\.8\.0, but 2"):
+        load_policy("adversarial", tmp_path)
     meta["format"] = "something-else/9"
     (tmp_path / "adversarial.json").write_text(json.dumps(meta))
     with pytest.raises(PolicyError, match="format 'something-else/9'"):

@@ -78,6 +78,18 @@ def read_meta(intent: str, directory: str | Path | None = None) -> dict[str, Any
     return meta
 
 
+def _check_versions(meta: dict[str, Any], path: Path, fix: str) -> None:
+    """Refuse a policy saved by another major version of stable-baselines3 (its zip format differs)."""
+    import stable_baselines3
+
+    saved = str(meta.get("versions", {}).get("stable_baselines3", "?"))
+    here = stable_baselines3.__version__
+    if saved.split(".")[0] != here.split(".")[0]:
+        raise PolicyError(f"policy {path.with_suffix('.zip')} was saved by stable-baselines3 {saved}, but "
+                          f"{here} is installed; these major versions cannot read each other's files. Install "
+                          f"stable-baselines3 {saved.split('.')[0]}.x (see constraints.txt) or: {fix}")
+
+
 def load_policy(intent: str, directory: str | Path | None = None, check_digest: bool = True) -> Any:
     """Load ``intent``'s SAC policy (on CPU), refusing a missing, corrupt or mismatched file."""
     paths = policy_paths(intent, directory)
@@ -90,6 +102,7 @@ def load_policy(intent: str, directory: str | Path | None = None, check_digest: 
         if found != meta.get("zip_sha256"):
             raise PolicyError(f"policy file {paths['zip']} is corrupt or was replaced: its sha256 is {found}, the "
                               f"sidecar {paths['meta'].name} expects {meta.get('zip_sha256')}. {fix}")
+    _check_versions(meta, paths["meta"], fix)
     if not zipfile.is_zipfile(paths["zip"]):
         raise PolicyError(f"policy file {paths['zip']} is not a zip archive (expected an SB3 SAC model). {fix}")
     import torch
