@@ -55,7 +55,7 @@ def evaluate_agents(episodes: int = 50, seed: int = 0, config: dict[str, Any] | 
             first = stats["first_goal_t"][m]
             reached = np.isfinite(first) & (first <= REACH_WITHIN_S)
             out[name] = {"episodes": n, "reach_rate": float(reached.mean()),
-                         "median_reach_s": float(np.median(first[reached])) if reached.any() else None,
+                         "median_reach_s": round(float(np.median(first[reached])), 2) if reached.any() else None,
                          "out_of_bounds": oob}
         elif name == "adversarial":
             out[name] = {"episodes": n, "delivery_rate": float((stats["deliveries"][m] >= 1).mean()),
