@@ -60,3 +60,15 @@ def test_render_cli_bad_input(tmp_path, args, code, word):
     result = CliRunner().invoke(cli, args)
     assert result.exit_code == code, result.output
     assert word in result.output and "Traceback" not in result.output
+
+
+def test_env_renders_an_rgb_array():
+    from generator.env import LabEnv
+
+    env = LabEnv("neutral", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    image = env.render()
+    assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3 and image.shape[0] > 200
+    assert LabEnv("neutral").render() is None  # no render mode, no picture
