@@ -1,3 +1,20 @@
-"""The HINT-Bench lab simulator: world, behaviour agents, sensors, recorder and release writer."""
+"""The HINT-Bench lab simulator: world, behaviour agents, sensors, recorder and release writer.
+
+Importing the package registers the gymnasium id ``hint/Lab-v0`` (a lazy string entry point:
+pymunk and the env module load only when the env is made), so
+``gymnasium.make("hint/Lab-v0", intent="adversarial")`` works after ``import generator``.
+"""
 
 __version__ = "0.1.0"
+
+ENV_ID = "hint/Lab-v0"
+
+
+def _register_env() -> None:
+    import gymnasium
+
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="generator.env:LabEnv", max_episode_steps=None)
+
+
+_register_env()

@@ -1,6 +1,6 @@
 """The gymnasium environment ``hint/Lab-v0``: one person of a given intent in the HINT-Bench lab.
 
-    >>> import gymnasium, generator.env  # importing registers the id
+    >>> import gymnasium, generator  # importing the package registers the id
     >>> env = gymnasium.make("hint/Lab-v0", intent="adversarial")
     >>> obs, info = env.reset(seed=3)
 
@@ -48,12 +48,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from generator import ENV_ID as ENV_ID  # the id is registered in generator/__init__.py
 from generator.batch import OBS_BOUND, OBS_DIM, LabBatch
 from generator.config import load_config
 from generator.episodes import INTENTS, PHASES
 from generator.errors import GeneratorError
-
-ENV_ID = "hint/Lab-v0"
 
 
 def check_intent(intent: str) -> int:
@@ -138,12 +137,3 @@ def _figure():
     import matplotlib.pyplot as plt
 
     return plt.subplots(figsize=(3.6, 5.2), dpi=80)
-
-
-def register() -> None:
-    """Register ``hint/Lab-v0`` with gymnasium (idempotent)."""
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="generator.env:LabEnv", max_episode_steps=None)
-
-
-register()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import generator.env  # registers hint/Lab-v0
+import generator  # registers hint/Lab-v0
 from generator import behaviours as bh
 from generator.agents.scripted import ScriptedPolicy, scripted_policies
 from generator.batch import LabBatch
@@ -190,3 +190,16 @@ def test_adversarial_margin_shaping_penalizes_skimming_the_clearance_disc():
     assert reward_at(1.1, bh.ADV) < -0.5          # 1.1 m from the robot: inside the 0.5 m band
     assert reward_at(2.5, bh.ADV) == 0.0           # outside the band: nothing
     assert reward_at(1.1, bh.NEU) == 0.0           # only adversaries are shaped
+
+
+def test_importing_the_package_registers_the_env_id():
+    """``import generator`` alone is enough for gymnasium.make (the id is registered lazily)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium, generator; env = gymnasium.make('hint/Lab-v0', intent='neutral'); "
+        "print(env.reset(seed=0)[0].shape)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "(12,)"
