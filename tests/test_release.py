@@ -275,3 +275,17 @@ def test_cli_writes_a_release_and_prints_its_folder(tmp_path, monkeypatch):
     assert result.stdout.strip() == str(tmp_path / "hint-mini")
     assert "episodes" in result.stderr  # the progress bar
     assert open_release(tmp_path / "hint-mini").manifest["episodes_per_class"] == {"train": 1, "test": 1}
+
+
+@pytest.mark.slow
+def test_release_from_the_shipped_policies(tmp_path):
+    """The default path: the recorder with the shipped SAC policies, loaded once before the workers fork."""
+    import torch
+
+    threads = torch.get_num_threads()
+    root = build_release("mini", tmp_path, episodes_per_class=1, workers=2, progress=False)
+    assert torch.get_num_threads() == threads
+    manifest = open_release(root).manifest
+    assert manifest["behaviour"]["recorder"] == "generator.recorder.record_episodes"
+    assert set(manifest["behaviour"]["policies"]) == set(LAYOUT["labels"])
+    assert "not made by the shipped SAC policies" not in (root / "DATACARD.md").read_text()

@@ -100,17 +100,19 @@ def behaviour_source(recorder: Recorder | None) -> dict[str, Any]:
     return out
 
 
-def preload_policies() -> None:
-    """Load the shipped policies into this process (once). Called in the parent before the workers fork,
-    so that they share the loaded models instead of each importing torch and loading them again."""
-    if _POLICIES:
-        return
+def preload_policies() -> int:
+    """Load the shipped policies into this process (once) and set torch to one thread; return the
+    previous thread count. Called in the parent before the workers fork, so that they share the loaded
+    models instead of each importing torch and loading them again."""
     import torch
 
     from generator.agents import load_policies
 
+    previous = torch.get_num_threads()
     torch.set_num_threads(1)  # one thread per process: the workers already use every core
-    _POLICIES.update(load_policies())
+    if not _POLICIES:
+        _POLICIES.update(load_policies())
+    return previous
 
 
 def check_shipped_policies() -> None:

@@ -132,9 +132,12 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         _remove_stale_partials(out_dir, version)
         shutil.rmtree(partial, ignore_errors=True)
         partial.mkdir()
-        if recorder is None:
-            preload_policies()
-        _write(p, config, digest, identity, partial, n_workers, progress, recorder)
+        threads = preload_policies() if recorder is None else None
+        try:
+            _write(p, config, digest, identity, partial, n_workers, progress, recorder)
+        finally:
+            if threads is not None:
+                sys.modules["torch"].set_num_threads(threads)  # leave the caller's torch as it was
         os.rename(partial, final)
     except BaseException as exc:
         shutil.rmtree(partial, ignore_errors=True)
