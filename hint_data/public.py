@@ -66,7 +66,9 @@ def _public_datacard(src: Path, dst: Path) -> None:
     dst.write_text(
         text.rstrip("\n") + "\n\n## Public export\n\nThis copy hides the test labels for a leaderboard: "
         f"{', '.join(DROPPED_FILES)} are left out, test/triggers.parquet has no 'label' column and the "
-        "snapshots have no 'label' or 'label_name'. Counts per class above describe the full release.\n",
+        "snapshots have no 'label' or 'label_name', and the manifest withholds the seeds. Counts per class above "
+        "describe the full release. Labels stay hidden only if the release was generated with a private "
+        "seed: a registered version's seeds are public in schemas/versions.json.\n",
         encoding="utf-8",
     )
 
@@ -89,6 +91,9 @@ def _export_into(release: Release, staging: Path) -> None:
     manifest: dict[str, Any] = dict(release.manifest)
     manifest.update(
         public=True,
+        # The seeds regenerate the test set and so its labels: a hidden-label copy must not carry them.
+        seeds={},
+        seeds_withheld=True,
         source_manifest_sha256=sha256_file(release.root / MANIFEST),
         hidden={"files": list(DROPPED_FILES), "trigger_columns": list(DROPPED_TRIGGER_COLUMNS),
                 "snapshot_fields": list(DROPPED_SNAPSHOT_FIELDS)},

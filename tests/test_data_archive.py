@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import tarfile
 
 import pandas as pd
@@ -106,6 +107,8 @@ def test_export_public_hides_labels_and_verifies(mini_source, tmp_path):
     assert len(snaps) == len(triggers)
     assert all("label" not in s and "label_name" not in s for s in snaps)
     assert "Public export" in (out / "DATACARD.md").read_text()
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["seeds"] == {} and manifest["seeds_withheld"] is True  # seeds regenerate the labels
     train = hint_data.load_train(out)  # training labels stay public
     assert "label" in train.columns
     with pytest.raises(LabelsHiddenError, match="public export"):
