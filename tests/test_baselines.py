@@ -153,3 +153,25 @@ def test_noise_augmentation_keeps_padding_unseen_landmarks_and_labels():
     assert (out["skeleton"][..., 4:] == 0).all()  # unseen landmarks stay zero
     assert not torch.equal(out["skeleton"][..., :3], skel[..., :3])
     assert augment(batch, 0.0, 3.0, g) is batch
+
+
+@pytest.mark.parametrize("name", ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"])
+def test_shipped_weights_load_and_conform(name, tmp_path):
+    """The weights in baselines/weights/ load, carry their training record and pass the prediction checks."""
+    from hint_eval.checks import (
+        check_batch_independence,
+        check_causality,
+        check_front_padding,
+        check_output_shape,
+        check_snapshot_window,
+    )
+    from hint_eval.models import create
+
+    model = create(name)
+    info = getattr(model, "training_info", {})
+    if name != "fusion":
+        assert info["data_version"] == "1.0" and "val_accuracy" in info and "config" in info
+    ctx = make_context(type(model), model, tmpdir=tmp_path)
+    for check in (check_output_shape, check_snapshot_window, check_batch_independence, check_causality,
+                  check_front_padding):
+        check(ctx)
