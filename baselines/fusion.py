@@ -15,7 +15,8 @@ import numpy as np
 
 from baselines.lstm import LSTMModel
 from baselines.stgcnn import STGCNNModel
-from baselines.torch_base import CODE_URL, atomic_write_text
+from baselines.torch_base import CODE_URL
+from hint_data.atomic import write_bytes_atomically
 from hint_eval.api import Batch, Model, ModelLoadError
 
 
@@ -85,7 +86,7 @@ class FusionModel(Model):
         folder = Path(path)
         for model in self.parts:
             model.save(folder / model.name)
-        atomic_write_text(folder / "fusion.json", json.dumps(
+        write_bytes_atomically(folder / "fusion.json", json.dumps(
             {"format_version": 1, "name": self.name, "components": [m.name for m in self.parts]}, indent=2) + "\n")
 
     @classmethod

@@ -176,13 +176,14 @@ class GeoModel(Model):
 
     def save(self, path: str | Path) -> None:
         """Write ``geo.json`` (thresholds) and ``training.json`` into the folder ``path``."""
-        from baselines.torch_base import atomic_write_text
+        from hint_data.atomic import write_bytes_atomically
 
         folder = Path(path)
         params = {k: v for k, v in self.config().items() if k != "window"}
-        atomic_write_text(folder / "geo.json", json.dumps({"format_version": 1, "name": self.name, **params},
+        write_bytes_atomically(folder / "geo.json", json.dumps({"format_version": 1, "name": self.name, **params},
                                                           indent=2) + "\n")
-        atomic_write_text(folder / "training.json", json.dumps(self.training_info, indent=2, sort_keys=True) + "\n")
+        training = json.dumps(self.training_info, indent=2, sort_keys=True) + "\n"
+        write_bytes_atomically(folder / "training.json", training)
 
     @classmethod
     def load(cls, path: str | Path) -> GeoModel:

@@ -12,9 +12,7 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import platform
-import tempfile
 import warnings
 from pathlib import Path
 from typing import Any, ClassVar
@@ -24,32 +22,13 @@ import torch
 from torch import nn
 
 from baselines.training import TRAIN_DEFAULTS
+from hint_data.atomic import write_atomically, write_bytes_atomically
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 
 FORMAT_VERSION = 1
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 CODE_URL = "https://github.com/valerio-bo/HINT-Bench"
 BACKENDS = ("onnx", "jit", "eager")
-
-
-def _atomic_torch_save(obj: Any, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
 
 
 class TorchBaseline(Model):
@@ -241,8 +220,9 @@ class TorchBaseline(Model):
             "versions": {"torch": str(torch.__version__), "hint_bench": _package_version(),
                          "python": platform.python_version()},
         }
-        _atomic_torch_save(payload, folder / "model.pt")
-        atomic_write_text(folder / "training.json", json.dumps(self.training_info, indent=2, sort_keys=True) + "\n")
+        write_atomically(folder / "model.pt", lambda tmp: torch.save(payload, tmp))
+        training = json.dumps(self.training_info, indent=2, sort_keys=True) + "\n"
+        write_bytes_atomically(folder / "training.json", training)
 
     @classmethod
     def load(cls, path: str | Path) -> TorchBaseline:

@@ -11,12 +11,12 @@ matplotlib is imported inside the functions so ``hint-gen --help`` stays fast.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from generator.atomic import write_atomically
 from generator.behaviours import approach_point, dropoffs
 from generator.episodes import INTENTS, PHASES, EpisodeBatch
 from generator.errors import GeneratorError
@@ -142,12 +142,11 @@ def render_episode(batch: EpisodeBatch, index: int, out: str | Path, config: dic
     if suffix not in FORMATS:
         raise GeneratorError(f"render output {str(out)!r} has an unsupported extension {out.suffix!r}; "
                              f"expected one of {', '.join(FORMATS)}. Name the file e.g. episode.png or episode.gif.")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp{suffix}")
     xy, yaw, target = batch.human_xy[index], batch.human_yaw[index], batch.target_xy[index]
     last = batch.n_frames - 1
-    try:
-        fig, ax = plt.subplots(figsize=(4.6, 6.6), dpi=110)
+    fig, ax = plt.subplots(figsize=(4.6, 6.6), dpi=110)
+
+    def draw(tmp: Path) -> None:
         if suffix == ".png":
             plot_episode(ax, xy, yaw[last], config, target=target[last], title=_title(batch, index, last),
                          rate_hz=batch.rate_hz)
@@ -155,11 +154,11 @@ def render_episode(batch: EpisodeBatch, index: int, out: str | Path, config: dic
             fig.savefig(tmp, format="png")
         else:
             _write_gif(fig, ax, batch, index, config, tmp, fps=fps, every=every)
-        plt.close(fig)
-        os.replace(tmp, out)
+
+    try:
+        write_atomically(out, draw)
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        plt.close(fig)
     return out
 
 

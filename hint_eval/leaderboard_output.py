@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hint_data.atomic import write_bytes_atomically
 from hint_eval.leaderboard import METRICS, Leaderboard, LeaderboardMetric, Standing, confusions
 from hint_eval.report import build_report
-from hint_eval.report_data import Estimate, write_text_atomic
+from hint_eval.report_data import Estimate
 from hint_eval.report_tables import MODALITY_NAMES, format_number
 
 DIRECTION_WORDS = {"higher": "higher is better", "lower": "lower is better"}
@@ -150,12 +151,12 @@ def write_leaderboard(board: Leaderboard, out_dir: str | Path) -> LeaderboardOut
         out.files += report.files
         figures = report.figures
         summary_path = out.out_dir / "summary.csv"
-        write_text_atomic(summary_path, board.summary.to_csv(index=False))
+        write_bytes_atomically(summary_path, board.summary.to_csv(index=False))
         out.files.append(summary_path)
     for name, content in (("leaderboard.md", leaderboard_markdown(board)),
                           ("leaderboard.csv", leaderboard_csv(board)),
                           ("index.html", render_page(board, figures))):
         path = out.out_dir / name
-        write_text_atomic(path, content)
+        write_bytes_atomically(path, content)
         out.files.append(path)
     return out

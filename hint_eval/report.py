@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hint_eval.report_data import Summary, check_summary, write_text_atomic
+from hint_data.atomic import write_bytes_atomically
+from hint_eval.report_data import Summary, check_summary
 from hint_eval.report_figures import all_figures
 from hint_eval.report_paper import comparison_csv, comparison_markdown
 from hint_eval.report_tables import ModelMeta, Table, all_tables
@@ -100,7 +101,7 @@ def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Pa
 
     def put(name: str, content: str | bytes) -> None:
         path = out.out_dir / name
-        write_text_atomic(path, content)
+        write_bytes_atomically(path, content)
         out.files.append(path)
 
     for name, png in out.figures.items():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,6 +11,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from hint_data.atomic import write_bytes_atomically
 from hint_eval.testset import LABELS, REFERENCE_NOISE
 
 SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
@@ -102,9 +102,9 @@ class Results:
         out_csv.parent.mkdir(parents=True, exist_ok=True)
         csv = self.summary
         csv["trigger_value"] = csv["trigger_value"].round().astype("Int64")
-        _atomic_write(out_csv, csv.to_csv(index=False, na_rep="").encode("utf-8"))
+        write_bytes_atomically(out_csv, csv.to_csv(index=False, na_rep="").encode("utf-8"))
         text = json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
-        _atomic_write(out_csv.with_suffix(".json"), text.encode("utf-8"))
+        write_bytes_atomically(out_csv.with_suffix(".json"), text.encode("utf-8"))
         return out_csv
 
     def table(self) -> str:
@@ -162,12 +162,3 @@ def _plain(value: Any) -> Any:
         return None
     return value
 
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()

@@ -11,7 +11,6 @@ console and as a row with an empty value and the reason in the JSON notes, never
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from hint_data.atomic import write_bytes_atomically
 from hint_data.release import NOISE_LEVELS, open_release
 from hint_data.windows import Episodes, causal_windows, load_test_inputs
 from hint_eval import latency as lat
@@ -145,24 +145,14 @@ def _measured_rows(name: str, latencies: Sequence[lat.Latency]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
 
 def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any]) -> Path:
     """Write the combined summary CSV and its JSON twin (temporary names renamed into place)."""
     csv = summary.copy()
     csv["trigger_value"] = pd.to_numeric(csv["trigger_value"], errors="coerce").round().astype("Int64")
-    _atomic_write(out, csv.to_csv(index=False, na_rep="").encode("utf-8"))
+    write_bytes_atomically(out, csv.to_csv(index=False, na_rep="").encode("utf-8"))
     records = json.loads(summary.to_json(orient="records"))
-    _atomic_write(out.with_suffix(".json"), (json.dumps({**extra, "results": records}, indent=2) + "\n").encode())
+    write_bytes_atomically(out.with_suffix(".json"), json.dumps({**extra, "results": records}, indent=2) + "\n")
     return out
 
 

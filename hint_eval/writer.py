@@ -11,7 +11,6 @@ against ``schemas/submission-meta.schema.json``.
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from hint_data.atomic import write_atomically
 from hint_eval.errors import Problem, SubmissionError
 from hint_eval.submission import META_NAME, read_meta, row_schema, suffix_of
 from hint_eval.validation import check_rows
@@ -51,9 +51,9 @@ def write_submission(
             raise SubmissionError(f"meta for {path}", problems)
         meta_text = json.dumps(document, indent=2, sort_keys=True) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
-    _atomic(path, lambda tmp: _write_table(table, tmp, suffix))
+    write_atomically(path, lambda tmp: _write_table(table, tmp, suffix))
     if meta_text is not None:
-        _atomic(path.parent / META_NAME, lambda tmp: tmp.write_text(meta_text, encoding="utf-8"))
+        write_atomically(path.parent / META_NAME, lambda tmp: tmp.write_text(meta_text, encoding="utf-8"))
     return path
 
 
@@ -102,12 +102,3 @@ def _write_table(table: pa.Table, tmp: Path, suffix: str) -> None:
     else:
         pacsv.write_csv(table, tmp, _CSV_OPTIONS)
 
-
-def _atomic(path: Path, write: Any) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from generator.agents.policy_io import policy_paths
+from generator.atomic import write_atomically
 from generator.episodes import INTENTS
 from generator.errors import GeneratorError, PolicyError
 
@@ -50,13 +50,8 @@ def plot_curves(out: str | Path, directory: str | Path | None = None, intents: t
         ax.grid(alpha=0.3)
     axes[-1].legend(fontsize=8)
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp.png")
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, out)
+        write_atomically(out, lambda tmp: fig.savefig(tmp, format="png"))
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
     return out

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import zipfile
 from pathlib import Path
 from typing import Any
 
+from generator.atomic import write_atomically
 from generator.errors import PolicyError
 
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
@@ -39,25 +39,15 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _replace_atomically(write: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def save_policy(model: Any, intent: str, meta: dict[str, Any], curves: Any,
                 directory: str | Path | None = None) -> dict[str, Path]:
     """Write ``model`` (SB3), its sidecar ``meta`` and ``curves`` (a pandas DataFrame) for ``intent``."""
     paths = policy_paths(intent, directory)
     paths["zip"].parent.mkdir(parents=True, exist_ok=True)
-    _replace_atomically(lambda tmp: model.save(tmp), paths["zip"])
-    _replace_atomically(lambda tmp: curves.to_csv(tmp, index=False, float_format="%.6g"), paths["curves"])
+    write_atomically(paths["zip"], lambda tmp: model.save(tmp))
+    write_atomically(paths["curves"], lambda tmp: curves.to_csv(tmp, index=False, float_format="%.6g"))
     full = {"format": FORMAT, "intent": intent, **meta, "zip_sha256": sha256_file(paths["zip"])}
-    _replace_atomically(lambda tmp: tmp.write_text(json.dumps(full, indent=2, sort_keys=True) + "\n"), paths["meta"])
+    write_atomically(paths["meta"], lambda tmp: tmp.write_text(json.dumps(full, indent=2, sort_keys=True) + "\n"))
     return paths
 
 

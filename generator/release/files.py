@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import hashlib
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from generator.atomic import write_bytes_atomically
 
 
 @dataclass
@@ -21,12 +22,7 @@ class FileLog:
 
     def write_bytes(self, relative: str, data: bytes, rows: int | None = None, sha256: str | None = None) -> None:
         """Write ``data`` to ``root/relative`` through a temporary name and record it (``sha256`` if known)."""
-        path = self.root / relative
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
+        write_bytes_atomically(self.root / relative, data)
         digest = sha256 or hashlib.sha256(data).hexdigest()
         self.entries[relative] = {"path": relative, "size": len(data), "sha256": digest, "rows": rows}
 

@@ -6,7 +6,6 @@ Used by ``hint-gen render --release DIR [EPISODE_ID]``. Reads the release's Parq
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +14,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 import schemas
+from generator.atomic import write_atomically
 from generator.errors import ReleaseError
 
 LAYOUT = schemas.layout()
@@ -107,13 +107,8 @@ def render_release_episode(release: str | Path, out: str | Path, episode_id: str
                  f"depth {z:.2f} m" if seen.any() else f"skeleton at frame {frame}: person out of view", fontsize=9)
     bx.legend(loc="lower right", fontsize=6)
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, out)
+        write_atomically(out, lambda tmp: fig.savefig(tmp, dpi=110))
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
     return out

@@ -21,6 +21,7 @@ import numpy as np
 
 import generator
 import schemas
+from generator.atomic import write_bytes_atomically
 from generator.config import config_digest, load_config
 from generator.errors import ReleaseError
 from generator.release import tables
@@ -203,9 +204,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
         "files": log.manifest_files(),
     })
     text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
-    tmp = root / f".{FILES['manifest']}.tmp"
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, root / FILES["manifest"])
+    write_bytes_atomically(root / FILES["manifest"], text)
 
 
 def _labels_and_ks(results: list[dict[str, Any]]) -> tuple[np.ndarray, list[int]]:
