@@ -8,9 +8,11 @@ a one-paragraph message and exit code 1 (click's usage errors keep exit 2), neve
 
 from __future__ import annotations
 
+import functools
 import importlib
 import sys
 from collections.abc import Callable
+from typing import Any
 
 import click
 
@@ -65,3 +67,23 @@ def run_cli(group: click.Group, handled: tuple[type[BaseException], ...]) -> Cal
             sys.exit(1)
 
     return main
+
+
+def reports_errors(*handled: type[BaseException]) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Decorate a command so ``handled`` errors become click's ``Error: ...`` with exit 1.
+
+    Unlike :func:`run_cli`, this also applies under ``click.testing.CliRunner``, so tests see
+    the same message and exit code as a user; never a traceback.
+    """
+
+    def decorate(command: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(command)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return command(*args, **kwargs)
+            except handled as exc:
+                raise click.ClickException(str(exc)) from None
+
+        return wrapper
+
+    return decorate

@@ -6,29 +6,18 @@ click's one-paragraph ``Error: ...`` and exit code 1 (usage errors exit 2).
 
 from __future__ import annotations
 
-import functools
 import json
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
 
+from hint_data import clikit
 from hint_data.errors import DataError, UnknownVersionError
 from hint_data.params import SOURCES
 
-
-def reports_errors(func: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn a :class:`DataError` raised by ``func`` into a click error (message, exit 1, no traceback)."""
-
-    @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return func(*args, **kwargs)
-        except DataError as exc:
-            raise click.ClickException(str(exc)) from None
-
-    return wrapper
+# Every command reports DataError as one paragraph and exit 1.
+reports_errors = clikit.reports_errors(DataError)
 
 
 def _short(digest: str | None) -> str:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from hint_eval.cli_score import _reported
+from hint_eval.cli_score import reported
 
 _DATA = click.option("--data", default="1.0", show_default=True,
                      help="Dataset version the entries are scored against (looked up under $HINT_DATA_HOME) or a "
@@ -33,7 +33,7 @@ def _progress(name: str) -> None:
 @_SEED
 @click.option("--registry/--no-registry", default=True, show_default=True,
               help="Fill metadata of registered models (modality, trainable, docstring) from their plugin class.")
-@_reported
+@reported
 def report_command(summary: Path, out: Path, submissions: Path | None, data: str, bootstrap: int, seed: int,
                    registry: bool) -> None:
     """Render the paper's Tables 1-3, the figures and the side-by-side with the paper from SUMMARY (a CSV)."""
@@ -64,7 +64,7 @@ def report_command(summary: Path, out: Path, submissions: Path | None, data: str
 @_DATA
 @_BOOTSTRAP
 @_SEED
-@_reported
+@reported
 def leaderboard_command(submissions_dir: Path, out: Path, data: str, bootstrap: int, seed: int) -> None:
     """Score every entry of SUBMISSIONS_DIR, rank them with intervals and write leaderboard.md/.csv and index.html."""
     from hint_eval.leaderboard import build_leaderboard

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import click
 
+from hint_data.clikit import reports_errors
 from hint_eval.errors import HANDLED_ERRORS
 
 _DATA = click.option("--data", default="1.0", show_default=True,
@@ -18,22 +16,13 @@ _META = click.option("--meta", type=click.Path(exists=True, dir_okay=False, path
 _SUBMISSION = click.argument("submission", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 
 
-def _reported(command: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn the project's errors into click's 'Error: ...' with exit 1 (also under CliRunner), never a traceback."""
-
-    @functools.wraps(command)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return command(*args, **kwargs)
-        except HANDLED_ERRORS as exc:
-            raise click.ClickException(str(exc)) from None
-
-    return wrapper
+# Every hint-eval command reports the project's errors as one paragraph and exit 1.
+reported = reports_errors(*HANDLED_ERRORS)
 
 
 @click.command("describe")
 @_DATA
-@_reported
+@reported
 def describe_command(data: str) -> None:
     """Print the columns, row counts and an example of a valid submission."""
     from hint_eval.describe import describe
@@ -47,7 +36,7 @@ def describe_command(data: str) -> None:
 @_DATA
 @click.option("--max-problems", type=click.IntRange(min=1), default=50, show_default=True,
               help="How many problems to list (the rest are counted).")
-@_reported
+@reported
 def validate_command(submission: Path, meta: Path | None, data: str, max_problems: int) -> None:
     """Check SUBMISSION (.csv, .csv.gz or .parquet) against the schema and the dataset; exit 1 if invalid."""
     from hint_eval.validation import validate
@@ -66,7 +55,7 @@ def validate_command(submission: Path, meta: Path | None, data: str, max_problem
               help="Bootstrap resamples over episodes for the 95% intervals (0: no intervals).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap resamples.")
 @click.option("--model", default=None, help="Model name in the results (default: meta.json model, else file name).")
-@_reported
+@reported
 def score_command(submission: Path, meta: Path | None, data: str, out: Path, bootstrap: int, seed: int,
                   model: str | None) -> None:
     """Validate SUBMISSION, compute every metric with bootstrap intervals and write the summary CSV and JSON."""
