@@ -98,6 +98,6 @@ class FusionModel(Model):
         return cls(LSTMModel.load(folder / LSTMModel.name), STGCNNModel.load(folder / STGCNNModel.name))
 
     @classmethod
-    def pretrained(cls) -> FusionModel:
-        """The shipped ``lstm`` and ``stgcnn`` weights."""
-        return cls(LSTMModel.pretrained(), STGCNNModel.pretrained())
+    def pretrained(cls, version: str | None = None) -> FusionModel:
+        """The shipped ``lstm`` and ``stgcnn`` weights of dataset ``version``."""
+        return cls(LSTMModel.pretrained(version), STGCNNModel.pretrained(version))

@@ -25,9 +25,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from baselines.shipped import shipped_weights
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 
-WEIGHTS = Path(__file__).resolve().parent / "weights" / "geo"
 GRID_R = np.round(np.linspace(0.2, 0.95, 16), 3)
 GRID_HIGH = np.round(np.linspace(0.5, 0.995, 34), 3)
 GRID_LOW = np.round(np.linspace(0.025, 0.95, 38), 3)
@@ -202,10 +202,11 @@ class GeoModel(Model):
         return model
 
     @classmethod
-    def default_weights_path(cls) -> Path:
-        return WEIGHTS
+    def default_weights_path(cls, version: str | None = None) -> Path:
+        """The shipped thresholds folder of dataset ``version`` (default: the default version)."""
+        return shipped_weights(cls.name, version)
 
     @classmethod
-    def pretrained(cls) -> GeoModel:
-        """The thresholds shipped under ``baselines/weights/geo/``."""
-        return cls.load(WEIGHTS)
+    def pretrained(cls, version: str | None = None) -> GeoModel:
+        """The thresholds shipped under ``baselines/weights/<version>/geo/`` for dataset ``version``."""
+        return cls.load(shipped_weights(cls.name, version))

@@ -21,12 +21,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from baselines.shipped import shipped_weights
 from baselines.training import TRAIN_DEFAULTS
 from hint_data.atomic import write_atomically, write_bytes_atomically
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 
 FORMAT_VERSION = 1
-WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 CODE_URL = "https://github.com/valerio-bo/HINT-Bench"
 BACKENDS = ("onnx", "jit", "eager")
 
@@ -135,8 +135,9 @@ class TorchBaseline(Model):
         return self
 
     @classmethod
-    def default_weights_path(cls) -> Path:
-        return WEIGHTS_DIR / cls.name
+    def default_weights_path(cls, version: str | None = None) -> Path:
+        """The shipped weights folder of dataset ``version`` (default: the default version)."""
+        return shipped_weights(cls.name, version)
 
     @classmethod
     def for_checks(cls) -> TorchBaseline:
@@ -254,9 +255,9 @@ class TorchBaseline(Model):
         return model
 
     @classmethod
-    def pretrained(cls) -> TorchBaseline:
-        """The weights shipped under ``baselines/weights/<name>/``."""
-        return cls.load(WEIGHTS_DIR / cls.name)
+    def pretrained(cls, version: str | None = None) -> TorchBaseline:
+        """The weights shipped under ``baselines/weights/<version>/<name>/`` for dataset ``version``."""
+        return cls.load(shipped_weights(cls.name, version))
 
 
 def _package_version() -> str:

@@ -19,6 +19,8 @@ from hint_data.errors import DataError, UnknownVersionError
 
 VERSION_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
+#: The version every command uses when none is given (``"$default"`` of versions.json).
+DEFAULT_VERSION: str = str(schemas.load("versions.json")["$default"])
 
 
 @dataclass(frozen=True)

@@ -98,8 +98,12 @@ class Model(ABC):
         return 0
 
     @classmethod
-    def pretrained(cls) -> Model:
-        """The model with its shipped weights; models that ship none raise :class:`NotImplementedError`."""
+    def pretrained(cls, version: str | None = None) -> Model:
+        """The model with its shipped weights for dataset ``version`` (None: the default version).
+
+        Models that ship none raise :class:`NotImplementedError`. An override may leave ``version``
+        out of its signature (weights that do not depend on the data version).
+        """
         raise NotImplementedError(f"model {getattr(cls, 'name', cls.__name__)!r} ships no pretrained weights")
 
     def to(self, device: str) -> Model:
@@ -117,8 +121,11 @@ class Model(ABC):
         return {}
 
     @classmethod
-    def default_weights_path(cls) -> Path | None:
-        """Where ``hint-eval train`` writes this model's weights when no ``--out`` is given (None: nowhere)."""
+    def default_weights_path(cls, version: str | None = None) -> Path | None:
+        """Where ``hint-eval train`` on dataset ``version`` writes its weights without ``--out`` (None: nowhere).
+
+        An override may leave ``version`` out of its signature.
+        """
         return None
 
     @classmethod

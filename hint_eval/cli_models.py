@@ -59,8 +59,8 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
 @click.option("--data", default="1.0", show_default=True, help="dataset version or release folder")
 @click.option("--out", default="results/summary.csv", show_default=True, type=click.Path(dir_okay=False),
               help="summary CSV of all models (a .json twin is written beside it)")
-@click.option("--submissions", default="submissions", show_default=True, type=click.Path(file_okay=False),
-              help="folder receiving <model>/predictions.parquet + meta.json")
+@click.option("--submissions", default=None, type=click.Path(file_okay=False),
+              help="folder receiving <model>/predictions.parquet + meta.json [default: submissions/<version>]")
 @click.option("--latency-runs", default=10_000, show_default=True, type=click.IntRange(1),
               help="timed forward passes per model and device (batch 1)")
 @click.option("--latency-warmup", default=500, show_default=True, type=click.IntRange(0))
@@ -123,7 +123,7 @@ def check_model_command(name, weights, fresh) -> None:
     """Run the conformance checks on model NAME (shapes, probabilities, determinism, causality, save/load)."""
     from hint_eval.checks import make_context, run_checks
     from hint_eval.errors import ModelLoadError
-    from hint_eval.models import create, model_class
+    from hint_eval.models import call_with_version, create, model_class
 
     cls = model_class(name)
     model = None
@@ -131,7 +131,7 @@ def check_model_command(name, weights, fresh) -> None:
         model = create(name, weights=weights)
     elif not fresh:
         try:
-            model = cls.pretrained()
+            model = call_with_version(cls.pretrained, None)
         except NotImplementedError:
             pass
         except ModelLoadError as exc:

@@ -173,7 +173,7 @@ def discover_entries(submissions_dir: str | Path) -> list[Entry]:
         raise ReportError(
             f"submissions folder {root} does not exist. Expected a folder with one subfolder per entry, each "
             f"holding a predictions file ({', '.join(SUFFIXES)}) and {META_NAME}. Check the path; "
-            "'hint-eval run' writes the reference entries under submissions/<model>/."
+            "'hint-eval run' writes the reference entries under submissions/<version>/<model>/."
         )
     folders = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith("."))
     if not folders:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 from importlib.metadata import entry_points
 from pathlib import Path
+from typing import Any
 
 from hint_eval.api import Model, validate_model_class
 from hint_eval.errors import ModelLoadError, UnknownModelError
@@ -98,8 +99,11 @@ def _import(name: str, target: str) -> type:
     return obj
 
 
-def create(name: str, weights: str | Path | None = None, pretrained: bool = True) -> Model:
+def create(name: str, weights: str | Path | None = None, pretrained: bool = True,
+           data_version: str | None = None) -> Model:
     """A ready model: loaded from ``weights`` if given, else its shipped weights (``pretrained``), else fresh.
+
+    The shipped weights are those of dataset ``data_version`` (None: the default version).
 
     A model that ships no weights (``pretrained`` raises NotImplementedError) is returned fresh;
     a trainable one then needs :meth:`Model.fit` before predicting.
@@ -115,7 +119,18 @@ def create(name: str, weights: str | Path | None = None, pretrained: bool = True
         return cls.load(path)
     if pretrained:
         try:
-            return cls.pretrained()
+            return call_with_version(cls.pretrained, data_version)
         except NotImplementedError:
             pass
     return cls()
+
+
+def call_with_version(method: Any, version: str | None) -> Any:
+    """``method(version=version)`` when it takes a ``version`` argument, else ``method()`` (older plugins)."""
+    import inspect
+
+    try:
+        takes = "version" in inspect.signature(method).parameters
+    except (TypeError, ValueError):
+        takes = False
+    return method(version=version) if takes else method()

@@ -2,7 +2,7 @@
 
 For each model: predict every frame of every test episode at each noise level from causal
 windows (batched, :func:`hint_data.windows.causal_windows`), measure per-frame latency on each
-requested device, write ``submissions/<model>/predictions.parquet`` + ``meta.json`` through
+requested device, write ``submissions/<version>/<model>/predictions.parquet`` + ``meta.json`` through
 :func:`hint_eval.write_submission`, score it with :func:`hint_eval.score`, and finally write one
 summary CSV (+ JSON) for all models. A requested device that is absent is reported on the
 console and as a row with an empty value and the reason in the JSON notes, never dropped.
@@ -159,14 +159,20 @@ def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any]) -> Pa
 def run(
     models: Sequence[str], data: str | Path = "1.0", noise: Sequence[float] = NOISE_LEVELS,
     devices: Sequence[str] = ("cpu",), out: str | Path | None = "results/summary.csv",
-    submissions: str | Path = "submissions", latency_runs: int = 10_000, latency_warmup: int = 500,
+    submissions: str | Path | None = None, latency_runs: int = 10_000, latency_warmup: int = 500,
     batch_size: int = 2048, bootstrap: int = 1000, seed: int = 0, weights: dict[str, str | Path] | None = None,
     echo: Callable[[str], None] = print, progress: bool = True, score: bool = True,
 ) -> RunResult:
-    """Predict, time, write and score each of ``models`` on release ``data``; write one summary to ``out``."""
+    """Predict, time, write and score each of ``models`` on release ``data``; write one summary to ``out``.
+
+    Submissions go to ``submissions/<model>/`` (default ``submissions/<dataset version>/``); each
+    model uses its shipped weights for the release's version unless ``weights`` names a folder.
+    """
     import hint_eval
 
     release = open_release(data)
+    if submissions is None:
+        submissions = Path("submissions") / release.version
     names = list(dict.fromkeys(canonical_name(m) for m in models))  # aliases resolved, duplicates dropped
     levels = [float(s) for s in noise]
     for s in levels:
@@ -179,7 +185,7 @@ def run(
     summaries = []
     cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # shipped-weight predictions
     for name in names:
-        model = create(name, weights=(weights or {}).get(name))
+        model = create(name, weights=(weights or {}).get(name), data_version=release.version)
         if getattr(model, "trainable", True) and getattr(model, "fitted", True) is False:
             raise ModelLoadError(f"model {name!r} has no trained weights. Train it with 'hint-eval train --models "
                                  f"{name}' or pass --weights {name}=FOLDER.")

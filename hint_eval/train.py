@@ -1,7 +1,7 @@
 """Train registered models on a release's training split with early stopping on its val split (``hint-eval train``).
 
 Weights go to ``out/<name>/`` or, without ``out``, to the model's ``default_weights_path()``
-(the baselines' shipped ``baselines/weights/<name>/``). Each model records its training
+(the baselines' shipped ``baselines/weights/<version>/<name>/``). Each model records its training
 config, the dataset version and digest, and its validation scores in ``training.json``. A
 model built from others (``components``, e.g. ``fusion``) reuses the components trained in
 the same call, or trains them first.
@@ -19,7 +19,7 @@ from hint_data.release import open_release
 from hint_data.windows import load_split
 from hint_eval.api import Model
 from hint_eval.errors import EvalError
-from hint_eval.models import canonical_name, model_class
+from hint_eval.models import call_with_version, canonical_name, model_class
 
 
 def _fit(model: Model, train: Any, val: Any, seed: int, progress: bool) -> Model:
@@ -44,8 +44,8 @@ def validation_accuracy(model: Model, val: Any, stride: int = 5) -> float:
     return round(hits / max(total, 1), 5)
 
 
-def _destination(cls: type[Model], out: str | Path | None) -> Path | None:
-    return Path(out) / cls.name if out is not None else cls.default_weights_path()
+def _destination(cls: type[Model], out: str | Path | None, version: str) -> Path | None:
+    return Path(out) / cls.name if out is not None else call_with_version(cls.default_weights_path, version)
 
 
 def train_models(
@@ -83,7 +83,7 @@ def train_models(
             info = dict(getattr(model, "training_info", {}) or {})
         info.update(stamp, seed=seed, config=model.config(), wall_seconds=round(time.perf_counter() - start, 1))
         model.training_info = info
-        dest = _destination(cls, out)
+        dest = _destination(cls, out, release.version)
         if dest is None:
             echo(f"{name}: trained in {info['wall_seconds']} s; no weights of its own to save")
         else:

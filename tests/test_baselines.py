@@ -157,7 +157,7 @@ def test_noise_augmentation_keeps_padding_unseen_landmarks_and_labels():
 
 @pytest.mark.parametrize("name", ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"])
 def test_shipped_weights_load_and_conform(name, tmp_path):
-    """The weights in baselines/weights/ load, carry their training record and pass the prediction checks."""
+    """The weights in baselines/weights/1.0/ load, carry their training record and pass the prediction checks."""
     from hint_eval.checks import (
         check_batch_independence,
         check_causality,
@@ -167,7 +167,7 @@ def test_shipped_weights_load_and_conform(name, tmp_path):
     )
     from hint_eval.models import create
 
-    model = create(name)
+    model = create(name, data_version="1.0")
     info = getattr(model, "training_info", {})
     if name != "fusion":
         assert info["data_version"] == "1.0" and "val_accuracy" in info and "config" in info
@@ -175,3 +175,27 @@ def test_shipped_weights_load_and_conform(name, tmp_path):
     for check in (check_output_shape, check_snapshot_window, check_batch_independence, check_causality,
                   check_front_padding):
         check(ctx)
+
+
+def test_shipped_weights_are_found_by_dataset_version(tmp_path, monkeypatch):
+    """baselines/weights/<version>/<model>/: a version's own folder, else a same-world sibling's, else the default's."""
+    from baselines import shipped
+    from hint_data.registry import DEFAULT_VERSION, versions
+
+    assert shipped.shipped_weights("lstm", "1.0") == shipped.WEIGHTS_ROOT / "1.0" / "lstm"
+    assert (shipped.WEIGHTS_ROOT / "1.0" / "lstm" / "model.pt").is_file()
+    monkeypatch.setattr(shipped, "WEIGHTS_ROOT", tmp_path)
+    (tmp_path / "1.0").mkdir()
+    assert shipped.weights_version("an-unregistered-folder") == DEFAULT_VERSION
+    siblings = [v for v, info in versions().items() if v != "1.0" and info.config == versions()["1.0"].config]
+    for v in siblings:  # a registered version built from 1.0's world borrows 1.0's weights
+        assert shipped.weights_version(v) == "1.0"
+    others = [v for v, info in versions().items() if info.config != versions()["1.0"].config]
+    for v in others:  # another world never borrows them
+        assert shipped.weights_version(v) == v
+    (tmp_path / "1.0" / "geo").mkdir()
+    from baselines.geo import GeoModel
+    from hint_eval.errors import ModelLoadError
+
+    with pytest.raises(ModelLoadError, match="geo"):
+        GeoModel.pretrained("1.0")  # the folder is there, its thresholds file is not

@@ -92,10 +92,10 @@ def test_run_refuses_unknown_noise_and_device(fake_release, quick_weights, tmp_p
 
 
 def test_run_without_trained_weights_says_how_to_train(fake_release, tmp_path, monkeypatch):
-    from baselines import torch_base
+    from baselines import shipped
     from hint_eval.errors import ModelLoadError
 
-    monkeypatch.setattr(torch_base, "WEIGHTS_DIR", tmp_path / "none")
+    monkeypatch.setattr(shipped, "WEIGHTS_ROOT", tmp_path / "none")
     with pytest.raises(ModelLoadError, match="hint-eval train --models lstm"):
         run(["lstm"], data=fake_release, out=None, submissions=tmp_path)
 
@@ -154,9 +154,12 @@ def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tm
 
 @pytest.mark.slow
 def test_fusion_reuses_its_components_predictions(fake_release, quick_weights, tmp_path, monkeypatch):
-    from baselines import torch_base
+    from baselines import shipped
 
-    monkeypatch.setattr(torch_base, "WEIGHTS_DIR", quick_weights)  # the "shipped" weights of this test
+    # the "shipped" weights of this test, in the folder of the fake release's version
+    (tmp_path / "weights").mkdir()
+    (tmp_path / "weights" / "fake").symlink_to(quick_weights)
+    monkeypatch.setattr(shipped, "WEIGHTS_ROOT", tmp_path / "weights")
     run(["lstm", "stgcnn", "fusion"], data=fake_release, noise=[0.05], out=None, submissions=tmp_path,
         latency_runs=5, latency_warmup=1, progress=False, score=False, echo=lambda s: None)
     cols = ["p_adversarial", "p_collaborative", "p_neutral"]
@@ -168,7 +171,7 @@ def test_fusion_reuses_its_components_predictions(fake_release, quick_weights, t
     from hint_data.windows import causal_windows, load_test_inputs
     from hint_eval.models import create
 
-    fusion = create("fusion")
+    fusion = create("fusion", data_version="fake")
     episodes = load_test_inputs(open_release(fake_release), 0.05)
     _, _, batch = next(causal_windows(episodes, fusion.window, ("lidar", "skeleton"), batch_size=300))
     np.testing.assert_allclose(sub["fusion"][:300], fusion.predict_proba(batch), atol=2e-4)
