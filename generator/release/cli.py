@@ -16,12 +16,14 @@ import click
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes (default: all cores).")
 @click.option("--seed", type=click.IntRange(min=0, max=2**32 - 1), default=None,
               help="Override the version's base seed.")
+@click.option("--id-key", "id_key", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="File of secret bytes that keys the test ids (hidden-label release; never written into it).")
 @click.option("--quiet", is_flag=True, help="No progress bars.")
 def dataset(version: str, out_dir: Path, episodes_per_class: int | None, workers: int | None, seed: int | None,
-            quiet: bool) -> None:
+            id_key: Path | None, quiet: bool) -> None:
     """Generate dataset release VERSION (train, test, triggers at three noise levels, data card, manifest)."""
     from generator.release.writer import build_release
 
     path = build_release(version, out_dir, episodes_per_class=episodes_per_class, seed=seed, workers=workers,
-                         progress=not quiet)
+                         progress=not quiet, id_key_file=id_key)
     click.echo(str(path))

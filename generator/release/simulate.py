@@ -14,7 +14,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -44,17 +44,19 @@ class Chunk:
     sigmas: tuple[float, ...]
     version: str
     base_seed: int
+    id_key: bytes | None = field(default=None, repr=False)  # None: 1.0's recipe ids; in memory only
 
     @property
     def episode_ids(self) -> list[str]:
         """The episodes' ids (opaque for the test set)."""
         if self.split == "test":
-            return [test_episode_id(self.version, self.base_seed, lab, k) for lab, k in zip(self.labels, self.ks,
-                                                                                            strict=True)]
+            return [test_episode_id(self.version, self.base_seed, lab, k, self.id_key)
+                    for lab, k in zip(self.labels, self.ks, strict=True)]
         return [train_episode_id(LABELS[lab], k) for lab, k in zip(self.labels, self.ks, strict=True)]
 
 
-def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas: tuple[float, ...]) -> list[Chunk]:
+def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas: tuple[float, ...],
+                id_key: bytes | None = None) -> list[Chunk]:
     """The chunks of one split: its episodes in class order, in runs of ``CHUNK`` (classes may share a chunk)."""
     episodes = [(label, k) for label in range(3) for k in range(per_class)]
     chunks = []
@@ -62,7 +64,7 @@ def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas
         run = episodes[lo: lo + CHUNK]
         labels, ks = tuple(e[0] for e in run), tuple(e[1] for e in run)
         seeds = tuple(episode_seed(base_seed, split, lab, k) for lab, k in run)
-        chunks.append(Chunk(split, labels, ks, seeds, sigmas, version, base_seed))
+        chunks.append(Chunk(split, labels, ks, seeds, sigmas, version, base_seed, id_key))
     return chunks
 
 

@@ -8,15 +8,27 @@ Per-episode seeds are arithmetic, so they are disjoint by construction and easy 
     seed(split, label, k) = base * 1_000_000 + SPLIT_OFFSET[split] + label * 100_000 + k
 
 with ``SPLIT_OFFSET = {"train": 0, "test": 500_000}`` and ``k < 100_000`` the episode's index
-within its class. Test episode ids are the first 12 hex digits of
-``sha256("hint-<version>:test:<base>:<label>:<k>")``: opaque, and sorted they do not group by class.
+within its class.
+
+Test episode ids (``"ids"`` of the version's entry):
+
+* ``"keyed"`` (2.0, mini and every version from now on; the default): the first 12 hex digits of
+  ``HMAC-SHA256(id_key, "test:<episode seed>")``. Without the key they cannot be recomputed from
+  label and index. Registered versions derive the key from their base seed
+  (``sha256("hint-bench id key:<version>:<base>")``); a hidden-label release reads it from a key
+  file (``hint-gen dataset --id-key FILE``) that is never written into the release or its manifest.
+* ``"recipe"`` (1.0 only, kept so that 1.0 regenerates byte for byte): the first 12 hex digits of
+  ``sha256("hint-<version>:test:<base>:<label>:<k>")``, which anyone can recompute from the
+  public recipe and seed, so they give the labels away (1.0's data card says so).
 """
 
 from __future__ import annotations
 
 import difflib
 import hashlib
+import hmac
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import schemas
@@ -24,6 +36,8 @@ from generator.errors import ReleaseError
 
 SPLIT_OFFSET = {"train": 0, "test": 500_000}
 MAX_EPISODES_PER_CLASS = 10_000
+ID_RULES = ("keyed", "recipe")
+MIN_KEY_BYTES = 16
 SEED_RULE = "episode seed = base * 1000000 + split_offset[split] + label * 100000 + k (k: index within the class)"
 
 
@@ -37,6 +51,7 @@ class Preset:
     seed: int
     config: str
     description: str
+    ids: str = "keyed"
 
 
 def known_versions() -> list[str]:
@@ -66,8 +81,12 @@ def preset(version: str, episodes_per_class: int | None = None, seed: int | None
     if isinstance(base, bool) or not 0 <= base <= 2**32 - 1:
         raise ReleaseError(f"--seed must be an integer in [0, 4294967295], got {seed!r}. Leave it out to use "
                            f"the seed of version {version!r} ({entry['seed']}).")
+    ids = str(entry.get("ids", "keyed"))
+    if ids not in ID_RULES:
+        raise ReleaseError(f"version {version!r} has ids {ids!r}; expected one of {', '.join(ID_RULES)}. Fix "
+                           f"schemas/versions.json.")
     return Preset(version=version, train_per_class=train, test_per_class=test, seed=base,
-                  config=str(entry.get("config", "default")), description=str(entry.get("description", "")))
+                  config=str(entry.get("config", "default")), description=str(entry.get("description", "")), ids=ids)
 
 
 def episode_seed(base: int, split: str, label: int, k: int) -> int:
@@ -80,9 +99,58 @@ def train_episode_id(label_name: str, k: int) -> str:
     return f"train-{label_name}-{k:04d}"
 
 
-def test_episode_id(version: str, base: int, label: int, k: int) -> str:
-    """An opaque test episode id (see the module docstring)."""
-    return hashlib.sha256(f"hint-{version}:test:{base}:{label}:{k}".encode()).hexdigest()[:12]
+def test_episode_id(version: str, base: int, label: int, k: int, id_key: bytes | None = None) -> str:
+    """The id of test episode ``k`` of class ``label``: keyed with ``id_key``, else 1.0's recipe (module docstring)."""
+    if id_key is None:
+        return hashlib.sha256(f"hint-{version}:test:{base}:{label}:{k}".encode()).hexdigest()[:12]
+    message = f"test:{episode_seed(base, 'test', label, k)}".encode()
+    return hmac.new(id_key, message, hashlib.sha256).hexdigest()[:12]
+
+
+def seed_id_key(version: str, base: int) -> bytes:
+    """The id key of a registered version: derived from its name and base seed (a public-label release)."""
+    return hashlib.sha256(f"hint-bench id key:{version}:{base}".encode()).digest()
+
+
+def read_id_key(path: str | Path) -> bytes:
+    """The id key in file ``path`` (its raw bytes, at least :data:`MIN_KEY_BYTES`); bad files raise ReleaseError."""
+    file = Path(path).expanduser()
+    try:
+        key = file.read_bytes()
+    except OSError as exc:
+        raise ReleaseError(f"cannot read the id key file {file} ({exc.strerror or exc}). Expected a file of at least "
+                           f"{MIN_KEY_BYTES} secret bytes; make one with 'head -c 32 /dev/urandom > {file.name}' "
+                           f"and keep it out of the release.") from None
+    if len(key.strip()) < MIN_KEY_BYTES:
+        raise ReleaseError(f"the id key file {file} holds {len(key.strip())} bytes; expected at least "
+                           f"{MIN_KEY_BYTES} secret bytes. Make one with 'head -c 32 /dev/urandom > {file.name}'.")
+    return key
+
+
+def key_check(id_key: bytes) -> str:
+    """A short keyed check value (not the key): tells two builds with different key files apart."""
+    return hmac.new(id_key, b"hint-bench id key check", hashlib.sha256).hexdigest()[:16]
+
+
+def id_key_for(p: Preset, key_file: str | Path | None = None) -> bytes | None:
+    """The id key of preset ``p``: the key file's, else the seed-derived one; None for 1.0's recipe ids."""
+    if key_file is not None:
+        if p.ids == "recipe":
+            raise ReleaseError(f"version {p.version!r} uses the recipe ids of 1.0, which take no key; --id-key "
+                               f"applies to keyed versions (2.0 and later). Leave --id-key out or choose 2.0.")
+        return read_id_key(key_file)
+    return seed_id_key(p.version, p.seed) if p.ids == "keyed" else None
+
+
+def id_rule(p: Preset, key_file: str | Path | None, id_key: bytes | None) -> dict[str, str]:
+    """The manifest's description of how the test ids were made (never the key itself)."""
+    if id_key is None:
+        return {"rule": "recipe", "text": "sha256('hint-<version>:test:<base>:<label>:<k>')[:12]"}
+    rule = {"rule": "keyed", "text": "hmac_sha256(id_key, 'test:<episode seed>')[:12]",
+            "key": "file" if key_file is not None else "seed"}
+    if key_file is not None:
+        rule["key_check"] = key_check(id_key)
+    return rule
 
 
 def split_of(k: int, n: int) -> str:

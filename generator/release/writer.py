@@ -40,6 +40,8 @@ from generator.release.versions import (
     SEED_RULE,
     SPLIT_OFFSET,
     Preset,
+    id_key_for,
+    id_rule,
     preset,
     split_of,
 )
@@ -50,12 +52,15 @@ NOISE_LEVELS: tuple[float, ...] = tuple(float(s) for s in LAYOUT["noise_levels"]
 FILES = LAYOUT["files"]
 
 
-def _identity(p: Preset, digest: str, recorder: Recorder | None) -> dict[str, Any]:
-    return {"format_version": LAYOUT["format_version"], "version": p.version,
-            "generator_version": generator.__version__, "config_digest": digest,
-            "behaviour": behaviour_source(recorder),
-            "seeds": {"base": p.seed, "rule": SEED_RULE, "split_offset": dict(SPLIT_OFFSET)},
-            "episodes_per_class": {"train": p.train_per_class, "test": p.test_per_class}}
+def _identity(p: Preset, digest: str, recorder: Recorder | None, ids: dict[str, str]) -> dict[str, Any]:
+    identity = {"format_version": LAYOUT["format_version"], "version": p.version,
+                "generator_version": generator.__version__, "config_digest": digest,
+                "behaviour": behaviour_source(recorder),
+                "seeds": {"base": p.seed, "rule": SEED_RULE, "split_offset": dict(SPLIT_OFFSET)},
+                "episodes_per_class": {"train": p.train_per_class, "test": p.test_per_class}}
+    if ids["rule"] != "recipe":  # 1.0's manifest stays byte for byte what it was
+        identity["ids"] = ids
+    return identity
 
 
 def _check_existing(final: Path, identity: dict[str, Any]) -> bool:
@@ -93,7 +98,8 @@ def _remove_stale_partials(out_dir: Path, version: str) -> None:
 
 
 def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None = None, seed: int | None = None,
-                  workers: int | None = None, progress: bool = True, recorder: Recorder | None = None) -> Path:
+                  workers: int | None = None, progress: bool = True, recorder: Recorder | None = None,
+                  id_key_file: str | Path | None = None) -> Path:
     """Generate release ``version`` into ``out_dir/hint-<version>/`` and return that folder.
 
     Args:
@@ -105,6 +111,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         progress: show progress bars on stderr.
         recorder: the episode source (default: :func:`generator.recorder.record_episodes` with the
             shipped SAC policies); tests pass :func:`generator.release.scripted.scripted_episodes`.
+        id_key_file: a file whose bytes key the test ids (a hidden-label release); without it a keyed
+            version derives its key from its seed. The key is never written into the release.
 
     If the folder already holds this exact release (same version, generator, config digest, seeds
     and counts) it is returned untouched; if it holds anything else, :class:`ReleaseError`.
@@ -117,7 +125,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     digest = config_digest(config)
     if recorder is None:
         check_shipped_policies()
-    identity = _identity(p, digest, recorder)
+    id_key = id_key_for(p, id_key_file)
+    identity = _identity(p, digest, recorder, id_rule(p, id_key_file, id_key))
     out_dir = Path(out_dir).expanduser()
     final = out_dir / f"hint-{version}"
     if _check_existing(final, identity):
@@ -135,7 +144,7 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         partial.mkdir()
         threads = preload_policies() if recorder is None else None
         try:
-            _write(p, config, digest, identity, partial, n_workers, progress, recorder)
+            _write(p, config, digest, identity, partial, n_workers, progress, recorder, id_key)
         finally:
             if threads is not None:
                 sys.modules["torch"].set_num_threads(threads)  # leave the caller's torch as it was
@@ -161,10 +170,10 @@ def _stack(results: list[dict[str, Any]], key: str, level: int | None = None, ax
 
 
 def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, Any], root: Path, workers: int,
-           progress: bool, recorder: Recorder | None) -> None:
+           progress: bool, recorder: Recorder | None, id_key: bytes | None) -> None:
     from tqdm import tqdm
 
-    test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS)
+    test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS, id_key)
     train_chunks = make_chunks(p.version, p.seed, "train", p.train_per_class, (0.0,))
     # The heavier test chunks (three noise levels) go first: the parent writes the test set while the
     # workers simulate the training episodes, and the last chunks to finish are the short ones.
