@@ -61,7 +61,7 @@ def build(cache: Path, per_class: int, frames: int) -> Path:
         build_fake_release(cache, version="bench-eval", train_per_class=1, test_per_class=per_class, frames=frames)
     submission = cache / "complete.csv"
     if not submission.is_file():
-        from hint_eval.testset import load_testset
+        from hint_eval.submission.testset import load_testset
 
         testset = load_testset(release)
         rng = np.random.default_rng(0)
@@ -91,7 +91,7 @@ def jsonschema_rate(submission: Path, sample: int) -> tuple[float, int]:
     import pyarrow.csv as pacsv
     from jsonschema import Draft202012Validator
 
-    from hint_eval.submission import row_schema
+    from hint_eval.submission.reading import row_schema
 
     table = pacsv.read_csv(submission)
     rows = table.slice(0, sample).to_pylist()

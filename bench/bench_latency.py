@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hint_eval.checks import synthetic_episodes
-from hint_eval.latency import hardware, measure
-from hint_eval.models import create, model_class
+from hint_eval.models.checks import synthetic_episodes
+from hint_eval.models.latency import hardware, measure
+from hint_eval.models.registry import create, model_class
 
 PAPER_CPU_MS = {"geo": 0.01, "trans": 0.45, "lstm": 0.68, "stgcnn": 0.82, "simlpe": 1.20, "fusion": 1.95}
 

@@ -23,13 +23,13 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hint_eval.leaderboard import (
+from hint_eval.leaderboard.output import write_leaderboard
+from hint_eval.leaderboard.ranking import (
     Entry,
     Leaderboard,
     bootstrap_weights,
     rank_entries,
 )
-from hint_eval.leaderboard_output import write_leaderboard
 from tests.test_report_fixtures import synthetic_rows
 
 EPISODES = 300

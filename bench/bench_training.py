@@ -30,8 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
-    from hint_eval.latency import hardware
-    from hint_eval.train import train_models
+    from hint_eval.models.latency import hardware
+    from hint_eval.models.train import train_models
 
     out = args.out or Path(tempfile.mkdtemp(prefix="hint-train-"))
     start = time.perf_counter()

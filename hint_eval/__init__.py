@@ -5,11 +5,11 @@ __version__ = "0.1.0"
 # Public API, imported on first use so that ``import hint_eval`` stays light.
 # name -> "module:attribute"; each area adds its entries here.
 _LAZY: dict[str, str] = {
-    "validate": "hint_eval.validation:validate",
-    "score": "hint_eval.scoring:score",
-    "write_submission": "hint_eval.writer:write_submission",
-    "Results": "hint_eval.results:Results",
-    "ValidationReport": "hint_eval.validation:ValidationReport",
+    "validate": "hint_eval.submission.validation:validate",
+    "score": "hint_eval.scoring.score:score",
+    "write_submission": "hint_eval.submission.writer:write_submission",
+    "Results": "hint_eval.scoring.results:Results",
+    "ValidationReport": "hint_eval.submission.validation:ValidationReport",
 }
 
 

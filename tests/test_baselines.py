@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from hint_eval.checks import CHECKS, make_context, synthetic_episodes
-from hint_eval.models import available, model_class
+from hint_eval.models.checks import CHECKS, make_context, synthetic_episodes
+from hint_eval.models.registry import available, model_class
 
 _CONTEXTS: dict[str, object] = {}
 
@@ -29,8 +29,8 @@ def test_model_passes_check(name, check, tmp_path_factory):
 def test_checks_catch_a_model_that_peeks_at_the_batch():
     """A model normalising with batch statistics fails batch independence and causality."""
     from hint_eval.api import Model
-    from hint_eval.checks import check_batch_independence, check_causality
     from hint_eval.errors import ModelCheckError
+    from hint_eval.models.checks import check_batch_independence, check_causality
 
     class Peeker(Model):
         name, modality, window = "peeker", "lidar", 3
@@ -158,14 +158,14 @@ def test_noise_augmentation_keeps_padding_unseen_landmarks_and_labels():
 @pytest.mark.parametrize("name", ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"])
 def test_shipped_weights_load_and_conform(name, tmp_path):
     """The weights in baselines/weights/1.0/ load, carry their training record and pass the prediction checks."""
-    from hint_eval.checks import (
+    from hint_eval.models.checks import (
         check_batch_independence,
         check_causality,
         check_front_padding,
         check_output_shape,
         check_snapshot_window,
     )
-    from hint_eval.models import create
+    from hint_eval.models.registry import create
 
     model = create(name, data_version="1.0")
     info = getattr(model, "training_info", {})

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from hint_eval.leaderboard import build_leaderboard
-from hint_eval.leaderboard_output import write_leaderboard
+from hint_eval.leaderboard.output import write_leaderboard
+from hint_eval.leaderboard.ranking import build_leaderboard
 from tests.test_report_fixtures import make_entries
 
 CHROMIUM = Path("/usr/bin/chromium")

@@ -15,7 +15,8 @@ from click.testing import CliRunner
 
 from hint_eval.cli import cli
 from hint_eval.errors import ReportError
-from hint_eval.leaderboard import (
+from hint_eval.leaderboard.output import leaderboard_csv, leaderboard_markdown, write_leaderboard
+from hint_eval.leaderboard.ranking import (
     METRICS,
     Entry,
     bootstrap_weights,
@@ -25,7 +26,6 @@ from hint_eval.leaderboard import (
     rank_entries,
     reference_correct,
 )
-from hint_eval.leaderboard_output import leaderboard_csv, leaderboard_markdown, write_leaderboard
 from tests.test_report_fixtures import make_entries
 
 # ---- small synthetic results (no release needed) ----------------------------------------------------------------
@@ -224,7 +224,7 @@ def test_submission_text_is_escaped_in_the_page(tmp_path):
     entry = _entry(tmp_path, "x", _fake_results("<script>alert(1)</script>@ROWS@", _outcomes(0.8, 0)))
     entry.meta["model"] = "<script>alert(1)</script>@ROWS@"
     entry.meta["code_url"] = "javascript:alert(1)"
-    from hint_eval.html import render_page
+    from hint_eval.leaderboard.html import render_page
 
     page = render_page(rank_entries([entry], "1.0", bootstrap=50))
     assert "<script>alert(1)" not in page and "&lt;script&gt;" in page

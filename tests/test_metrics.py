@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score, precision_score, recall_score
 
-from hint_eval import metrics as M
-from hint_eval.bootstrap import cluster_sums, percentile_interval, resample_counts
+from hint_eval.scoring import metrics as M
+from hint_eval.scoring.bootstrap import cluster_sums, percentile_interval, resample_counts
 
 
 @pytest.mark.parametrize("seed", range(8))

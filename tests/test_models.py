@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from hint_eval.api import Model
 from hint_eval.cli import cli
 from hint_eval.errors import ModelLoadError, UnknownModelError
-from hint_eval.models import available, canonical_name, create, model_class, register, unregister
+from hint_eval.models.registry import available, canonical_name, create, model_class, register, unregister
 
 BASELINES = ["fusion", "geo", "lstm", "simlpe", "stgcnn", "trans"]
 

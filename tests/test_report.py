@@ -13,11 +13,11 @@ from click.testing import CliRunner
 
 from hint_eval.cli import cli
 from hint_eval.errors import ReportError
-from hint_eval.report import NO_CONFUSION_NOTE, build_report
-from hint_eval.report_data import SUMMARY_COLUMNS, Estimate, Summary, check_summary, read_summary
-from hint_eval.report_meta import latency_source, merge_meta, meta_from_json, registry_meta
-from hint_eval.report_paper import comparisons, paper_model, paper_results, ranking_checks
-from hint_eval.report_tables import ColumnSpec, ModelMeta, format_cell, table1, table2, table3
+from hint_eval.report.build import NO_CONFUSION_NOTE, build_report
+from hint_eval.report.data import SUMMARY_COLUMNS, Estimate, Summary, check_summary, read_summary
+from hint_eval.report.meta import latency_source, merge_meta, meta_from_json, registry_meta
+from hint_eval.report.paper import comparisons, paper_model, paper_results, ranking_checks
+from hint_eval.report.tables import ColumnSpec, ModelMeta, format_cell, table1, table2, table3
 from tests.test_report_fixtures import synthetic_rows, synthetic_summary
 
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hint_eval.report_data import NOISE_LEVELS, SPATIAL, SUMMARY_COLUMNS, TEMPORAL, Summary, read_summary
+from hint_eval.report.data import NOISE_LEVELS, SPATIAL, SUMMARY_COLUMNS, TEMPORAL, Summary, read_summary
 
 MODELS = {"geo": 0.58, "lstm": 0.745, "fusion": 0.894}
 
@@ -104,7 +104,7 @@ def make_entries(release: Path, root: Path) -> Path:
     inseparable from noisy), one invalid (probabilities that do not sum to 1) and one whose
     meta.json names another dataset version.
     """
-    from hint_eval.writer import write_submission
+    from hint_eval.submission.writer import write_submission
 
     version = release.name.removeprefix("hint-")
     for i, (name, acc) in enumerate(ENTRY_ACCURACY.items()):

@@ -9,18 +9,18 @@ from __future__ import annotations
 
 import pytest
 
-from hint_eval.latency import gpu_available
-from hint_eval.leaderboard import build_leaderboard
-from hint_eval.leaderboard_output import write_leaderboard
-from hint_eval.report import build_report
+from hint_eval.leaderboard.output import write_leaderboard
+from hint_eval.leaderboard.ranking import build_leaderboard
+from hint_eval.models.latency import gpu_available
+from hint_eval.report.build import build_report
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
 def runner_output(fake_release, tmp_path_factory):
-    from hint_eval.runner import run
-    from hint_eval.train import train_models
+    from hint_eval.models.runner import run
+    from hint_eval.models.train import train_models
 
     tmp = tmp_path_factory.mktemp("run")
     train_models(["geo"], data=fake_release, out=tmp / "weights", quick=True, progress=False, echo=lambda s: None)

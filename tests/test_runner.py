@@ -15,9 +15,9 @@ import pytest
 from click.testing import CliRunner
 
 from hint_eval.cli import cli
-from hint_eval.latency import gpu_available
-from hint_eval.runner import round_probabilities, run
-from hint_eval.train import train_models
+from hint_eval.models.latency import gpu_available
+from hint_eval.models.runner import round_probabilities, run
+from hint_eval.models.train import train_models
 
 NAMES = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
 ROOT = Path(__file__).resolve().parents[1]
@@ -169,7 +169,7 @@ def test_fusion_reuses_its_components_predictions(fake_release, quick_weights, t
     # and it is what the fusion model itself predicts
     from hint_data.release import open_release
     from hint_data.windows import causal_windows, load_test_inputs
-    from hint_eval.models import create
+    from hint_eval.models.registry import create
 
     fusion = create("fusion", data_version="fake")
     episodes = load_test_inputs(open_release(fake_release), 0.05)

@@ -15,7 +15,7 @@ from sklearn.metrics import accuracy_score, confusion_matrix, f1_score
 import hint_eval
 from hint_eval.cli import cli
 from hint_eval.errors import ScoringError, SubmissionError
-from hint_eval.results import SUMMARY_COLUMNS
+from hint_eval.scoring.results import SUMMARY_COLUMNS
 from tests.test_submission_utils import predictions, release_facts
 
 B = 200  # resamples in tests: enough to check intervals, fast on two cores

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hint_eval.testset import TestSet, load_testset
+from hint_eval.submission.testset import TestSet, load_testset
 
 PROBA = ["p_adversarial", "p_collaborative", "p_neutral"]
 

@@ -11,8 +11,8 @@ from jsonschema import Draft202012Validator
 
 import schemas
 from hint_eval.errors import SubmissionError
-from hint_eval.submission import meta_schema, row_schema
-from hint_eval.validation import check_rows, validate
+from hint_eval.submission.reading import meta_schema, row_schema
+from hint_eval.submission.validation import check_rows, validate
 from tests.test_submission_utils import predictions, release_facts
 
 
@@ -252,7 +252,7 @@ def test_integral_float_frames_are_accepted_and_fractional_ones_named(fake_relea
 def test_docs_column_table_matches_the_schema():
     from pathlib import Path
 
-    from hint_eval.describe import columns_markdown
+    from hint_eval.submission.describe import columns_markdown
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "evaluation.md").read_text(encoding="utf-8")
     block = text.split("<!-- columns: generated from schemas/submission.schema.json -->\n")[1].split("\n<!-- end")[0]

@@ -9,9 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from hint_data.errors import DataError
-from hint_eval.submission import row_schema, schema_version
-from hint_eval.testset import TestSet, load_testset
-from hint_eval.validation import expected_phrase
+from hint_eval.submission.reading import row_schema, schema_version
+from hint_eval.submission.testset import TestSet, load_testset
+from hint_eval.submission.validation import expected_phrase
 
 
 def columns_markdown() -> str:

@@ -26,9 +26,8 @@ import numpy as np
 import pandas as pd
 
 from hint_data.release import open_release
-from hint_eval.bootstrap import percentile_interval, resample_counts
 from hint_eval.errors import EvalError, ReportError
-from hint_eval.report_data import (
+from hint_eval.report.data import (
     NOISE_LEVELS,
     REFERENCE_NOISE,
     Estimate,
@@ -37,10 +36,11 @@ from hint_eval.report_data import (
     normalise_device,
     notes_from_rows,
 )
-from hint_eval.report_meta import latency_source, meta_from_json
-from hint_eval.report_tables import ModelMeta
-from hint_eval.submission import META_NAME, SUFFIXES
-from hint_eval.testset import REFERENCE_CONDITION
+from hint_eval.report.meta import latency_source, meta_from_json
+from hint_eval.report.tables import ModelMeta
+from hint_eval.scoring.bootstrap import percentile_interval, resample_counts
+from hint_eval.submission.reading import META_NAME, SUFFIXES
+from hint_eval.submission.testset import REFERENCE_CONDITION
 
 DROP_NOISE: float = NOISE_LEVELS[-1]
 DEFAULT_BOOTSTRAP = 1000
@@ -285,7 +285,7 @@ def reference_correct(snapshot_predictions: pd.DataFrame) -> pd.DataFrame:
 
 
 PAIRED_CELL = "leaderboard/reference"
-"""Name that seeds the paired resamples (with ``seed``), as hint_eval.bootstrap seeds its cells."""
+"""Name that seeds the paired resamples (with ``seed``), as hint_eval.scoring.bootstrap seeds its cells."""
 
 
 def bootstrap_weights(n_episodes: int, resamples: int, seed: int) -> np.ndarray:
@@ -352,7 +352,7 @@ def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_B
                 standings[i - 1].shared = True
             standings[i].rank = rank
     rejected = [e for e in entries if e.status == "rejected"]
-    from hint_eval.results import toolkit_version
+    from hint_eval.scoring.results import toolkit_version
 
     stamp = {"toolkit_version": toolkit_version(), "dataset_version": str(data), "bootstrap": str(bootstrap),
              "seed": str(seed)}

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from hint_eval.report_data import (
+from hint_eval.report.data import (
     LAYOUT,
     NOISE_LEVELS,
     REFERENCE_NOISE,

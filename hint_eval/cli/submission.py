@@ -25,7 +25,7 @@ reported = reports_errors(*HANDLED_ERRORS)
 @reported
 def describe_command(data: str) -> None:
     """Print the columns, row counts and an example of a valid submission."""
-    from hint_eval.describe import describe
+    from hint_eval.submission.describe import describe
 
     click.echo(describe(data))
 
@@ -39,7 +39,7 @@ def describe_command(data: str) -> None:
 @reported
 def validate_command(submission: Path, meta: Path | None, data: str, max_problems: int) -> None:
     """Check SUBMISSION (.csv, .csv.gz or .parquet) against the schema and the dataset; exit 1 if invalid."""
-    from hint_eval.validation import validate
+    from hint_eval.submission.validation import validate
 
     report = validate(submission, data=data, meta=meta, cap=max_problems)
     click.echo(report.summary())
@@ -59,7 +59,7 @@ def validate_command(submission: Path, meta: Path | None, data: str, max_problem
 def score_command(submission: Path, meta: Path | None, data: str, out: Path, bootstrap: int, seed: int,
                   model: str | None) -> None:
     """Validate SUBMISSION, compute every metric with bootstrap intervals and write the summary CSV and JSON."""
-    from hint_eval.scoring import score
+    from hint_eval.scoring.score import score
 
     results = score(submission, data=data, meta=meta, bootstrap=bootstrap, seed=seed, model=model)
     written = results.write(out)

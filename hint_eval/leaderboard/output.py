@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from hint_data.atomic import write_bytes_atomically
-from hint_eval.leaderboard import METRICS, Leaderboard, LeaderboardMetric, Standing, confusions
-from hint_eval.report import build_report
-from hint_eval.report_data import Estimate
-from hint_eval.report_tables import MODALITY_NAMES, format_number
+from hint_eval.leaderboard.ranking import METRICS, Leaderboard, LeaderboardMetric, Standing, confusions
+from hint_eval.report.build import build_report
+from hint_eval.report.data import Estimate
+from hint_eval.report.tables import MODALITY_NAMES, format_number
 
 DIRECTION_WORDS = {"higher": "higher is better", "lower": "lower is better"}
 
@@ -140,7 +140,7 @@ class LeaderboardOutput:
 
 def write_leaderboard(board: Leaderboard, out_dir: str | Path) -> LeaderboardOutput:
     """Write leaderboard.md, leaderboard.csv, index.html, summary.csv and report/ into ``out_dir``."""
-    from hint_eval.html import render_page
+    from hint_eval.leaderboard.html import render_page
 
     out = LeaderboardOutput(Path(out_dir))
     figures: dict[str, bytes] = {}

@@ -15,11 +15,11 @@ from collections.abc import Mapping
 from importlib import resources
 from typing import TYPE_CHECKING
 
-from hint_eval.report_data import Estimate
-from hint_eval.report_tables import MODALITY_NAMES, format_number
+from hint_eval.report.data import Estimate
+from hint_eval.report.tables import MODALITY_NAMES, format_number
 
 if TYPE_CHECKING:
-    from hint_eval.leaderboard import Leaderboard, LeaderboardMetric, Standing
+    from hint_eval.leaderboard.ranking import Leaderboard, LeaderboardMetric, Standing
 
 FIGURE_CAPTIONS: dict[str, str] = {
     "accuracy_vs_distance.png": "Accuracy versus distance to the robot at the spatial triggers (95 % bands).",
@@ -31,7 +31,7 @@ FIGURE_CAPTIONS: dict[str, str] = {
 
 
 def _template() -> str:
-    return resources.files("hint_eval.html").joinpath("page.html").read_text(encoding="utf-8")
+    return resources.files("hint_eval.leaderboard.html").joinpath("page.html").read_text(encoding="utf-8")
 
 
 def _e(text: object) -> str:
@@ -58,8 +58,8 @@ def _head(key: str, label: str, direction: str, title: str) -> str:
 
 
 def _row(s: Standing) -> str:
-    from hint_eval.leaderboard import METRICS
-    from hint_eval.leaderboard_output import rank_label
+    from hint_eval.leaderboard.output import rank_label
+    from hint_eval.leaderboard.ranking import METRICS
 
     classes = ["entry"] + (["shared"] if s.shared else []) + (["unranked"] if s.rank is None else [])
     rank_sort = "" if s.rank is None else str(s.rank)
@@ -92,8 +92,8 @@ def _row(s: Standing) -> str:
 
 def render_page(board: Leaderboard, figures: Mapping[str, bytes] | None = None) -> str:
     """The complete, self-contained ``index.html`` for ``board``."""
-    from hint_eval.leaderboard import METRICS
-    from hint_eval.leaderboard_output import stamp_text
+    from hint_eval.leaderboard.output import stamp_text
+    from hint_eval.leaderboard.ranking import METRICS
 
     head = [_head("rank", "Rank", "text", "rank by reference accuracy; =n: shared (not separable)"),
             _head("model", "Model", "text", "model name from meta.json")]

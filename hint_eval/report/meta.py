@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from hint_eval.latency import MEASURED_BY
-from hint_eval.report_data import normalise_device
-from hint_eval.report_tables import ModelMeta
+from hint_eval.models.latency import MEASURED_BY
+from hint_eval.report.data import normalise_device
+from hint_eval.report.tables import ModelMeta
 
 RUNNER = MEASURED_BY
 """``measured_by`` value the toolkit's runner writes (:data:`hint_eval.latency.MEASURED_BY`); anything else is
@@ -47,8 +47,8 @@ def registry_meta(models: Iterable[str]) -> dict[str, ModelMeta]:
     Models that are not registered, or whose plugin cannot be imported, are left out: their
     metadata stays blank rather than failing the report.
     """
-    from hint_eval import models as registry
     from hint_eval.errors import EvalError
+    from hint_eval.models import registry
 
     known = registry.available()
     out: dict[str, ModelMeta] = {}

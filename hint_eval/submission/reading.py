@@ -1,6 +1,6 @@
 """Read a submission: the predictions table (.csv, .csv.gz, .parquet or a DataFrame) and its meta.json.
 
-Reading only turns bytes into a pyarrow table; every rule is checked in :mod:`hint_eval.validation`.
+Reading only turns bytes into a pyarrow table; every rule is checked in :mod:`hint_eval.submission.validation`.
 CSV columns that the schema types as strings are read as strings (so an id such as ``0012`` keeps
 its zeros), only empty cells count as missing, and ``nan``/``inf`` stay numbers so that the
 validator can name them.

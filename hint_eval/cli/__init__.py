@@ -14,12 +14,12 @@ from hint_eval.errors import HANDLED_ERRORS
 
 # name -> "module:click_command"; add an entry when a command works end to end.
 COMMANDS: dict[str, str] = {
-    "describe": "hint_eval.cli_score:describe_command", "validate": "hint_eval.cli_score:validate_command", "score": "hint_eval.cli_score:score_command",  # noqa: E501
-    "leaderboard": "hint_eval.cli_report:leaderboard_command",
-    "report": "hint_eval.cli_report:report_command",
-    "run": "hint_eval.cli_models:run_command",
-    "train": "hint_eval.cli_models:train_command",
-    "check-model": "hint_eval.cli_models:check_model_command",
+    "describe": "hint_eval.cli.submission:describe_command", "validate": "hint_eval.cli.submission:validate_command", "score": "hint_eval.cli.submission:score_command",  # noqa: E501
+    "leaderboard": "hint_eval.cli.report:leaderboard_command",
+    "report": "hint_eval.cli.report:report_command",
+    "run": "hint_eval.cli.models:run_command",
+    "train": "hint_eval.cli.models:train_command",
+    "check-model": "hint_eval.cli.models:check_model_command",
 }
 
 

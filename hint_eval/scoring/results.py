@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from hint_data.atomic import write_bytes_atomically
-from hint_eval.testset import LABELS, REFERENCE_NOISE
+from hint_eval.submission.testset import LABELS, REFERENCE_NOISE
 
 SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
                    "ci_high", "n"]
@@ -76,8 +76,8 @@ class Results:
 
     def confusion(self, trigger_type: str, trigger_value: float | None = None, noise: float = 0.0) -> np.ndarray:
         """3x3 confusion matrix (rows true, columns predicted) of one cell; 'reference' pools the reference cells."""
-        from hint_eval.metrics import confusion
-        from hint_eval.testset import REFERENCE_CONDITION
+        from hint_eval.scoring.metrics import confusion
+        from hint_eval.submission.testset import REFERENCE_CONDITION
 
         s = self.snapshot_predictions
         if trigger_type == "reference":

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from hint_eval.cli_score import reported
+from hint_eval.cli.submission import reported
 
 _DATA = click.option("--data", default="1.0", show_default=True,
                      help="Dataset version the entries are scored against (looked up under $HINT_DATA_HOME) or a "
@@ -37,15 +37,15 @@ def _progress(name: str) -> None:
 def report_command(summary: Path, out: Path, submissions: Path | None, data: str, bootstrap: int, seed: int,
                    registry: bool) -> None:
     """Render the paper's Tables 1-3, the figures and the side-by-side with the paper from SUMMARY (a CSV)."""
-    from hint_eval.report import as_summary, build_report
-    from hint_eval.report_meta import merge_meta, registry_meta
+    from hint_eval.report.build import as_summary, build_report
+    from hint_eval.report.meta import merge_meta, registry_meta
 
     table = as_summary(summary)
     meta = registry_meta(table.models()) if registry else {}
     confusions = None
     if submissions is not None:
-        from hint_eval.leaderboard import build_leaderboard
-        from hint_eval.leaderboard import confusions as board_confusions
+        from hint_eval.leaderboard.ranking import build_leaderboard
+        from hint_eval.leaderboard.ranking import confusions as board_confusions
 
         board = build_leaderboard(submissions, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)
         meta = merge_meta({s.entry.name: s.meta for s in board.standings}, meta)
@@ -67,8 +67,8 @@ def report_command(summary: Path, out: Path, submissions: Path | None, data: str
 @reported
 def leaderboard_command(submissions_dir: Path, out: Path, data: str, bootstrap: int, seed: int) -> None:
     """Score every entry of SUBMISSIONS_DIR, rank them with intervals and write leaderboard.md/.csv and index.html."""
-    from hint_eval.leaderboard import build_leaderboard
-    from hint_eval.leaderboard_output import rank_label, write_leaderboard
+    from hint_eval.leaderboard.output import rank_label, write_leaderboard
+    from hint_eval.leaderboard.ranking import build_leaderboard
 
     board = build_leaderboard(submissions_dir, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)
     written = write_leaderboard(board, out)

@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from hint_eval.report_data import (
+from hint_eval.report.data import (
     NOISE_LEVELS,
     REFERENCE_NOISE,
     SPATIAL,

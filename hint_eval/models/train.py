@@ -19,7 +19,7 @@ from hint_data.release import open_release
 from hint_data.windows import load_split
 from hint_eval.api import Model
 from hint_eval.errors import EvalError
-from hint_eval.models import call_with_version, canonical_name, model_class
+from hint_eval.models.registry import call_with_version, canonical_name, model_class
 
 
 def _fit(model: Model, train: Any, val: Any, seed: int, progress: bool) -> Model:

@@ -22,8 +22,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from hint_eval.errors import Problem, SubmissionError
-from hint_eval.submission import SubmissionTable, find_meta, read_meta, read_predictions, row_schema
-from hint_eval.testset import TestSet, load_testset
+from hint_eval.submission.reading import SubmissionTable, find_meta, read_meta, read_predictions, row_schema
+from hint_eval.submission.testset import TestSet, load_testset
 
 DEFAULT_CAP = 50
 SUPPORTED_KEYWORDS = {"type", "minimum", "maximum", "enum", "minLength", "description", "x-fix"}
@@ -258,7 +258,8 @@ def _check_table(
         unknown = set(rule) - SUPPORTED_KEYWORDS
         if unknown:
             raise RuntimeError(f"schemas/submission.schema.json uses keyword(s) {sorted(unknown)} for {name!r} "
-                               "that hint_eval.validation does not implement; implement them before shipping it")
+                               "that hint_eval.submission.validation does not "
+                               "implement; implement them before shipping it")
         if name in names:
             values[name], ok[name] = _check_column(name, rule, table.column(name), testset, problems)
 
@@ -442,7 +443,7 @@ def _check_coverage(
 
 def _mtcp_coverage(columns: Columns, testset: TestSet, submitted: tuple[float, ...]) -> dict[float, float]:
     """For each submitted noise level, the share of snapshots whose frames run unbroken to the episode end."""
-    from hint_eval.metrics import suffix_complete
+    from hint_eval.scoring.metrics import suffix_complete
 
     out = {}
     for level in submitted:

@@ -1,7 +1,7 @@
 """``hint-eval run``, ``hint-eval train`` and ``hint-eval check-model``: argument parsing only.
 
 The work is done by :func:`hint_eval.runner.run`, :func:`hint_eval.train.train_models` and
-:mod:`hint_eval.checks`, which tests call directly.
+:mod:`hint_eval.models.checks`, which tests call directly.
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ def run_command(models, noise, devices, data, out, submissions, latency_runs, la
     """Predict every test frame with each model, time it, write its submission, score all, write one summary."""
     import torch
 
-    from hint_eval.runner import run
+    from hint_eval.models.runner import run
 
     try:
         levels = [float(v) for v in _split((noise,))]
@@ -110,7 +110,7 @@ def _print_leaderboard(summary) -> None:
 @click.option("--quick", is_flag=True, help="a seconds-long training budget (tests and demos, not for results)")
 def train_command(models, data, seed, out, threads, quick) -> None:
     """Train models on the train split with early stopping on the val split, and save their weights."""
-    from hint_eval.train import train_models
+    from hint_eval.models.train import train_models
 
     train_models(_split((models,)), data=data, seed=seed, out=out, threads=threads, echo=click.echo, quick=quick)
 
@@ -121,9 +121,9 @@ def train_command(models, data, seed, out, threads, quick) -> None:
 @click.option("--fresh", is_flag=True, help="check a quick fit on synthetic data, ignoring shipped weights")
 def check_model_command(name, weights, fresh) -> None:
     """Run the conformance checks on model NAME (shapes, probabilities, determinism, causality, save/load)."""
-    from hint_eval.checks import make_context, run_checks
     from hint_eval.errors import ModelLoadError
-    from hint_eval.models import call_with_version, create, model_class
+    from hint_eval.models.checks import make_context, run_checks
+    from hint_eval.models.registry import call_with_version, create, model_class
 
     cls = model_class(name)
     model = None

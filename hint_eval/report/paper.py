@@ -17,14 +17,14 @@ from functools import cache
 from importlib import resources
 from typing import Any
 
-from hint_eval.report_data import NOISE_LEVELS, SPATIAL, TEMPORAL, Estimate, Summary
-from hint_eval.report_tables import format_number, latency_digits
+from hint_eval.report.data import NOISE_LEVELS, SPATIAL, TEMPORAL, Estimate, Summary
+from hint_eval.report.tables import format_number, latency_digits
 
 
 @cache
 def paper_results() -> dict[str, Any]:
-    """The transcribed paper tables (see ``hint_eval/paper_results.json``)."""
-    return json.loads(resources.files("hint_eval").joinpath("paper_results.json").read_text(encoding="utf-8"))
+    """The transcribed paper tables (see ``hint_eval/report/paper_results.json``)."""
+    return json.loads(resources.files("hint_eval.report").joinpath("paper_results.json").read_text(encoding="utf-8"))
 
 
 def paper_model(name: str) -> str | None:

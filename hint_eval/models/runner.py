@@ -23,10 +23,10 @@ import pandas as pd
 from hint_data.atomic import write_bytes_atomically
 from hint_data.release import NOISE_LEVELS, open_release
 from hint_data.windows import Episodes, causal_windows, load_test_inputs
-from hint_eval import latency as lat
 from hint_eval.api import Model, batch_keys
 from hint_eval.errors import EvalError, ModelLoadError
-from hint_eval.models import canonical_name, create
+from hint_eval.models import latency as lat
+from hint_eval.models.registry import canonical_name, create
 
 PROBA_DECIMALS = 4  # rows still sum to 1 within 2e-4; keeps each submission a few MB
 PREDICTIONS_FILE = "predictions.parquet"
@@ -84,7 +84,7 @@ def round_probabilities(p: np.ndarray, decimals: int = PROBA_DECIMALS) -> np.nda
 
 def build_meta(model: Model, version: str, latencies: Sequence[lat.Latency], seeds: Sequence[int]) -> dict[str, Any]:
     """meta.json of a runner submission (schemas/submission-meta.schema.json)."""
-    from hint_eval.results import toolkit_version
+    from hint_eval.scoring.results import toolkit_version
 
     absent = [f"{x.device}: absent ({x.reason})" for x in latencies if not x.available]
     info = getattr(model, "training_info", {}) or {}

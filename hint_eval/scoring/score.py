@@ -3,7 +3,7 @@
 For every trigger cell (each trigger type and value), the reference condition (the snapshots of
 ``schemas/layout.json`` ``reference_condition`` pooled) and every submitted noise level, the
 per-snapshot outcomes are summed per episode; point estimates use the totals and the bootstrap
-multiplies a ``(B, episodes)`` count matrix into the same sums (see :mod:`hint_eval.bootstrap`).
+multiplies a ``(B, episodes)`` count matrix into the same sums (see :mod:`hint_eval.scoring.bootstrap`).
 """
 
 from __future__ import annotations
@@ -17,13 +17,13 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from hint_eval import metrics as M
-from hint_eval.bootstrap import cluster_sums, percentile_interval, resample_counts
 from hint_eval.errors import ScoringError
-from hint_eval.results import Results, toolkit_version
-from hint_eval.submission import meta_schema, schema_version
-from hint_eval.testset import LABELS, RATE_HZ, REFERENCE_CONDITION, REFERENCE_NOISE, TestSet
-from hint_eval.validation import Columns, ValidationReport, validate
+from hint_eval.scoring import metrics as M
+from hint_eval.scoring.bootstrap import cluster_sums, percentile_interval, resample_counts
+from hint_eval.scoring.results import Results, toolkit_version
+from hint_eval.submission.reading import meta_schema, schema_version
+from hint_eval.submission.testset import LABELS, RATE_HZ, REFERENCE_CONDITION, REFERENCE_NOISE, TestSet
+from hint_eval.submission.validation import Columns, ValidationReport, validate
 
 DEFAULT_BOOTSTRAP = 1000
 _N_CLASSES = len(LABELS)
@@ -292,7 +292,7 @@ def _row(trigger_type: str, trigger_value: float, noise: float, metric: str, val
 
 def _latency_rows(meta: dict[str, Any]) -> list[dict[str, Any]]:
     """Latency from meta.json: "measured" when the toolkit's runner wrote it, otherwise "self-reported"."""
-    from hint_eval.latency import MEASURED_BY
+    from hint_eval.models.latency import MEASURED_BY
 
     rows = []
     for entry in meta.get("latency", []) or []:
