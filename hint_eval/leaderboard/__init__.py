@@ -1,0 +1,21 @@
+"""Leaderboards: ranking scored submissions and writing them as CSV, Markdown and an HTML page.
+
+The public names below are imported on first use (:func:`hint_data.lazy.lazy_exports`).
+"""
+
+from __future__ import annotations
+
+from hint_data.lazy import lazy_exports
+
+_LAZY: dict[str, str] = {
+    "build_leaderboard": "hint_eval.leaderboard.ranking:build_leaderboard",
+    "Leaderboard": "hint_eval.leaderboard.ranking:Leaderboard",
+    "Standing": "hint_eval.leaderboard.ranking:Standing",
+    "METRICS": "hint_eval.leaderboard.ranking:METRICS",
+    "write_leaderboard": "hint_eval.leaderboard.output:write_leaderboard",
+    "LeaderboardOutput": "hint_eval.leaderboard.output:LeaderboardOutput",
+    "render_page": "hint_eval.leaderboard.html:render_page",
+}
+
+__all__ = sorted(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())

@@ -1,0 +1,27 @@
+"""Scoring: per-episode metrics, cluster bootstrap intervals, the scorer and its results.
+
+The public names below are imported on first use (:func:`hint_data.lazy.lazy_exports`).
+``hint_eval.scoring.score`` is the module; the public scoring function is ``hint_eval.score``.
+"""
+
+from __future__ import annotations
+
+from hint_data.lazy import lazy_exports
+
+_LAZY: dict[str, str] = {
+    "score_report": "hint_eval.scoring.score:score_report",
+    "Results": "hint_eval.scoring.results:Results",
+    "toolkit_version": "hint_eval.scoring.results:toolkit_version",
+    "confusion": "hint_eval.scoring.metrics:confusion",
+    "classification": "hint_eval.scoring.metrics:classification",
+    "time_to_correct": "hint_eval.scoring.metrics:time_to_correct",
+    "flip_rate": "hint_eval.scoring.metrics:flip_rate",
+    "brier": "hint_eval.scoring.metrics:brier",
+    "log_loss": "hint_eval.scoring.metrics:log_loss",
+    "resample_counts": "hint_eval.scoring.bootstrap:resample_counts",
+    "cluster_sums": "hint_eval.scoring.bootstrap:cluster_sums",
+    "percentile_interval": "hint_eval.scoring.bootstrap:percentile_interval",
+}
+
+__all__ = sorted(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())
