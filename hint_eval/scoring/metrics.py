@@ -140,3 +140,168 @@ def log_loss(proba: np.ndarray, label: np.ndarray, eps: float = 1e-15) -> np.nda
     """Negative log probability of the true class of each row (clipped at ``eps``)."""
     p_true = np.take_along_axis(proba, label[:, None].astype(np.int64), axis=1)[:, 0]
     return -np.log(np.clip(p_true, eps, 1.0))
+
+
+# ---- early-recognition metrics (DESIGN.md section 7, "Early-recognition metrics") ----------------------------------
+ECE_BINS = 15  # equal-width bins of the top probability over [0, 1]
+COMMIT_HORIZON_S = 10.0  # a model that has not committed by then commits at frame 10 s x rate
+COMMIT_RUN = 5  # the commit frame's prediction equals those of the 4 frames before it
+
+
+def equal_run_start(pred: np.ndarray, run: int = STABLE_RUN) -> np.ndarray:
+    """For a dense ``(episodes, frames)`` prediction matrix (-1 = no prediction / past the episode end), the first
+    frame >= f that starts ``run`` consecutive equal predictions.
+
+    Returns ``(episodes, frames + 1)`` int64; the matrix width means no such run. A run never
+    covers a -1, so it lies inside the episode and inside the submitted frames.
+    """
+    n_ep, width = pred.shape
+    same = np.zeros((n_ep, width), bool)
+    same[:, :-1] = (pred[:, :-1] == pred[:, 1:]) & (pred[:, :-1] >= 0)
+    if run == 1:
+        return next_stable_start(pred >= 0, 1)
+    # frame s starts `run` equal predictions when s .. s + run - 2 each equal their successor
+    return next_stable_start(same, run - 1)
+
+
+def first_lock(pred: np.ndarray, code: np.ndarray, start: np.ndarray, run: int = STABLE_RUN
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Class of each snapshot's first run of ``run`` equal predictions at or after its trigger frame ``start``.
+
+    Returns ``(locked_class, locked)``: the class (-1 where there is no such run inside the
+    episode) and whether there is one.
+    """
+    nxt = equal_run_start(pred, run)[code, start]
+    locked = nxt < pred.shape[1]
+    cls = np.where(locked, pred[code, np.minimum(nxt, pred.shape[1] - 1)], -1)
+    return cls.astype(np.int64), locked
+
+
+def stable_wrong(pred: np.ndarray, code: np.ndarray, start: np.ndarray, label: np.ndarray,
+                 run: int = STABLE_RUN) -> np.ndarray:
+    """True where a snapshot's first run of ``run`` equal predictions from its trigger frame is of a wrong class.
+
+    A snapshot with no such run inside its episode is not locked, hence False.
+    """
+    cls, locked = first_lock(pred, code, start, run)
+    return locked & (cls != np.asarray(label, np.int64))
+
+
+def accuracy_auc(values: np.ndarray, accuracy: np.ndarray) -> np.ndarray:
+    """Normalized trapezoidal area under accuracy against trigger value, over the last axis.
+
+    ``values`` (n,) ascending; ``accuracy`` (..., n) with NaN where a value has no snapshot
+    (that value is left out, as DESIGN.md says: only values with at least one snapshot). The
+    area sum_i (v_(i+1) - v_i) (a_i + a_(i+1)) / 2 over the kept values is divided by
+    (v_last - v_first); NaN where fewer than two values are kept (no span to normalise by).
+    """
+    v = np.asarray(values, np.float64)
+    a = np.asarray(accuracy, np.float64)
+    shape = a.shape[:-1]
+    area = np.zeros(shape)
+    first = np.full(shape, np.nan)
+    prev_v = np.full(shape, np.nan)
+    prev_a = np.full(shape, np.nan)
+    for i in range(v.size):
+        ok = np.isfinite(a[..., i])
+        step = ok & np.isfinite(prev_v)
+        area += np.where(step, (v[i] - prev_v) * (prev_a + a[..., i]) / 2.0, 0.0)
+        first = np.where(ok & np.isnan(first), v[i], first)
+        prev_v = np.where(ok, v[i], prev_v)
+        prev_a = np.where(ok, a[..., i], prev_a)
+    span = prev_v - first
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(span > 0, area / span, np.nan)
+
+
+def top_probability(proba: np.ndarray) -> np.ndarray:
+    """The largest of the three probabilities of each row (the confidence of the argmax prediction)."""
+    return np.max(proba, axis=-1)
+
+
+def ece_bin(confidence: np.ndarray, bins: int = ECE_BINS) -> np.ndarray:
+    """Index of the equal-width bin of each confidence: bin k holds (k/bins, (k+1)/bins], bin 0 also holds 0.
+
+    The edges are ``numpy.linspace(0, 1, bins + 1)`` and a value on an edge goes to the lower
+    bin, as in scikit-learn's ``calibration_curve(strategy="uniform")``.
+    """
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    return np.searchsorted(edges[1:-1], confidence, side="left").astype(np.int64)
+
+
+def calibration_gaps(confidence: np.ndarray, correct: np.ndarray, bins: int = ECE_BINS) -> np.ndarray:
+    """``(N, bins)``: per row, (correct - confidence) in the row's bin and 0 elsewhere.
+
+    Summed over rows, column k is n_k (accuracy_k - mean confidence_k), so ECE is
+    sum_k |column sum k| / N: a function of sums, which the clustered bootstrap needs.
+    """
+    out = np.zeros((np.size(confidence), bins))
+    out[np.arange(np.size(confidence)), ece_bin(confidence, bins)] = np.asarray(correct, np.float64) - confidence
+    return out
+
+
+def ece_from_sums(gap_sums: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """ECE from summed :func:`calibration_gaps` ``(..., bins)`` and counts ``(...)``: sum_k |gap_k| / n."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(n > 0, np.abs(gap_sums).sum(axis=-1) / n, np.nan)
+
+
+def ece(confidence: np.ndarray, correct: np.ndarray, bins: int = ECE_BINS) -> float:
+    """Expected calibration error: sum over bins of |accuracy(bin) - mean confidence(bin)| n(bin) / n."""
+    gaps = calibration_gaps(confidence, correct, bins).sum(axis=0)
+    return float(ece_from_sums(gaps, np.asarray(float(np.size(confidence)))))
+
+
+def reliability(confidence: np.ndarray, correct: np.ndarray, bins: int = ECE_BINS) -> dict[str, list]:
+    """Per bin: lower and upper edge, count, accuracy and mean confidence (None for empty bins)."""
+    k = ece_bin(confidence, bins)
+    count = np.bincount(k, minlength=bins)
+    hits = np.bincount(k, weights=np.asarray(correct, np.float64), minlength=bins)
+    conf = np.bincount(k, weights=confidence, minlength=bins)
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    return {
+        "low": edges[:-1].round(6).tolist(), "high": edges[1:].round(6).tolist(), "count": count.tolist(),
+        "accuracy": [None if c == 0 else float(h / c) for h, c in zip(hits, count, strict=True)],
+        "confidence": [None if c == 0 else float(s / c) for s, c in zip(conf, count, strict=True)],
+    }
+
+
+def commit_horizon(n_frames: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
+    """The fallback commit frame of each episode: 10 s (frame 100 at 10 Hz), or the last frame if shorter."""
+    return np.minimum(int(round(COMMIT_HORIZON_S * rate_hz)), np.asarray(n_frames, np.int64) - 1)
+
+
+def commitment(pred: np.ndarray, n_frames: np.ndarray, rate_hz: float = 10.0, run: int = COMMIT_RUN
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Commit frame and class of each episode (rows of a dense prediction matrix, -1 = no prediction).
+
+    The model commits at the first frame f whose prediction equals those of the ``run - 1``
+    frames before it; with no such frame before 10 s it commits at frame 10 s x rate (frame 100)
+    with that frame's prediction.
+    """
+    horizon = commit_horizon(n_frames, rate_hz)
+    start = equal_run_start(pred, run)[:, 0]  # first run of `run` equal predictions from frame 0
+    frame = np.minimum(start + run - 1, horizon)
+    cls = pred[np.arange(pred.shape[0]), frame]
+    return frame.astype(np.int64), cls.astype(np.int64)
+
+
+def earliness(commit_frame: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
+    """1 - min(t, 10) / 10 of each commit, t = frame / rate in seconds."""
+    t = np.asarray(commit_frame, np.float64) / rate_hz
+    return 1.0 - np.minimum(t, COMMIT_HORIZON_S) / COMMIT_HORIZON_S
+
+
+def harmonic_mean(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """2ab / (a + b); 0 where a + b = 0 (either being 0 gives 0, TEASER's convention); NaN propagates."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(a + b > 0, 2 * a * b / (a + b), np.where(np.isnan(a + b), np.nan, 0.0))
+
+
+def prefix_complete(code: np.ndarray, frame: np.ndarray, n_frames: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """Per episode: True when every frame 0 .. ``last[e]`` of episode e has a row."""
+    inside = frame <= np.asarray(last)[code]
+    # rows are unique per (episode, frame), so a count of the rows in the prefix is enough
+    present = np.bincount(code[inside], minlength=n_frames.size)
+    return present == np.asarray(last) + 1
