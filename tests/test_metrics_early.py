@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from sklearn.calibration import calibration_curve
 
-from hint_eval import metrics as M
+from hint_eval.scoring import metrics as M
 
 
 # ---- accuracy_auc ----------------------------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 
@@ -15,7 +16,7 @@ from sklearn.metrics import accuracy_score, confusion_matrix, f1_score
 import hint_eval
 from hint_eval.cli import cli
 from hint_eval.errors import ScoringError, SubmissionError
-from hint_eval.scoring.results import SUMMARY_COLUMNS
+from hint_eval.scoring.results import STAMP_COLUMNS, SUMMARY_COLUMNS
 from tests.test_submission_utils import predictions, release_facts
 
 B = 200  # resamples in tests: enough to check intervals, fast on two cores
@@ -101,7 +102,7 @@ def test_summary_has_the_design_columns_and_conventions(fake_release, facts):
     latency = res.notes[res.notes["trigger_type"] == "all"]
     assert set(latency["source"]) == {"self-reported"} and set(latency["device"]) == {"cpu"}
     assert _value(res, "latency_ms_p95", "all", None, None) == 0.9
-    assert set(s["trigger_type"]) == {"spatial", "temporal", "reference", "all"}
+    assert set(s["trigger_type"]) == {"spatial", "temporal", "reference", "episode", "all"}
 
 
 def test_trigger_frames_only_scores_accuracy_and_reports_mtcp_missing(fake_release, facts):
@@ -138,12 +139,16 @@ def test_write_csv_and_json(fake_release, facts, tmp_path):
     res = hint_eval.score(predictions(facts, "random"), data=fake_release, bootstrap=B, model="x")
     out = res.write(tmp_path / "r" / "summary.csv")
     back = pd.read_csv(out, keep_default_na=False)
-    assert list(back.columns) == SUMMARY_COLUMNS and len(back) == len(res.summary)
+    assert list(back.columns) == SUMMARY_COLUMNS + STAMP_COLUMNS and len(back) == len(res.summary)
     ref = back[back["trigger_type"] == "reference"]
     assert (ref["trigger_value"] == "").all() and (back["device"] == "").all()
-    assert set(back.loc[back["trigger_type"] == "spatial", "trigger_value"]) == {"1", "2", "3", "4", "5"}
+    spatial = back[back["trigger_type"] == "spatial"]
+    assert set(spatial["trigger_value"]) == {"1", "2", "3", "4", "5", ""}  # "" is the accuracy_auc row
+    assert set(spatial.loc[spatial["trigger_value"] == "", "metric"]) == {"accuracy_auc"}
+    assert set(back["dataset_version"]) == {"fake"} and set(back["bootstrap"]) == {B}
+    assert set(back["manifest_sha256"]) == {hashlib.sha256((fake_release / "manifest.json").read_bytes()).hexdigest()}
     doc = json.loads(out.with_suffix(".json").read_text())
-    for key in ("toolkit_version", "dataset_version", "schema_version", "time", "bootstrap", "seed"):
+    for key in ("toolkit_version", "dataset_version", "manifest_sha256", "schema_version", "time", "bootstrap", "seed"):
         assert key in doc["stamp"]
     assert doc["stamp"]["dataset_version"] == "fake" and len(doc["results"]) == len(back)
     assert {"source", "note"} <= set(doc["results"][0])

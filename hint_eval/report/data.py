@@ -23,7 +23,7 @@ from hint_eval.errors import ReportError
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low", "ci_high", "n",
 )
-TRIGGER_TYPES: tuple[str, ...] = ("spatial", "temporal", "reference", "all")
+TRIGGER_TYPES: tuple[str, ...] = ("spatial", "temporal", "reference", "episode", "all")
 PERCENT_METRICS: frozenset[str] = frozenset(
     {"accuracy", "precision", "recall", "f1", "accuracy_drop", "never_correct_rate"}
 )

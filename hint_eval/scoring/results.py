@@ -17,6 +17,8 @@ from hint_eval.submission.testset import LABELS, REFERENCE_NOISE
 SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
                    "ci_high", "n"]
 """The columns of the summary CSV, in order (DESIGN.md section 7)."""
+STAMP_COLUMNS = ["dataset_version", "manifest_sha256", "toolkit_version", "bootstrap", "seed"]
+"""Provenance columns appended to every row of a written summary CSV (the same on every row of one scoring)."""
 
 
 def toolkit_version() -> str:
@@ -77,6 +79,32 @@ class Results:
     def confusion(self, trigger_type: str, trigger_value: float | None = None, noise: float = 0.0) -> np.ndarray:
         """3x3 confusion matrix (rows true, columns predicted) of one cell; 'reference' pools the reference cells."""
         from hint_eval.scoring.metrics import confusion
+
+        s = self.snapshot_predictions
+        sel = self._cell(trigger_type, trigger_value, noise)
+        return confusion(s.loc[sel, "label"].to_numpy(), s.loc[sel, "pred"].to_numpy(), len(LABELS))
+
+    def to_json(self) -> dict[str, Any]:
+        """Everything as one JSON-ready dict: stamp, model, meta, missing and the rows (with source and note)."""
+        rows = []
+        for rec in self.details.to_dict(orient="records"):
+            rows.append({k: _plain(v) for k, v in rec.items()})
+        return {"stamp": self.stamp, "model": self.model, "meta": self.meta, "missing": self.missing, "results": rows,
+                "reliability": {f"{noise:g}": self.reliability("reference", None, noise)
+                                for noise in sorted(self.snapshot_predictions["noise"].unique())}
+                if len(self.snapshot_predictions) else {}}
+
+    def reliability(self, trigger_type: str = "reference", trigger_value: float | None = None,
+                    noise: float = REFERENCE_NOISE) -> dict[str, list]:
+        """Reliability-diagram bins of one cell's trigger-frame predictions (the bins of ``ece``)."""
+        from hint_eval.scoring.metrics import reliability, top_probability
+
+        s = self.snapshot_predictions.loc[self._cell(trigger_type, trigger_value, noise)]
+        proba = s[["p_adversarial", "p_collaborative", "p_neutral"]].to_numpy(np.float64)
+        return reliability(top_probability(proba), s["correct"].to_numpy())
+
+    def _cell(self, trigger_type: str, trigger_value: float | None, noise: float) -> np.ndarray:
+        """Rows of :attr:`snapshot_predictions` in one cell at ``noise``; 'reference' pools the reference cells."""
         from hint_eval.submission.testset import REFERENCE_CONDITION
 
         s = self.snapshot_predictions
@@ -86,21 +114,13 @@ class Results:
                 sel |= ((s["trigger_type"] == ttype) & (s["trigger_value"] == value)).to_numpy()
         else:
             sel = ((s["trigger_type"] == trigger_type) & (s["trigger_value"] == trigger_value)).to_numpy()
-        sel = sel & np.isclose(s["noise"].to_numpy(float), noise)
-        return confusion(s.loc[sel, "label"].to_numpy(), s.loc[sel, "pred"].to_numpy(), len(LABELS))
-
-    def to_json(self) -> dict[str, Any]:
-        """Everything as one JSON-ready dict: stamp, model, meta, missing and the rows (with source and note)."""
-        rows = []
-        for rec in self.details.to_dict(orient="records"):
-            rows.append({k: _plain(v) for k, v in rec.items()})
-        return {"stamp": self.stamp, "model": self.model, "meta": self.meta, "missing": self.missing, "results": rows}
+        return sel & np.isclose(s["noise"].to_numpy(float), noise)
 
     def write(self, out_csv: str | Path) -> Path:
         """Write the summary CSV and its JSON twin (same stem, .json), each to a temporary name renamed into place."""
         out_csv = Path(out_csv)
         out_csv.parent.mkdir(parents=True, exist_ok=True)
-        csv = self.summary
+        csv = stamped(self.summary, self.stamp)
         csv["trigger_value"] = csv["trigger_value"].round().astype("Int64")
         write_bytes_atomically(out_csv, csv.to_csv(index=False, na_rep="").encode("utf-8"))
         text = json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
@@ -112,7 +132,8 @@ class Results:
         d = self.details
         lines = [f"{self.model} on dataset {self.stamp.get('dataset_version')} "
                  f"(95% CI from {self.stamp.get('bootstrap')} bootstrap resamples over episodes)"]
-        cells = d[d["trigger_type"].isin(["spatial", "temporal", "reference"])]
+        cells = d[d["trigger_type"].isin(["spatial", "temporal", "reference"]) & d["trigger_value"].notna()
+                  | (d["trigger_type"] == "reference")]
         for noise in sorted(cells["noise"].dropna().unique()):
             lines.append(f"noise {noise:g}")
             lines.append(f"  {'cell':<14}{'n':>5}  {'accuracy':<22}{'f1':<22}{'mtcp (s)':<22}")
@@ -123,6 +144,7 @@ class Results:
                 get = group.set_index("metric")
                 lines.append(f"  {label:<14}{_int(get.loc['accuracy', 'n']):>5}  "
                              + "".join(f"{_fmt(get, m):<22}" for m in ("accuracy", "f1", "mtcp")))
+        lines += self._early_lines()
         drops = d[d["metric"] == "accuracy_drop"]
         if not drops.empty:
             parts = [f"{r.noise:g}: {r.value:+.3f}" if not math.isnan(r.value) else f"{r.noise:g}: missing"
@@ -139,7 +161,36 @@ class Results:
         return "\n".join(lines)
 
 
-def _fmt(rows: pd.DataFrame, metric: str) -> str:
+    def _early_lines(self) -> list[str]:
+        """Early recognition per noise level: both accuracy AUCs and the commitment metrics."""
+        d = self.details
+        early = d[(d["metric"] == "accuracy_auc") | d["metric"].isin(EARLY_COMMIT)]
+        if early.empty:
+            return []
+        lines = ["early recognition"]
+        for noise in sorted(early["noise"].dropna().unique()):
+            at = early[np.isclose(early["noise"].astype(float), noise)]
+            parts = []
+            for r in at.itertuples():
+                name = f"{r.trigger_type} auc" if r.metric == "accuracy_auc" else r.metric
+                parts.append(f"{name} {_fmt(at.set_index(['metric', 'trigger_type']), (r.metric, r.trigger_type))}")
+            lines.append(f"  noise {noise:g}: " + "; ".join(parts))
+        return lines
+
+
+EARLY_COMMIT = ("commit_accuracy", "commit_earliness", "commit_hm")
+
+
+def stamped(summary: pd.DataFrame, stamp: dict[str, Any]) -> pd.DataFrame:
+    """``summary`` with the :data:`STAMP_COLUMNS` appended, filled from ``stamp`` (empty where it has no value)."""
+    out = summary.copy()
+    for column in STAMP_COLUMNS:
+        value = stamp.get(column)
+        out[column] = "" if value is None else str(value)
+    return out
+
+
+def _fmt(rows: pd.DataFrame, metric: Any) -> str:
     value, lo, hi = (float(rows.loc[metric, c]) for c in ("value", "ci_low", "ci_high"))
     if math.isnan(value):
         return "missing"

@@ -8,6 +8,7 @@ multiplies a ``(B, episodes)`` count matrix into the same sums (see :mod:`hint_e
 
 from __future__ import annotations
 
+import math
 import numbers
 from datetime import UTC, datetime
 from pathlib import Path
@@ -29,9 +30,15 @@ DEFAULT_BOOTSTRAP = 1000
 _N_CLASSES = len(LABELS)
 # Layout of the per-snapshot statistics vector that is summed per episode.
 _CONF = slice(0, _N_CLASSES * _N_CLASSES)
-_N, _DELAY, _OBSERVED, _DELAY_OBSERVED, _CENSORED, _FLIP, _BRIER, _NLL = range(9, 17)
-_WIDTH = 17
-TIME_METRICS = ("mtcp", "mtcp_observed", "never_correct_rate", "flip_rate")
+_N, _DELAY, _OBSERVED, _DELAY_OBSERVED, _CENSORED, _FLIP, _BRIER, _NLL, _STABLE_WRONG = range(9, 18)
+_GAPS = slice(18, 18 + M.ECE_BINS)  # calibration gaps per ECE bin (metrics.calibration_gaps)
+_WIDTH = 18 + M.ECE_BINS
+TIME_METRICS = ("mtcp", "mtcp_observed", "never_correct_rate", "flip_rate", "stable_wrong_rate")
+"""Metrics that need every frame from the trigger to the episode end; missing (never 0) without them."""
+COMMIT_METRICS = ("commit_accuracy", "commit_earliness", "commit_hm")
+AUC_TYPES = ("spatial", "temporal")
+EARLY_CELL = "early"
+"""Cell name that seeds the joint episode resamples of accuracy_auc and early_recognition_score."""
 
 
 def score(
@@ -67,10 +74,12 @@ def score_report(
             "them. Score against the full release (hint-data get <version>) or send the file to the leaderboard host."
         )
     name = model or report.meta.get("model") or _stem(predictions) or "submission"
-    snapshots = _snapshot_outcomes(columns, testset, report.noise_levels)
+    snapshots, episodes = _snapshot_outcomes(columns, testset, report.noise_levels)
     rows: list[dict[str, Any]] = []
     for cell, trigger_type, trigger_value, mask in _cells(testset.triggers):
         rows.extend(_score_cell(snapshots, mask, cell, trigger_type, trigger_value, report, bootstrap, seed))
+    rows.extend(_early_rows(snapshots, testset, report, bootstrap, seed))
+    rows.extend(_commit_rows(episodes, testset, report, bootstrap, seed))
     rows.extend(_latency_rows(report.meta))
     details = pd.DataFrame(rows)
     details.insert(0, "model", str(name))
@@ -82,6 +91,7 @@ def score_report(
         "toolkit_version": toolkit_version(),
         "dataset_version": testset.version,
         "dataset_config_digest": _manifest_field(testset, "config_digest"),
+        "manifest_sha256": _manifest_sha256(testset),
         "schema_version": schema_version(),
         "meta_schema_version": str(meta_schema()["x-version"]),
         "time": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -113,6 +123,16 @@ def _manifest_field(testset: TestSet, key: str) -> str | None:
         return None
 
 
+def _manifest_sha256(testset: TestSet) -> str | None:
+    """sha256 of the release's manifest.json: it lists every file's sha256, so it pins the whole release."""
+    import hashlib
+
+    try:
+        return hashlib.sha256((testset.root / "manifest.json").read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
 def _cells(triggers: pd.DataFrame) -> list[tuple[str, str, float, np.ndarray]]:
     """(cell name, trigger_type, trigger_value, snapshot mask) for each trigger cell and the reference condition."""
     out = []
@@ -126,15 +146,21 @@ def _cells(triggers: pd.DataFrame) -> list[tuple[str, str, float, np.ndarray]]:
     return out
 
 
-def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, ...]) -> pd.DataFrame:
-    """One row per snapshot and submitted noise level: the prediction, its outcome and MTCP inputs."""
+def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, ...]
+                       ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per snapshot and per test episode, at each submitted noise level: the predictions and their outcomes.
+
+    The snapshot table holds the trigger-frame prediction, its outcome and the MTCP /
+    stable-wrong inputs; the episode table each episode's commit frame and class and whether
+    the first 10 s are complete.
+    """
     trig = testset.triggers
     scode = trig["code"].to_numpy()
     sframe = trig["frame"].to_numpy()
     label = trig["label"].to_numpy().astype(np.int64)
     frames = testset.frames
     labels = testset.labels if testset.labels is not None else np.full(frames.size, -1, np.int8)
-    parts = []
+    parts, episodes = [], []
     for level in levels:
         j = testset.noise_levels.index(level)
         rows = np.flatnonzero(columns.noise == j)
@@ -148,6 +174,13 @@ def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, 
         correct = dense_pred == labels[:, None].astype(np.int8)
         delay, observed = M.time_to_correct(correct, frames, scode, sframe, rate_hz=RATE_HZ)
         flips = M.flip_rate(dense_pred, frames, scode, sframe, rate_hz=RATE_HZ)
+        wrong_lock = M.stable_wrong(dense_pred, scode, sframe, label)
+        commit_frame, commit_class = M.commitment(dense_pred, frames, rate_hz=RATE_HZ)
+        episodes.append(pd.DataFrame({
+            "code": np.arange(frames.size), "noise": level, "label": labels.astype(np.int64),
+            "commit_frame": commit_frame, "commit_class": commit_class,
+            "complete": M.prefix_complete(code, frame, frames, M.commit_horizon(frames, RATE_HZ)),
+        }))
         part = pd.DataFrame({
             "snapshot_id": trig["snapshot_id"].to_numpy(),
             "episode_id": trig["episode_id"].to_numpy(),
@@ -168,9 +201,13 @@ def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, 
             "_flip": flips,
             "_brier": M.brier(proba, label),
             "_nll": M.log_loss(proba, label),
+            "_stable_wrong": wrong_lock,
+            "_confidence": M.top_probability(proba),
         })
         parts.append(part)
-    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    if not parts:
+        return pd.DataFrame(), pd.DataFrame()
+    return pd.concat(parts, ignore_index=True), pd.concat(episodes, ignore_index=True)
 
 
 def _stats(snap: pd.DataFrame) -> np.ndarray:
@@ -189,6 +226,8 @@ def _stats(snap: pd.DataFrame) -> np.ndarray:
     out[:, _FLIP] = snap["_flip"].to_numpy()
     out[:, _BRIER] = snap["_brier"].to_numpy()
     out[:, _NLL] = snap["_nll"].to_numpy()
+    out[:, _STABLE_WRONG] = snap["_stable_wrong"].to_numpy()
+    out[:, _GAPS] = M.calibration_gaps(snap["_confidence"].to_numpy(), snap["correct"].to_numpy())
     return out
 
 
@@ -200,7 +239,7 @@ def _metrics(sums: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     with np.errstate(divide="ignore", invalid="ignore"):
         per_n = {k: np.where(n > 0, sums[..., i] / n, np.nan)
                  for k, i in (("mtcp", _DELAY), ("never_correct_rate", _CENSORED), ("flip_rate", _FLIP),
-                              ("brier", _BRIER), ("nll", _NLL))}
+                              ("brier", _BRIER), ("nll", _NLL), ("stable_wrong_rate", _STABLE_WRONG))}
         n_obs = sums[..., _OBSERVED]
         mtcp_observed = np.where(n_obs > 0, sums[..., _DELAY_OBSERVED] / n_obs, np.nan)
     out = {name: (cls[name], n) for name in ("accuracy", "precision", "recall", "f1")}
@@ -208,7 +247,8 @@ def _metrics(sums: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         support = cls["support"][..., c]
         out[f"support_{label}"] = (support, support)
         out[f"precision_{label}"] = (cls["class_precision"][..., c], conf[..., :, c].sum(axis=-1))
-        out[f"recall_{label}"] = (cls["class_recall"][..., c], support)
+        # recall of a class with no snapshot in the cell is undefined: missing, not 0
+        out[f"recall_{label}"] = (np.where(support > 0, cls["class_recall"][..., c], np.nan), support)
         out[f"f1_{label}"] = (cls["class_f1"][..., c], support)
     out["mtcp"] = (per_n["mtcp"], n)
     out["mtcp_observed"] = (mtcp_observed, n_obs)
@@ -216,6 +256,8 @@ def _metrics(sums: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     out["flip_rate"] = (per_n["flip_rate"], n)
     out["brier"] = (per_n["brier"], n)
     out["nll"] = (per_n["nll"], n)
+    out["stable_wrong_rate"] = (per_n["stable_wrong_rate"], n)
+    out["ece"] = (M.ece_from_sums(sums[..., _GAPS], n), n)
     return out
 
 
@@ -238,26 +280,143 @@ def _score_cell(
         sums = cluster_sums(cluster, _stats(snap), episodes.size)
         point = _metrics(sums.sum(axis=0))
         boot = _metrics(counts @ sums) if bootstrap else {}
-        names = list(point)
-        if boot:
-            low, high = percentile_interval(np.column_stack([boot[m][0] for m in names]))
-        else:
-            low = high = np.full(len(names), np.nan)
-        mtcp_missing = int((~snap["_full"].to_numpy()).sum())
-        for j, metric in enumerate(names):
-            value, n = point[metric]
-            note = ""
-            value = float(value)
-            lo, hi = float(low[j]), float(high[j])
-            if metric in TIME_METRICS and mtcp_missing:
-                value = lo = hi = np.nan
-                note = (f"missing: {mtcp_missing} of {n_snap} snapshots lack predictions for some frame between the "
-                        "trigger and the episode end (MTCP needs them all); not 0")
-            rows.append(_row(trigger_type, trigger_value, level, metric, value, lo, hi, n, note))
+        tail_missing = int((~snap["_full"].to_numpy()).sum())
+        notes = {}
+        if tail_missing:
+            note = (f"missing: {tail_missing} of {n_snap} snapshots lack predictions for some frame between the "
+                    "trigger and the episode end (MTCP and the stable-wrong rate need them all); not 0")
+            notes = dict.fromkeys(TIME_METRICS, note)
+        rows.extend(_metric_rows(point, boot, trigger_type, trigger_value, level, notes))
         accuracy_at[level] = (float(point["accuracy"][0]), boot["accuracy"][0] if boot else np.zeros(0))
     if trigger_type == "reference":
         rows.extend(_drop_rows(accuracy_at, report, n_snap))
     return rows
+
+
+def _metric_rows(point: dict[str, tuple[np.ndarray, np.ndarray]], boot: dict[str, tuple[np.ndarray, np.ndarray]],
+                 trigger_type: str, trigger_value: float, level: float, missing: dict[str, str]) -> list[dict]:
+    """Summary rows of one cell at one noise level; a metric in ``missing`` is NaN with that note.
+
+    A per-class recall without snapshots of its class is NaN with a note saying so.
+    """
+    names = list(point)
+    if boot:
+        low, high = percentile_interval(np.column_stack([np.broadcast_to(boot[m][0], boot[names[0]][0].shape)
+                                                         for m in names]))
+    else:
+        low = high = np.full(len(names), np.nan)
+    rows = []
+    for j, metric in enumerate(names):
+        value, n = point[metric]
+        value, lo, hi = float(value), float(low[j]), float(high[j])
+        note = missing.get(metric, "")
+        if note:
+            value = lo = hi = np.nan
+        elif metric.startswith("recall_") and math.isnan(value):
+            note = f"missing: no {metric[len('recall_'):]} snapshot in this cell, so its recall is undefined; not 0"
+        rows.append(_row(trigger_type, trigger_value, level, metric, value, lo, hi, n, note))
+    return rows
+
+
+def accuracy_auc_samples(code: np.ndarray, trigger_type: np.ndarray, trigger_value: np.ndarray,
+                         correct: np.ndarray, n_episodes: int, counts: np.ndarray,
+                         ) -> dict[str, tuple[float, np.ndarray, int]]:
+    """accuracy_auc of each trigger type from per-snapshot outcomes: (point, resampled values, snapshots).
+
+    ``code`` is each snapshot's episode index (< ``n_episodes``); ``counts`` a ``(B, n_episodes)``
+    resample matrix shared by both trigger types (and, on the leaderboard, by every entry), so
+    the curves, their areas and anything made of them move together in each resample.
+    """
+    out = {}
+    for ttype in AUC_TYPES:
+        sel = np.asarray(trigger_type) == ttype
+        values, col = np.unique(np.asarray(trigger_value, np.float64)[sel], return_inverse=True)
+        n_col = values.size
+        index = np.asarray(code)[sel] * n_col + col
+        size = n_episodes * n_col
+        n_per = np.bincount(index, minlength=size).reshape(n_episodes, n_col).astype(np.float64)
+        hits = np.bincount(index, weights=np.asarray(correct, np.float64)[sel], minlength=size)
+        hits = hits.reshape(n_episodes, n_col)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            acc = np.where(n_per.sum(0) > 0, hits.sum(0) / n_per.sum(0), np.nan)
+            boot_n = counts @ n_per
+            boot = np.where(boot_n > 0, (counts @ hits) / boot_n, np.nan)
+        point = float(M.accuracy_auc(values, acc)) if n_col else math.nan
+        samples = M.accuracy_auc(values, boot) if n_col and counts.shape[0] else np.zeros(0)
+        out[ttype] = (point, samples, int(sel.sum()))
+    return out
+
+
+def _early_rows(snapshots: pd.DataFrame, testset: TestSet, report: ValidationReport, bootstrap: int,
+                seed: int) -> list[dict[str, Any]]:
+    """accuracy_auc per trigger type at each noise level (all test episodes resampled jointly, one seeded cell)."""
+    if snapshots.empty:
+        return []
+    trig = testset.triggers
+    code, ttype, tvalue = (trig[c].to_numpy() for c in ("code", "trigger_type", "trigger_value"))
+    counts = resample_counts(testset.n_episodes, bootstrap, seed, EARLY_CELL)
+    per_level = len(trig)
+    rows: list[dict[str, Any]] = []
+    for k, level in enumerate(report.noise_levels):
+        correct = snapshots["correct"].to_numpy()[k * per_level:(k + 1) * per_level]
+        curves = accuracy_auc_samples(code, ttype, tvalue, correct, testset.n_episodes, counts)
+        for name, (point, samples, n) in curves.items():
+            note = "" if math.isfinite(point) else (
+                f"missing: fewer than two {name} trigger values have snapshots, so there is no curve to integrate; "
+                "not 0")
+            rows.append(_interval_row(name, level, "accuracy_auc", point, samples, n, note))
+    return rows
+
+
+def _commit_rows(episodes: pd.DataFrame, testset: TestSet, report: ValidationReport, bootstrap: int,
+                 seed: int) -> list[dict[str, Any]]:
+    """The commitment metrics (trigger_type ``episode``) and commit recall per class, at each noise level."""
+    if episodes.empty:
+        return []
+    n_ep = testset.n_episodes
+    counts = resample_counts(n_ep, bootstrap, seed, "episode")
+    rows: list[dict[str, Any]] = []
+    for k, level in enumerate(report.noise_levels):
+        ep = episodes.iloc[k * n_ep:(k + 1) * n_ep]
+        label = ep["label"].to_numpy()
+        hit = (ep["commit_class"].to_numpy() == label).astype(np.float64)
+        stats = np.column_stack([np.ones(n_ep), hit, M.earliness(ep["commit_frame"].to_numpy(), RATE_HZ),
+                                 np.eye(_N_CLASSES)[label], np.eye(_N_CLASSES)[label] * hit[:, None]])
+        point = _commit_metrics(stats.sum(axis=0))
+        boot = _commit_metrics(counts @ stats) if bootstrap else {}
+        lacking = int((~ep["complete"].to_numpy()).sum())
+        missing = {}
+        if lacking:
+            note = (f"missing: {lacking} of {n_ep} test episodes lack a prediction for some frame of the first "
+                    f"{M.COMMIT_HORIZON_S:g} s (frames 0 to {int(M.COMMIT_HORIZON_S * RATE_HZ)}), which the commitment "
+                    "metrics need; not 0")
+            missing = dict.fromkeys([*COMMIT_METRICS, *(f"recall_{c}" for c in LABELS)], note)
+        rows.extend(_metric_rows(point, boot, "episode", np.nan, level, missing))
+    return rows
+
+
+def _commit_metrics(sums: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """metric -> (value, n) from summed per-episode commitment statistics (..., 3 + 2 classes)."""
+    n = sums[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        accuracy = np.where(n > 0, sums[..., 1] / n, np.nan)
+        early = np.where(n > 0, sums[..., 2] / n, np.nan)
+        out = {"commit_accuracy": (accuracy, n), "commit_earliness": (early, n),
+               "commit_hm": (M.harmonic_mean(accuracy, early), n)}
+        for c, name in enumerate(LABELS):
+            support = sums[..., 3 + c]
+            out[f"support_{name}"] = (support, support)
+            out[f"recall_{name}"] = (np.where(support > 0, sums[..., 3 + _N_CLASSES + c] / support, np.nan), support)
+    return out
+
+
+def _interval_row(trigger_type: str, level: float, metric: str, value: float, boot: np.ndarray, n: int,
+                  note: str) -> dict[str, Any]:
+    lo = hi = np.nan
+    if boot.size and not note:
+        lo_a, hi_a = percentile_interval(boot[:, None])
+        lo, hi = float(lo_a[0]), float(hi_a[0])
+    return _row(trigger_type, np.nan, level, metric, value, lo, hi, n, note)
 
 
 def _drop_rows(accuracy_at: dict[float, tuple[float, np.ndarray]], report: ValidationReport, n: int) -> list[dict]:
