@@ -268,7 +268,7 @@ def reliability(confidence: np.ndarray, correct: np.ndarray, bins: int = ECE_BIN
 
 def commit_horizon(n_frames: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
     """The fallback commit frame of each episode: 10 s (frame 100 at 10 Hz), or the last frame if shorter."""
-    return np.minimum(int(round(COMMIT_HORIZON_S * rate_hz)), np.asarray(n_frames, np.int64) - 1)
+    return np.minimum(round(COMMIT_HORIZON_S * rate_hz), np.asarray(n_frames, np.int64) - 1)
 
 
 def commitment(pred: np.ndarray, n_frames: np.ndarray, rate_hz: float = 10.0, run: int = COMMIT_RUN
