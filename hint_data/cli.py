@@ -1,15 +1,15 @@
 """``hint-data``: list, get, verify, pack and export the versioned HINT-Bench releases.
 
 This module only declares the command group; each subcommand lives beside the library code
-it calls and is imported lazily (see :class:`hint_data.clikit.LazyGroup`).
+it calls and is imported lazily (see :class:`schemas.kit.clikit.LazyGroup`).
 """
 
 from __future__ import annotations
 
 import click
 
-from hint_data.clikit import LazyGroup, run_cli
 from hint_data.errors import DataError
+from schemas.kit.clikit import LazyGroup, run_cli
 
 # name -> "module:click_command"; add an entry when a command works end to end.
 COMMANDS: dict[str, str] = {

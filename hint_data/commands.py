@@ -12,9 +12,9 @@ from typing import Any
 
 import click
 
-from hint_data import clikit
 from hint_data.errors import DataError, UnknownVersionError
 from hint_data.params import SOURCES
+from schemas.kit import clikit
 
 # Every command reports DataError as one paragraph and exit 1.
 reports_errors = clikit.reports_errors(DataError)

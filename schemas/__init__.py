@@ -1,5 +1,7 @@
 """JSON documents shared by every HINT-Bench package: the release layout and the JSON Schemas.
 
+The subpackage :mod:`schemas.kit` holds the few code helpers every package shares (see its docstring).
+
 This is a data package (it ships inside the wheel). Any package may read it: it imports
 nothing of the project, so it does not bend the dependency direction of DESIGN.md section 1.
 """

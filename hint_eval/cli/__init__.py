@@ -2,15 +2,15 @@
 build leaderboards and reports.
 
 This module only declares the command group; each subcommand lives beside the library code
-it calls and is imported lazily (see :class:`hint_data.clikit.LazyGroup`).
+it calls and is imported lazily (see :class:`schemas.kit.clikit.LazyGroup`).
 """
 
 from __future__ import annotations
 
 import click
 
-from hint_data.clikit import LazyGroup, run_cli
 from hint_eval.errors import HANDLED_ERRORS
+from schemas.kit.clikit import LazyGroup, run_cli
 
 # name -> "module:click_command"; add an entry when a command works end to end.
 COMMANDS: dict[str, str] = {

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import click
 
-from hint_data.clikit import reports_errors
 from hint_eval.errors import HANDLED_ERRORS
+from schemas.kit.clikit import reports_errors
 
 _DATA = click.option("--data", default="1.0", show_default=True,
                      help="Dataset version (looked up under $HINT_DATA_HOME) or a release folder.")
