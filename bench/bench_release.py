@@ -115,8 +115,8 @@ def main() -> int:
     args = parser.parse_args()
     source = args.episodes
     if source == "auto":
-        from generator.agents.policy_io import policy_paths
         from generator.episodes import INTENTS
+        from generator.policy_io import policy_paths
 
         shipped = all(policy_paths(i)["zip"].is_file() for i in INTENTS)
         source = "shipped" if shipped else "scripted-policies"

@@ -74,9 +74,9 @@ def batch_policies(n: int) -> float | None:
 
 def training_times() -> dict[str, dict[str, float]]:
     """Steps and training seconds of each shipped agent, from the sidecars."""
-    from generator.agents.policy_io import read_meta
     from generator.episodes import INTENTS
     from generator.errors import PolicyError
+    from generator.policy_io import read_meta
 
     out = {}
     for intent in INTENTS:

@@ -9,7 +9,7 @@ it (a failed adversarial delivery is recorded, not cut short). Each episode's sp
 waypoints and action noise come from its own seed, so the same ``(labels, seeds)`` give
 bit-identical arrays, and an episode is the same alone or in any batch (any chunking of the
 episodes gives the same data): the policies' forward passes are batched per intent but computed
-row-independently (see :mod:`generator.agents.sampling`).
+row-independently (see :mod:`generator.sampling`).
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from generator.agents.sampling import policy_actions
 from generator.batch import LabBatch, episode_rngs
 from generator.config import load_config
 from generator.episodes import INTENTS, EpisodeBatch
 from generator.errors import GeneratorError
+from generator.sampling import policy_actions
 
 
 def record_episodes(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | None = None,

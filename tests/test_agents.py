@@ -11,13 +11,13 @@ from click.testing import CliRunner
 
 from generator.agents import load_policies
 from generator.agents.evaluate import bar_failures, evaluate_agents
-from generator.agents.policy_io import FORMAT, load_policy, policy_paths, read_meta, sha256_file
 from generator.agents.scripted import scripted_policies
 from generator.agents.training import behaviour_digest, demo_count
 from generator.cli import cli
 from generator.config import load_config
 from generator.episodes import INTENTS
 from generator.errors import PolicyError
+from generator.policy_io import FORMAT, load_policy, policy_paths, read_meta, sha256_file
 
 CONFIG = load_config()
 TINY_STEPS = 200

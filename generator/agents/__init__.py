@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from generator.agents.policy_io import POLICY_DIR, load_policy
 from generator.episodes import INTENTS
+from generator.policy_io import POLICY_DIR, load_policy
 
 
 def load_policies(intents: list[str] | tuple[str, ...] = INTENTS,

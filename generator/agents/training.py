@@ -52,7 +52,7 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
     from stable_baselines3.common.callbacks import BaseCallback
 
     from generator.agents.demos import collect_demonstrations
-    from generator.agents.policy_io import save_policy
+    from generator.policy_io import save_policy
 
     torch.set_num_threads(1)
     config = config if config is not None else load_config()

@@ -88,8 +88,8 @@ def shipped_recorder(labels: np.ndarray, seeds: np.ndarray, config: dict[str, An
 def behaviour_source(recorder: Recorder | None) -> dict[str, Any]:
     """What drove the episodes, for the manifest: the shipped policies' sha256, or the custom recorder's name."""
     if recorder is None:
-        from generator.agents.policy_io import policy_paths, sha256_file
         from generator.episodes import INTENTS
+        from generator.policy_io import policy_paths, sha256_file
 
         return {"recorder": "generator.recorder.record_episodes", "sampling": "stochastic",
                 "policies": {i: sha256_file(policy_paths(i)["zip"]) for i in INTENTS}}
@@ -119,9 +119,9 @@ def preload_policies() -> int:
 
 def check_shipped_policies() -> None:
     """Refuse early (before any worker starts) when a shipped policy file is missing."""
-    from generator.agents.policy_io import policy_paths
     from generator.episodes import INTENTS
     from generator.errors import PolicyError
+    from generator.policy_io import policy_paths
 
     missing = [str(policy_paths(i)["zip"]) for i in INTENTS if not policy_paths(i)["zip"].is_file()]
     if missing:

@@ -18,7 +18,7 @@ from typing import Any
 from generator.atomic import write_atomically
 from generator.errors import PolicyError
 
-POLICY_DIR = Path(__file__).resolve().parent / "policies"
+POLICY_DIR = Path(__file__).resolve().parent / "agents" / "policies"
 FORMAT = "hint-bench-policy/1"
 _RETRAIN = "Retrain it with `hint-gen agents train --intent {intent}` or restore the shipped file from git."
 
