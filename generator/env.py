@@ -40,7 +40,6 @@ episode completely; the same seed gives the same trajectory bit for bit.
 
 from __future__ import annotations
 
-import difflib
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -51,17 +50,7 @@ from gymnasium import spaces
 from generator import ENV_ID as ENV_ID  # the id is registered in generator/__init__.py
 from generator.batch import OBS_BOUND, OBS_DIM, LabBatch
 from generator.config import load_config
-from generator.episodes import INTENTS, PHASES
-from generator.errors import GeneratorError
-
-
-def check_intent(intent: str) -> int:
-    """The label of ``intent``; an unknown name raises :class:`GeneratorError` with a suggestion."""
-    if intent in INTENTS:
-        return INTENTS.index(intent)
-    close = difflib.get_close_matches(str(intent), INTENTS, n=1)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
-    raise GeneratorError(f"unknown intent {intent!r}.{hint} Expected one of: {', '.join(INTENTS)}.")
+from generator.episodes import PHASES, check_intent
 
 
 class LabEnv(gym.Env):

@@ -183,7 +183,7 @@ def _write_gif(fig: Any, ax: Any, batch: EpisodeBatch, index: int, config: dict[
 
 def parse_episode(text: str) -> tuple[str, int]:
     """``"INTENT:SEED"`` -> (intent, seed); a bad spec raises :class:`GeneratorError`."""
-    from generator.env import check_intent
+    from generator.episodes import check_intent
 
     intent, sep, seed = str(text).partition(":")
     if not sep or not seed.strip().lstrip("-").isdigit():

@@ -16,7 +16,7 @@ from generator.policy_io import POLICY_DIR, load_policy
 def load_policies(intents: list[str] | tuple[str, ...] = INTENTS,
                   directory: str | Path | None = None) -> dict[str, Any]:
     """Load the SAC policy of each of ``intents`` from ``directory`` (default: the shipped ones)."""
-    from generator.env import check_intent
+    from generator.episodes import check_intent
 
     for intent in intents:
         check_intent(intent)

@@ -29,7 +29,7 @@ def reports_errors(command: Callable[..., Any]) -> Callable[..., Any]:
 
 def intent_option(value: str | None) -> list[str]:
     """The intents named by ``--intent`` (all three when omitted); unknown names get a suggestion."""
-    from generator.env import check_intent
+    from generator.episodes import check_intent
 
     if value is None:
         return list(INTENTS)

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from generator.config import config_digest, load_config
-from generator.env import LabEnv, check_intent
+from generator.env import LabEnv
+from generator.episodes import check_intent
 
 DEMO_FRACTION = 0.2
 TRAIN_EPISODE_S = 30.0
