@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from generator.atomic import write_atomically
+from generator.episodes import INTENTS, check_intent
 from generator.errors import PolicyError
 
 POLICY_DIR = Path(__file__).resolve().parent / "agents" / "policies"
@@ -105,3 +106,11 @@ def load_policy(intent: str, directory: str | Path | None = None, check_digest: 
                           f"({type(exc).__name__}: {exc}). {fix}") from None
     torch.set_num_threads(max(1, min(torch.get_num_threads(), 1)))
     return model
+
+
+def load_policies(intents: list[str] | tuple[str, ...] = INTENTS,
+                  directory: str | Path | None = None) -> dict[str, Any]:
+    """Load the SAC policy of each of ``intents`` from ``directory`` (default: the shipped ones)."""
+    for intent in intents:
+        check_intent(intent)
+    return {intent: load_policy(intent, directory) for intent in intents}

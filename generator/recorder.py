@@ -22,6 +22,7 @@ from generator.batch import LabBatch, episode_rngs
 from generator.config import load_config
 from generator.episodes import INTENTS, EpisodeBatch
 from generator.errors import GeneratorError
+from generator.policy_io import load_policies
 from generator.sampling import policy_actions
 
 
@@ -46,7 +47,7 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
         config: validated config; default :func:`generator.config.load_config`.
         policies: intent name -> policy (an SB3 SAC model, or anything with
             ``predict(obs, deterministic=...)``); default: the shipped SAC policies
-            (:func:`generator.agents.load_policies`).
+            (:func:`generator.policy_io.load_policies`).
         deterministic: use the policies' mean actions instead of sampling (data generation samples).
         progress: show a progress bar over frames.
 
@@ -66,8 +67,6 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
                              f"got values {sorted(set(labels.tolist()))}.")
     needed = [INTENTS[k] for k in sorted(set(labels.tolist()))]
     if policies is None:
-        from generator.agents import load_policies
-
         policies = load_policies(needed)
     missing = [name for name in needed if name not in policies]
     if missing:

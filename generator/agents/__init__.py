@@ -1,26 +1,12 @@
-"""The three SAC behaviour agents: training, shipped policies, evaluation and plots.
+"""The three SAC behaviour agents: training, evaluation and plots of the shipped policies.
 
-:func:`load_policies` returns the shipped policies (``generator/agents/policies/``) that the
-recorder drives episodes with; nothing downstream retrains.
+Loading and running a policy is a layer below (:mod:`generator.policy_io`,
+:mod:`generator.sampling`), because the recorder needs it too; :func:`load_policies` and
+:func:`load_policy` are re-exported here.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Any
-
-from generator.episodes import INTENTS
-from generator.policy_io import POLICY_DIR, load_policy
-
-
-def load_policies(intents: list[str] | tuple[str, ...] = INTENTS,
-                  directory: str | Path | None = None) -> dict[str, Any]:
-    """Load the SAC policy of each of ``intents`` from ``directory`` (default: the shipped ones)."""
-    from generator.episodes import check_intent
-
-    for intent in intents:
-        check_intent(intent)
-    return {intent: load_policy(intent, directory) for intent in intents}
-
+from generator.policy_io import POLICY_DIR, load_policies, load_policy
 
 __all__ = ["POLICY_DIR", "load_policies", "load_policy"]

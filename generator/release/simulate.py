@@ -108,7 +108,7 @@ def preload_policies() -> int:
     models instead of each importing torch and loading them again."""
     import torch
 
-    from generator.agents import load_policies
+    from generator.policy_io import load_policies
 
     previous = torch.get_num_threads()
     torch.set_num_threads(1)  # one thread per process: the workers already use every core
