@@ -40,7 +40,7 @@ def main() -> None:
 
 
 from generator.agents.cli import agents  # noqa: E402  (click commands; heavy imports happen inside them)
-from generator.render import render_command  # noqa: E402
+from generator.render_cli import render_command  # noqa: E402
 
 cli.add_command(agents)
 cli.add_command(render_command)

@@ -12,7 +12,8 @@ from generator.cli import cli
 from generator.config import load_config
 from generator.errors import GeneratorError
 from generator.recorder import record_episodes
-from generator.render import parse_episode, render_episode
+from generator.render import render_episode
+from generator.render_cli import parse_episode
 
 CONFIG = load_config(overrides={"episode": {"duration_s": 6.0}})
 

@@ -1,0 +1,71 @@
+"""``hint-gen render``: draw a simulated episode, or a recorded test episode of a release, to PNG or GIF.
+
+The drawing lives in :mod:`generator.render` (and :mod:`generator.release.render_release`); this
+module only parses the command line and picks which episode to draw.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from generator.episodes import INTENTS, check_intent
+from generator.errors import GeneratorError
+from generator.render import FORMATS, render_episode
+from schemas.kit.clikit import reports_errors
+
+
+def parse_episode(text: str) -> tuple[str, int]:
+    """``"INTENT:SEED"`` -> (intent, seed); a bad spec raises :class:`GeneratorError`."""
+    intent, sep, seed = str(text).partition(":")
+    if not sep or not seed.strip().lstrip("-").isdigit():
+        raise GeneratorError(f"episode {text!r} is not INTENT:SEED; expected e.g. adversarial:0 "
+                             f"(intents: {', '.join(INTENTS)}; the seed is an integer).")
+    check_intent(intent)
+    return intent, int(seed)
+
+
+@click.command("render")
+@click.argument("episode", required=False)
+@click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="FILE.png or FILE.gif.")
+@click.option("--intent", default=None, help="Alternative to EPISODE: the intent (with --seed).")
+@click.option("--seed", type=int, default=None, help="Alternative to EPISODE: the seed (with --intent).")
+@click.option("--policies", "policy_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder of policies (default: the shipped ones).")
+@click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
+@click.option("--every", type=click.IntRange(min=1), default=2, show_default=True,
+              help="GIF: draw every N-th frame.")
+@click.option("--release", "release_dir", type=click.Path(file_okay=False), default=None,
+              help="Draw a recorded test episode of this release folder instead (EPISODE: its episode id, "
+                   "default the first): LiDAR track over the ground truth and one skeleton frame.")
+@reports_errors(GeneratorError)
+def render_command(episode: str | None, out: str, intent: str | None, seed: int | None, policy_dir: str | None,
+                   config_path: str | None, every: int, release_dir: str | None) -> None:
+    """Simulate EPISODE (INTENT:SEED, e.g. adversarial:0) with the shipped policy and draw it.
+
+    A .png shows the whole path coloured by time; a .gif animates it. With --release DIR,
+    EPISODE is a test episode id of that release and the picture shows what the sensors saw.
+    """
+    if release_dir is not None:
+        from generator.release.render_release import render_release_episode
+
+        click.echo(str(render_release_episode(release_dir, out, episode)))
+        return
+    from generator.config import load_config
+    from generator.policy_io import load_policies
+    from generator.recorder import record_episodes
+
+    if episode is None:
+        if intent is None:
+            raise click.UsageError("give EPISODE as INTENT:SEED (e.g. adversarial:0), or --intent and --seed.")
+        episode = f"{intent}:{0 if seed is None else seed}"
+    name, episode_seed = parse_episode(episode)
+    if Path(out).suffix.lower() not in FORMATS:
+        raise GeneratorError(f"render output {out!r} has an unsupported extension; expected one of "
+                             f"{', '.join(FORMATS)}. Name the file e.g. episode.png or episode.gif.")
+    config = load_config(config_path)
+    batch = record_episodes(np.array([INTENTS.index(name)]), np.array([episode_seed]), config=config,
+                            policies=load_policies((name,), policy_dir))
+    click.echo(str(render_episode(batch, 0, out, config, every=every)))
