@@ -2,35 +2,21 @@
 
 from __future__ import annotations
 
-import functools
 import json
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
 
-from generator.episodes import INTENTS
+from generator.episodes import INTENTS, check_intent
 from generator.errors import GeneratorError
+from schemas.kit import clikit
 
-
-def reports_errors(command: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn a :class:`GeneratorError` into click's one-paragraph ``Error: ...`` and exit code 1."""
-
-    @functools.wraps(command)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return command(*args, **kwargs)
-        except GeneratorError as exc:
-            raise click.ClickException(str(exc)) from None
-
-    return wrapper
+reports_errors = clikit.reports_errors(GeneratorError)
 
 
 def intent_option(value: str | None) -> list[str]:
     """The intents named by ``--intent`` (all three when omitted); unknown names get a suggestion."""
-    from generator.episodes import check_intent
-
     if value is None:
         return list(INTENTS)
     check_intent(value)
