@@ -67,7 +67,8 @@ def report_command(summary: Path, out: Path, submissions: Path | None, data: str
 @reported
 def leaderboard_command(submissions_dir: Path, out: Path, data: str, bootstrap: int, seed: int) -> None:
     """Score every entry of SUBMISSIONS_DIR, rank them with intervals and write leaderboard.md/.csv and index.html."""
-    from hint_eval.leaderboard.output import rank_label, write_leaderboard
+    from hint_eval.leaderboard.labels import rank_label
+    from hint_eval.leaderboard.output import write_leaderboard
     from hint_eval.leaderboard.ranking import build_leaderboard
 
     board = build_leaderboard(submissions_dir, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)

@@ -15,24 +15,14 @@ from pathlib import Path
 from typing import Any
 
 from hint_data.atomic import write_bytes_atomically
+from hint_eval.leaderboard.html import render_page
+from hint_eval.leaderboard.labels import rank_label, stamp_text
 from hint_eval.leaderboard.ranking import METRICS, Leaderboard, LeaderboardMetric, Standing, confusions
 from hint_eval.report.build import build_report
 from hint_eval.report.data import Estimate
 from hint_eval.report.tables import MODALITY_NAMES, format_number
 
 DIRECTION_WORDS = {"higher": "higher is better", "lower": "lower is better"}
-
-
-def rank_label(standing: Standing) -> str:
-    """``"1"``, ``"=2"`` for a shared rank, ``"–"`` for an unranked entry."""
-    if standing.rank is None:
-        return "–"
-    return f"={standing.rank}" if standing.shared else str(standing.rank)
-
-
-def stamp_text(board: Leaderboard) -> str:
-    """``key value`` pairs of the board's stamp, for the Markdown header and the page footer."""
-    return ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in board.stamp.items() if v)
 
 
 def format_score(est: Estimate | None, metric: LeaderboardMetric) -> str:
@@ -140,8 +130,6 @@ class LeaderboardOutput:
 
 def write_leaderboard(board: Leaderboard, out_dir: str | Path) -> LeaderboardOutput:
     """Write leaderboard.md, leaderboard.csv, index.html, summary.csv and report/ into ``out_dir``."""
-    from hint_eval.leaderboard.html import render_page
-
     out = LeaderboardOutput(Path(out_dir))
     figures: dict[str, bytes] = {}
     if board.standings:

@@ -13,13 +13,11 @@ import html
 import re
 from collections.abc import Mapping
 from importlib import resources
-from typing import TYPE_CHECKING
 
+from hint_eval.leaderboard.labels import rank_label, stamp_text
+from hint_eval.leaderboard.ranking import METRICS, Leaderboard, LeaderboardMetric, Standing
 from hint_eval.report.data import Estimate
 from hint_eval.report.tables import MODALITY_NAMES, format_number
-
-if TYPE_CHECKING:
-    from hint_eval.leaderboard.ranking import Leaderboard, LeaderboardMetric, Standing
 
 FIGURE_CAPTIONS: dict[str, str] = {
     "accuracy_vs_distance.png": "Accuracy versus distance to the robot at the spatial triggers (95 % bands).",
@@ -58,9 +56,6 @@ def _head(key: str, label: str, direction: str, title: str) -> str:
 
 
 def _row(s: Standing) -> str:
-    from hint_eval.leaderboard.output import rank_label
-    from hint_eval.leaderboard.ranking import METRICS
-
     classes = ["entry"] + (["shared"] if s.shared else []) + (["unranked"] if s.rank is None else [])
     rank_sort = "" if s.rank is None else str(s.rank)
     cells = [f'<td class="rank" data-sort="{rank_sort}">{_e(rank_label(s))}</td>',
@@ -92,9 +87,6 @@ def _row(s: Standing) -> str:
 
 def render_page(board: Leaderboard, figures: Mapping[str, bytes] | None = None) -> str:
     """The complete, self-contained ``index.html`` for ``board``."""
-    from hint_eval.leaderboard.output import stamp_text
-    from hint_eval.leaderboard.ranking import METRICS
-
     head = [_head("rank", "Rank", "text", "rank by reference accuracy; =n: shared (not separable)"),
             _head("model", "Model", "text", "model name from meta.json")]
     head += [_head(m.key, m.header, m.direction, m.description) for m in METRICS]
