@@ -17,10 +17,11 @@ from typing import Any
 from hint_data.atomic import write_bytes_atomically
 from hint_eval.leaderboard.html import render_page
 from hint_eval.leaderboard.labels import rank_label, stamp_text
-from hint_eval.leaderboard.ranking import METRICS, Leaderboard, LeaderboardMetric, Standing, confusions
+from hint_eval.leaderboard.ranking import METRIC_BY_KEY, Leaderboard, LeaderboardMetric, Standing, confusions
 from hint_eval.report.build import build_report
 from hint_eval.report.data import Estimate
 from hint_eval.report.tables import MODALITY_NAMES, format_number
+from hint_eval.scoring.results import STAMP_COLUMNS
 
 DIRECTION_WORDS = {"higher": "higher is better", "lower": "lower is better"}
 
@@ -37,7 +38,7 @@ def format_score(est: Estimate | None, metric: LeaderboardMetric) -> str:
 
 
 def format_vs_above(standing: Standing) -> str:
-    """The paired-bootstrap accuracy difference to the entry above, in percentage points."""
+    """The paired-bootstrap difference of the ranking score to the entry above, in percentage points."""
     cmp = standing.vs_above
     if cmp is None:
         return ""
@@ -46,25 +47,27 @@ def format_vs_above(standing: Standing) -> str:
 
 
 def _latency_text(standing: Standing) -> str:
-    metric = next(m for m in METRICS if m.key == "latency_cpu_ms")
+    metric = METRIC_BY_KEY["latency_cpu_ms"]
     text = format_score(standing.scores["latency_cpu_ms"], metric)
     return text if text == "n/a" or not standing.latency_source else f"{text} ({standing.latency_source})"
 
 
 def leaderboard_markdown(board: Leaderboard) -> str:
     """The leaderboard as Markdown: rules, ranked table, rejected entries."""
+    metrics = board.metrics
+    ranked_by = metrics[0].header.split(" (")[0].lower()
     lines = ["# HINT-Bench leaderboard", "",
-             f"Dataset version **{board.data}**. Ranked by accuracy at the reference condition (3 m and 5 s "
-             f"triggers, sigma 0). Intervals are 95 % bootstrap intervals over test episodes. Each entry is compared "
-             f"with the one above it by a paired bootstrap over episodes ({board.bootstrap} resamples, seed "
-             f"{board.seed}); entries whose accuracy difference is not separable from 0 share a rank (`=n`).", "",
-             "Directions: " + "; ".join(f"{m.header}: {DIRECTION_WORDS[m.direction]}" for m in METRICS) + ".", "",
+             f"Dataset version **{board.data}**. Ranked by {board.ranking.words}. Intervals are 95 % bootstrap "
+             f"intervals over test episodes. Each entry is compared with the one above it by a paired bootstrap over "
+             f"episodes ({board.bootstrap} resamples, seed {board.seed}); entries whose {ranked_by} difference is "
+             "not separable from 0 share a rank (`=n`).", "",
+             "Directions: " + "; ".join(f"{m.header}: {DIRECTION_WORDS[m.direction]}" for m in metrics) + ".", "",
              f"Made with: {stamp_text(board)}.", ""]
-    header = ["Rank", "Model", *(m.header for m in METRICS[:-1]), "Latency CPU (ms)", "vs entry above",
+    header = ["Rank", "Model", *(m.header for m in metrics[:-1]), "Latency CPU (ms)", "vs entry above",
               "Modality", "Params"]
     lines += ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] * len(header)) + "|"]
     for s in board.standings:
-        cells = [rank_label(s), s.entry.name, *(format_score(s.scores[m.key], m) for m in METRICS[:-1]),
+        cells = [rank_label(s), s.entry.name, *(format_score(s.scores[m.key], m) for m in metrics[:-1]),
                  _latency_text(s), format_vs_above(s), MODALITY_NAMES.get(s.meta.modality, s.meta.modality),
                  "" if s.meta.parameters is None else f"{s.meta.parameters:,}"]
         lines.append("| " + " | ".join(cells) + " |")
@@ -72,7 +75,7 @@ def leaderboard_markdown(board: Leaderboard) -> str:
         lines.append("| – | (no scored entries) |" + " |" * (len(header) - 2))
     unranked = [s for s in board.standings if s.rank is None]
     if unranked:
-        lines += ["", "Unranked (scored but without a reference accuracy): "
+        lines += ["", f"Unranked (scored but without a sigma-0 {ranked_by}): "
                   + "; ".join(f"{s.entry.name}: {s.entry.reason}" for s in unranked) + "."]
     lines += ["", "## Rejected entries", ""]
     if board.rejected:
@@ -91,17 +94,18 @@ def leaderboard_csv(board: Leaderboard) -> str:
     """The leaderboard as CSV (numbers in the shown units: %, s, pp, ms), rejected entries last."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    metric_cols = [c for m in METRICS for c in (m.key, f"{m.key}_ci_low", f"{m.key}_ci_high")]
+    metric_cols = [c for m in board.metrics for c in (m.key, f"{m.key}_ci_low", f"{m.key}_ci_high")]
+    stamp = [str(board.stamp.get(c, "")) for c in STAMP_COLUMNS]
     writer.writerow([*CSV_HEAD, *metric_cols, "latency_source", "diff_vs_above_pp", "diff_ci_low_pp",
                      "diff_ci_high_pp", "separable_from_above", "modality", "parameters", "hardware", "code_url",
-                     "reason"])
+                     "reason", "ranked_by", *STAMP_COLUMNS])
 
     def num(x: float | None, scale: float) -> Any:
         return "" if x is None else round(x * scale, 6)
 
     for s in board.standings:
         values: list[Any] = []
-        for m in METRICS:
+        for m in board.metrics:
             est = s.scores[m.key]
             values += ["", "", ""] if est is None else [num(est.value, m.scale), num(est.ci_low, m.scale),
                                                         num(est.ci_high, m.scale)]
@@ -112,11 +116,11 @@ def leaderboard_csv(board: Leaderboard) -> str:
             *(["", "", "", ""] if cmp is None else [num(cmp.diff, 100), num(cmp.ci_low, 100), num(cmp.ci_high, 100),
                                                      cmp.separable]),
             s.meta.modality, "" if s.meta.parameters is None else s.meta.parameters, s.meta.hardware,
-            s.meta.code_url, s.entry.reason,
+            s.meta.code_url, s.entry.reason, board.ranking.key, *stamp,
         ])
     for e in board.rejected:
         writer.writerow(["", "", "", "rejected", e.name, e.folder.name, *([""] * len(metric_cols)), "", "", "", "",
-                         "", str(e.meta.get("modality", "")), "", "", "", e.reason])
+                         "", str(e.meta.get("modality", "")), "", "", "", e.reason, board.ranking.key, *stamp])
     return buf.getvalue()
 
 
@@ -139,7 +143,7 @@ def write_leaderboard(board: Leaderboard, out_dir: str | Path) -> LeaderboardOut
         out.files += report.files
         figures = report.figures
         summary_path = out.out_dir / "summary.csv"
-        write_bytes_atomically(summary_path, board.summary.to_csv(index=False))
+        write_bytes_atomically(summary_path, board.stamped_summary.to_csv(index=False))
         out.files.append(summary_path)
     for name, content in (("leaderboard.md", leaderboard_markdown(board)),
                           ("leaderboard.csv", leaderboard_csv(board)),

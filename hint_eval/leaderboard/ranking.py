@@ -3,11 +3,13 @@
 An *entry* is a subfolder holding exactly one predictions file (``.parquet``, ``.csv`` or
 ``.csv.gz``) and a ``meta.json``. Entries are scored against one dataset version; an entry
 whose meta.json names another version, or that fails validation, is *rejected* and listed
-with the reason. The others are ranked by reference-condition accuracy (spatial 3 m with
-temporal 5 s, sigma 0). Each entry is compared with the one ranked directly above it by a
+with the reason. The others are ranked (:func:`ranking_for`): the 1.0 board keeps the paper's
+ranking by reference-condition accuracy (spatial 3 m with temporal 5 s, sigma 0); every other
+version ranks by the early-recognition score, the mean of the spatial and temporal
+``accuracy_auc`` at sigma 0. Each entry is compared with the one ranked directly above it by a
 paired bootstrap over test episodes (the same resampled episodes for both, seeded): when the
-95 % interval of the accuracy difference includes 0 the two are *not separable* and share a
-rank (shown as ``=2``). The chain rule means a run of pairwise-inseparable entries shares one
+95 % interval of the difference of the ranking score includes 0 the two are *not separable*
+and share a rank (shown as ``=2``). The chain rule means a run of pairwise-inseparable entries shares one
 rank even when its first and last members alone would separate; docs/leaderboard.md says so.
 
 Every metric has a declared direction (:data:`METRICS`), used for sorting and for the page.
@@ -59,20 +61,49 @@ class LeaderboardMetric:
     description: str
 
 
-METRICS: tuple[LeaderboardMetric, ...] = (
-    LeaderboardMetric("accuracy", "Accuracy (%)", "higher", "%", 100.0, 1,
-                      "accuracy at the reference condition (3 m and 5 s snapshots, sigma 0); the ranking metric"),
-    LeaderboardMetric("f1", "F1 (%)", "higher", "%", 100.0, 1,
-                      "macro F1 at the reference condition"),
-    LeaderboardMetric("mtcp_3m", "MTCP 3 m (s)", "lower", "s", 1.0, 2,
-                      "mean time to correct prediction after the 3 m spatial trigger, sigma 0, censored delays "
-                      "included"),
-    LeaderboardMetric("noise_drop", f"Noise drop sigma {DROP_NOISE:g} (pp)", "lower", "pp", 100.0, 1,
-                      f"reference accuracy at sigma 0 minus reference accuracy at sigma {DROP_NOISE:g}"),
-    LeaderboardMetric("latency_cpu_ms", "Latency CPU (ms)", "lower", "ms", 1.0, 3,
-                      "mean per-frame forward time on CPU, measured by 'hint-eval run' or self-reported"),
-)
-METRIC_BY_KEY: dict[str, LeaderboardMetric] = {m.key: m for m in METRICS}
+_ACCURACY = LeaderboardMetric("accuracy", "Accuracy (%)", "higher", "%", 100.0, 1,
+                              "accuracy at the reference condition (3 m and 5 s snapshots, sigma 0)")
+_F1 = LeaderboardMetric("f1", "F1 (%)", "higher", "%", 100.0, 1, "macro F1 at the reference condition")
+_MTCP = LeaderboardMetric("mtcp_3m", "MTCP 3 m (s)", "lower", "s", 1.0, 2,
+                          "mean time to correct prediction after the 3 m spatial trigger, sigma 0, censored delays "
+                          "included")
+_DROP = LeaderboardMetric("noise_drop", f"Noise drop sigma {DROP_NOISE:g} (pp)", "lower", "pp", 100.0, 1,
+                          f"reference accuracy at sigma 0 minus reference accuracy at sigma {DROP_NOISE:g}")
+_LATENCY = LeaderboardMetric("latency_cpu_ms", "Latency CPU (ms)", "lower", "ms", 1.0, 3,
+                             "mean per-frame forward time on CPU, measured by 'hint-eval run' or self-reported")
+_EARLY = LeaderboardMetric("early_score", "Early recognition (%)", "higher", "%", 100.0, 1,
+                           "early-recognition score: mean of the spatial and temporal accuracy_auc (normalized area "
+                           "under accuracy against trigger distance and time), sigma 0")
+_COMMIT = LeaderboardMetric("commit_hm", "Commit HM (%)", "higher", "%", 100.0, 1,
+                            "harmonic mean of commit accuracy and commit earliness (first 5 equal predictions of "
+                            "an episode, by 10 s), sigma 0")
+
+
+@dataclass(frozen=True)
+class Ranking:
+    """What a board ranks by and which columns it shows (the ranking metric first, latency last)."""
+
+    key: str
+    words: str
+    metrics: tuple[LeaderboardMetric, ...]
+
+
+PAPER_VERSION = "1.0"
+"""The one version whose board keeps the paper's ranking by reference accuracy; every other version (2.0 and
+any later one, mini included) ranks by the early-recognition score."""
+PAPER_RANKING = Ranking("accuracy", "accuracy at the reference condition (3 m and 5 s triggers, sigma 0)",
+                        (_ACCURACY, _F1, _MTCP, _DROP, _LATENCY))
+EARLY_RANKING = Ranking("early_score", "the early-recognition score (mean of the spatial and temporal accuracy "
+                        "AUC, sigma 0)", (_EARLY, _ACCURACY, _COMMIT, _MTCP, _DROP, _LATENCY))
+METRICS: tuple[LeaderboardMetric, ...] = PAPER_RANKING.metrics
+"""The columns of the 1.0 (paper) board."""
+METRIC_BY_KEY: dict[str, LeaderboardMetric] = {m.key: m for m in (*PAPER_RANKING.metrics, *EARLY_RANKING.metrics)}
+
+
+def ranking_for(version: str) -> Ranking:
+    """The paper's ranking for version 1.0; the early-recognition score for every other version."""
+    return PAPER_RANKING if str(version) == PAPER_VERSION else EARLY_RANKING
+
 
 Status = Literal["ranked", "unranked", "rejected"]
 
@@ -140,12 +171,27 @@ class Leaderboard:
     bootstrap: int
     seed: int
     stamp: dict[str, str] = field(default_factory=dict)
-    """What the board was made with: toolkit version, dataset version and config digest, bootstrap, seed."""
+    """What the board was made with: toolkit version, dataset version, manifest sha256, bootstrap, seed."""
+    ranking: Ranking = PAPER_RANKING
+
+    @property
+    def metrics(self) -> tuple[LeaderboardMetric, ...]:
+        """The board's score columns, ranking metric first, latency last."""
+        return self.ranking.metrics
 
     @property
     def summary(self) -> pd.DataFrame:
         """Every scored entry's long-form summary rows, one ``model`` per entry."""
         frames = [s.entry.results.summary for s in self.standings]
+        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+    @property
+    def stamped_summary(self) -> pd.DataFrame:
+        """:attr:`summary` with each entry's provenance columns (``hint_eval.scoring.results.STAMP_COLUMNS``)."""
+        from hint_eval.scoring.results import stamped
+
+        frames = [stamped(s.entry.results.summary, getattr(s.entry.results, "stamp", {}) or {})
+                  for s in self.standings]
         return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
     def summary_table(self) -> Summary:
@@ -273,6 +319,8 @@ def _scores(summary: Summary, model: str, meta_doc: Mapping[str, Any]) -> tuple[
         "mtcp_3m": summary.get(model, "mtcp", "spatial", 3, REFERENCE_NOISE),
         "noise_drop": drop,
         "latency_cpu_ms": latency,
+        "commit_hm": summary.get(model, "commit_hm", "episode", None, REFERENCE_NOISE),
+        "early_score": None,  # filled by rank_entries from the snapshots (its interval needs the resamples)
     }
     return scores, source
 
@@ -309,16 +357,68 @@ def paired_bootstrap(above: pd.DataFrame, below: pd.DataFrame, weights: np.ndarr
 
     a, a_boot = acc(above)
     b, b_boot = acc(below)
-    diff = a_boot - b_boot
+    return compare(a, a_boot, b, b_boot)
+
+
+def compare(above: float, above_boot: np.ndarray, below: float, below_boot: np.ndarray) -> PairedComparison:
+    """Paired comparison of two scores resampled on the same episodes: difference and its 95 % interval."""
+    diff = above_boot - below_boot
     low, high = percentile_interval(diff[:, None])
     finite = diff[np.isfinite(diff)]
-    return PairedComparison(a - b, float(low[0]), float(high[0]),
+    return PairedComparison(above - below, float(low[0]), float(high[0]),
                             float(np.mean(finite <= 0)) if finite.size else math.nan)
+
+
+EARLY_CELL = "leaderboard/early"
+"""Name that seeds the paired resamples of the early-recognition score."""
+
+
+def early_score(snapshot_predictions: pd.DataFrame, episodes: Sequence[str], weights: np.ndarray
+                ) -> tuple[float, np.ndarray, int]:
+    """Early-recognition score at sigma 0 (mean of the spatial and temporal accuracy_auc), its resampled values
+    on ``weights`` (rows: resamples of ``episodes``), and the number of snapshots.
+
+    Computed with the scorer's own :func:`~hint_eval.scoring.score.accuracy_auc_samples`, so the
+    point equals the mean of the summary's two ``accuracy_auc`` rows.
+    """
+    from hint_eval.scoring.score import AUC_TYPES, accuracy_auc_samples
+
+    sp = snapshot_predictions
+    rows = sp.loc[np.isclose(sp["noise"].astype(float), REFERENCE_NOISE) & sp["trigger_type"].isin(AUC_TYPES)]
+    code = pd.Index(list(episodes)).get_indexer(rows["episode_id"].astype(str))
+    curves = accuracy_auc_samples(code, rows["trigger_type"].to_numpy(), rows["trigger_value"].to_numpy(float),
+                                  rows["correct"].to_numpy(), len(episodes), weights)
+    point = (curves["spatial"][0] + curves["temporal"][0]) / 2.0
+    boot = (curves["spatial"][1] + curves["temporal"][1]) / 2.0
+    return float(point), boot, len(rows)
+
+
+def _early_scores(standings: list[Standing], bootstrap: int, seed: int) -> dict[int, tuple[float, np.ndarray]]:
+    """Fill each standing's early-recognition score (with its interval); return id(standing) -> (point, resamples).
+
+    Every entry is resampled on the same episodes (seeded from ``seed`` and :data:`EARLY_CELL`),
+    so the resamples of two entries can be compared pairwise.
+    """
+    episodes = sorted(set().union(*(set(s.entry.results.snapshot_predictions["episode_id"].astype(str))
+                                    for s in standings)))
+    weights = resample_counts(len(episodes), bootstrap, seed, EARLY_CELL)
+    samples = {}
+    for s in standings:
+        point, boot, n = early_score(s.entry.results.snapshot_predictions, episodes, weights)
+        samples[id(s)] = (point, boot)
+        lo = hi = None
+        if boot.size and np.isfinite(boot).any():
+            low, high = percentile_interval(boot[:, None])
+            lo, hi = float(low[0]), float(high[0])
+        s.scores["early_score"] = Estimate(point, lo, hi, n) if math.isfinite(point) else None
+    return samples
 
 
 def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_BOOTSTRAP,
                  seed: int = 0) -> Leaderboard:
-    """Rank scored entries by reference accuracy; entries not separable from the one above share its rank."""
+    """Rank scored entries by the version's ranking metric (:func:`ranking_for`); entries not separable from the
+    one above (paired bootstrap over episodes) share its rank."""
+    ranking = ranking_for(data)
     standings: list[Standing] = []
     unranked: list[Standing] = []
     for entry in entries:
@@ -328,22 +428,31 @@ def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_B
         scores, source = _scores(summary, entry.name, entry.meta)
         standing = Standing(entry, scores, meta_from_json(entry.meta) if entry.meta else ModelMeta(),
                             latency_source=source)
-        if scores["accuracy"] is None:
-            entry.status = "unranked"
-            entry.reason = ("no sigma-0 reference accuracy (the submission leaves out noise 0), so it cannot be "
-                            "ranked; its other numbers are shown")
+        standings.append(standing)
+    samples = _early_scores(standings, bootstrap, seed) if ranking.key == "early_score" and standings else {}
+    for standing in list(standings):
+        if standing.scores[ranking.key] is None:
+            standing.entry.status = "unranked"
+            standing.entry.reason = (f"no sigma-0 {METRIC_BY_KEY[ranking.key].header.split(' (')[0].lower()} (the "
+                                     "submission leaves out noise 0, or its cells lack snapshots), so it cannot be "
+                                     "ranked; its other numbers are shown")
+            standings.remove(standing)
             unranked.append(standing)
-        else:
-            standings.append(standing)
-    standings.sort(key=lambda s: (-s.scores["accuracy"].value, s.entry.name))  # type: ignore[union-attr]
+    standings.sort(key=lambda s: (-s.scores[ranking.key].value, s.entry.name))  # type: ignore[union-attr]
     if standings:
-        tables = [reference_correct(s.entry.results.snapshot_predictions) for s in standings]
-        episodes = sorted(set().union(*(t.index for t in tables)))
-        weights = bootstrap_weights(len(episodes), bootstrap, seed) if episodes else np.zeros((0, 0))
+        if ranking.key == "early_score":
+            comparisons = [None] + [compare(*samples[id(standings[i - 1])], *samples[id(standings[i])])
+                                    for i in range(1, len(standings))]
+        else:
+            tables = [reference_correct(s.entry.results.snapshot_predictions) for s in standings]
+            episodes = sorted(set().union(*(t.index for t in tables)))
+            weights = bootstrap_weights(len(episodes), bootstrap, seed) if episodes else np.zeros((0, 0))
+            comparisons = [None] + [paired_bootstrap(tables[i - 1], tables[i], weights, episodes) if episodes
+                                    else None for i in range(1, len(standings))]
         rank = 1
         standings[0].rank = 1
         for i in range(1, len(standings)):
-            cmp = paired_bootstrap(tables[i - 1], tables[i], weights, episodes) if episodes else None
+            cmp = comparisons[i]
             standings[i].vs_above = cmp
             if cmp is not None and cmp.separable:
                 rank = i + 1
@@ -356,7 +465,7 @@ def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_B
 
     stamp = {"toolkit_version": toolkit_version(), "dataset_version": str(data), "bootstrap": str(bootstrap),
              "seed": str(seed)}
-    return Leaderboard(str(data), standings + unranked, rejected, bootstrap, seed, stamp)
+    return Leaderboard(str(data), standings + unranked, rejected, bootstrap, seed, stamp, ranking)
 
 
 def build_leaderboard(submissions_dir: str | Path, data: str | Path = "1.0", bootstrap: int = DEFAULT_BOOTSTRAP,
@@ -374,7 +483,17 @@ def build_leaderboard(submissions_dir: str | Path, data: str | Path = "1.0", boo
     score_entries(entries, data, bootstrap=bootstrap, seed=seed, scorer=scorer, progress=progress)
     board = rank_entries(entries, release.version, bootstrap=bootstrap, seed=seed)
     board.stamp["dataset_config_digest"] = str(release.manifest.get("config_digest", ""))
+    board.stamp["manifest_sha256"] = _manifest_sha256(release.root)
     return board
+
+
+def _manifest_sha256(root: Path) -> str:
+    import hashlib
+
+    try:
+        return hashlib.sha256((Path(root) / "manifest.json").read_bytes()).hexdigest()
+    except OSError:
+        return ""
 
 
 def confusions(board: Leaderboard) -> dict[str, np.ndarray]:

@@ -11,11 +11,11 @@ from __future__ import annotations
 import base64
 import html
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib import resources
 
 from hint_eval.leaderboard.labels import rank_label, stamp_text
-from hint_eval.leaderboard.ranking import METRICS, Leaderboard, LeaderboardMetric, Standing
+from hint_eval.leaderboard.ranking import Leaderboard, LeaderboardMetric, Standing
 from hint_eval.report.data import Estimate
 from hint_eval.report.tables import MODALITY_NAMES, format_number
 
@@ -55,12 +55,12 @@ def _head(key: str, label: str, direction: str, title: str) -> str:
             f'{_e(label)}<span class="dir">{words}</span></th>')
 
 
-def _row(s: Standing) -> str:
+def _row(s: Standing, metrics: Sequence[LeaderboardMetric]) -> str:
     classes = ["entry"] + (["shared"] if s.shared else []) + (["unranked"] if s.rank is None else [])
     rank_sort = "" if s.rank is None else str(s.rank)
     cells = [f'<td class="rank" data-sort="{rank_sort}">{_e(rank_label(s))}</td>',
              f'<td data-sort="{_e(s.entry.name.lower())}"><strong>{_e(s.entry.name)}</strong></td>']
-    for m in METRICS:
+    for m in metrics:
         suffix = ""
         if m.key == "latency_cpu_ms" and s.latency_source and s.scores[m.key] is not None:
             suffix = f' <span class="tag {_e(s.latency_source)}">{_e(s.latency_source)}</span>'
@@ -87,16 +87,18 @@ def _row(s: Standing) -> str:
 
 def render_page(board: Leaderboard, figures: Mapping[str, bytes] | None = None) -> str:
     """The complete, self-contained ``index.html`` for ``board``."""
-    head = [_head("rank", "Rank", "text", "rank by reference accuracy; =n: shared (not separable)"),
+    metrics = board.metrics
+    ranked_by = metrics[0].header.split(" (")[0].lower()
+    head = [_head("rank", "Rank", "text", f"rank by {ranked_by}; =n: shared (not separable)"),
             _head("model", "Model", "text", "model name from meta.json")]
-    head += [_head(m.key, m.header, m.direction, m.description) for m in METRICS]
+    head += [_head(m.key, m.header, m.direction, m.description) for m in metrics]
     head += [_head("vs_above", "vs entry above", "text",
-                   "accuracy of the entry above minus this one, paired bootstrap over episodes, 95 % interval"),
+                   f"{ranked_by} of the entry above minus this one, paired bootstrap over episodes, 95 % interval"),
              _head("modality", "Modality", "text", "inputs the model uses"),
              _head("parameters", "Params", "text", "trainable parameters"),
              _head("hardware", "Hardware", "text", "where latency was measured"),
              _head("code", "Code", "text", "link to the entry's code")]
-    rows = "\n".join(_row(s) for s in board.standings)
+    rows = "\n".join(_row(s, metrics) for s in board.standings)
     unranked = [s for s in board.standings if s.rank is None]
     unranked_html = ""
     if unranked:
@@ -110,9 +112,10 @@ def render_page(board: Leaderboard, figures: Mapping[str, bytes] | None = None) 
     else:
         rejected = "<p>None.</p>"
     rules = [f"<li><strong>{_e(m.header)}</strong> ({'higher' if m.direction == 'higher' else 'lower'} is better): "
-             f"{_e(m.description)}.</li>" for m in METRICS]
+             f"{_e(m.description)}.</li>" for m in metrics]
     rules += ["<li>Intervals: 95 % bootstrap over test episodes (snapshots of one episode move together).</li>",
-              f"<li>Separability: paired bootstrap of the accuracy difference with the entry ranked directly above, "
+              f"<li>Separability: paired bootstrap of the {_e(ranked_by)} difference with the entry ranked directly "
+              "above, "
               f"{board.bootstrap} resamples of the same episodes for both, seed {board.seed}; not separable "
               f"(interval includes 0) means a shared rank.</li>",
               "<li>Latency: <span class=\"tag measured\">measured</span> by 'hint-eval run' or "
@@ -129,8 +132,8 @@ def render_page(board: Leaderboard, figures: Mapping[str, bytes] | None = None) 
     from hint_eval import __version__
 
     lede = (f"Dataset version {board.data}. {len([s for s in board.standings if s.rank is not None])} ranked, "
-            f"{len(unranked)} unranked and {len(board.rejected)} rejected entries. Ranked by accuracy at the "
-            "reference condition (3 m and 5 s triggers, sigma 0); every score shows its 95 % interval.")
+            f"{len(unranked)} unranked and {len(board.rejected)} rejected entries. Ranked by "
+            f"{board.ranking.words}; every score shows its 95 % interval.")
     replacements = {
         "@TITLE@": _e(f"HINT-Bench leaderboard (dataset {board.data})"),
         "@LEDE@": _e(lede),
