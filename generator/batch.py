@@ -17,9 +17,20 @@ differs); ``S = 0.2`` scales metres, bearings are measured from the heading, cou
 8-11  distance to the walls straight ahead, to the left, to the right and behind, times ``S``
 ====  =====================================================================
 
-Actions ``(a1, a2)`` in [-1, 1] command ``v = (a1 + 1) / 2 * v_max`` and
+Actions ``(a1, a2)`` in [-1, 1] command ``v = (a1 + 1) / 2 * v_top`` and
 ``omega = a2 * omega_max``; the person's actual speed and yaw rate move toward the command by at
-most ``accel_max * dt`` and ``alpha_max * dt`` per step.
+most ``accel_max * dt`` and ``alpha_max * dt`` per step. ``v_top`` is the person's preferred
+walking speed, drawn per episode in ``human.preferred_speed_min..max`` and capped at ``v_max``
+(1.0: always ``v_max``);
+observation 6 is ``v / v_top``, so one policy serves slow and fast walkers.
+
+Braking (``behaviours.collaborative.brake``, off in 1.0): an approaching collaborator's commanded
+speed is capped at about ``sqrt(2 accel_max d)`` (``d`` to the approach point), so with the bounded
+deceleration it stops there instead of walking into the robot.
+
+Pauses (``behaviours.pause``, off in 1.0): in record mode a person who reaches a via point, a
+drop-off or a waypoint stops there with that probability for a uniform ``min_s..max_s``
+(the hold replaces the policy's action, like the engaged collaborator's).
 
 Modes: ``"record"`` (data generation) runs ``episode.duration_s`` and continues after every goal
 (collaborators hold engaged, adversaries alternate drop-offs, neutrals re-target); nothing
@@ -67,6 +78,16 @@ def episode_rngs(seeds: np.ndarray) -> tuple[list[np.random.Generator], list[np.
     return world, noise
 
 
+def person_rngs(seeds: np.ndarray) -> list[np.random.Generator]:
+    """Per-episode generators of the person's own traits (preferred speed, via points, pauses).
+
+    The third child of the episode's seed sequence: the first two (:func:`episode_rngs`) are drawn
+    exactly as before these traits existed, so worlds without them are unchanged.
+    """
+    return [np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(3)[2])
+            for seed in np.asarray(seeds, dtype=np.int64)]
+
+
 class LabBatch:
     """``n`` episodes of the lab stepped in lockstep.
 
@@ -91,6 +112,8 @@ class LabBatch:
         self.rate_hz = int(config["rates"]["control_hz"])
         self.max_steps = round((duration_s or config["episode"]["duration_s"]) * self.rate_hz)
         self.v = np.zeros(self.n)
+        self.v_top = np.full(self.n, self.v_max)
+        self.pause_left = np.zeros(self.n, dtype=np.int64)
         self.omega = np.zeros(self.n)
         self.xy = np.zeros((self.n, 2))
         self.steps = 0
@@ -108,21 +131,28 @@ class LabBatch:
             raise GeneratorError(f"reset needs {self.n} labels and {self.n} seeds, got shapes "
                                  f"{labels.shape} and {np.asarray(seeds).shape}.")
         rngs, _ = episode_rngs(seeds)
-        spawn = self.config["spawn"]
+        people = person_rngs(seeds)
+        spawn, human = self.config["spawn"], self.config["human"]
         xy = np.zeros((self.n, 2))
         yaw = np.zeros(self.n)
         for i, rng in enumerate(rngs):
             xy[i] = rng.uniform(spawn["x_min"], spawn["x_max"]), rng.uniform(spawn["y_min"], spawn["y_max"])
             yaw[i] = rng.uniform(-np.pi, np.pi)
-        state = bh.initial_state(labels, rngs, xy, self.config)
+        if human["preferred_speed_min"] < human["preferred_speed_max"]:
+            drawn = np.array([r.uniform(human["preferred_speed_min"], human["preferred_speed_max"]) for r in people])
+        else:
+            drawn = np.full(self.n, float(human["preferred_speed_max"]))
+        self.v_top = np.minimum(drawn, self.v_max)  # v_max bounds everyone
+        state = bh.initial_state(labels, rngs, xy, self.config, people)
         speed = np.zeros(self.n)
         if self.mode == "train":
             for i, rng in enumerate(rngs):
-                speed[i] = _train_start(i, rng, xy, state, self.config)
+                speed[i] = _train_start(i, rng, xy, state, self.config, people[i], float(self.v_top[i]))
         self.world.place(np.arange(self.n), xy, yaw)
         self.xy = self.world.positions()
         self.v[:] = speed
         self.omega[:] = 0.0
+        self.pause_left[:] = 0
         self.steps = 0
         state.min_robot_distance = np.linalg.norm(self.xy - self.world.robot_xy, axis=1)
         self.state = state
@@ -146,7 +176,7 @@ class LabBatch:
                  for turn in (0.0, np.pi / 2, -np.pi / 2, np.pi)]
         obs = np.stack([
             target[0] * OBS_SCALE, target[1], target[2], robot[0] * OBS_SCALE, robot[1], robot[2],
-            self.v / self.v_max, self.omega / self.omega_max, *(w * OBS_SCALE for w in walls),
+            self.v / self.v_top, self.omega / self.omega_max, *(w * OBS_SCALE for w in walls),
         ], axis=1)
         return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
@@ -158,7 +188,13 @@ class LabBatch:
             hold = self.state.phase == bh.P_ENGAGED
             if hold.any():
                 actions[hold] = bh.engaged_actions(self.world.yaw[hold], self.xy[hold], self.config)
-        v_cmd = (actions[:, 0] + 1.0) * 0.5 * self.v_max
+            paused = self.pause_left > 0
+            if paused.any():  # standing still: stop, no turning
+                actions[paused] = (-1.0, 0.0)
+                self.pause_left[paused] -= 1
+        v_cmd = (actions[:, 0] + 1.0) * 0.5 * self.v_top
+        if self.config["behaviours"]["collaborative"]["brake"]:
+            v_cmd = np.minimum(v_cmd, self._braking_speed())
         omega_cmd = actions[:, 1] * self.omega_max
         self.v = self.v + np.clip(v_cmd - self.v, -self.dv, self.dv)
         self.omega = self.omega + np.clip(omega_cmd - self.omega, -self.domega, self.domega)
@@ -169,11 +205,41 @@ class LabBatch:
                             self.world.in_bounds(self.xy), self.config)
         if self.mode == "train":
             terminated = outcome.goal | outcome.failed | outcome.left
+            if outcome.via is not None:
+                terminated |= outcome.via  # a via leg is a leg of its own in training
         else:
             terminated = self.state.out_of_bounds.copy()
+            self._start_pauses(outcome)
         truncated = np.full(self.n, self.steps >= self.max_steps) & ~terminated
         return StepResult(obs=self.observe(), reward=outcome.reward, terminated=terminated, truncated=truncated,
                           actions=actions.astype(np.float32), outcome=outcome)
+
+
+    def _braking_speed(self) -> np.ndarray:
+        """(n,) the fastest speed from which an approaching collaborator can still stop at its approach point:
+        ``v`` with ``v^2 / 2a + v dt / 2 = d - 0.1`` (the stopping distance of the bounded deceleration in
+        steps of ``dt``); no limit for everyone else."""
+        assert self.state is not None
+        state = self.state
+        approaching = (state.labels == bh.COL) & (state.phase == bh.P_APPROACH)
+        if len(state.via_left):
+            approaching &= state.via_left == 0
+        d = np.linalg.norm(state.target - self.xy, axis=1)
+        accel = float(self.config["human"]["accel_max"])
+        half = accel * self.world.dt / 2.0
+        stop = -half + np.sqrt(half**2 + 2.0 * accel * np.maximum(d - 0.1, 0.0))
+        return np.where(approaching, stop, np.inf)
+
+    def _start_pauses(self, outcome: bh.StepOutcome) -> None:
+        """Draw a pause for every person who just reached a via point, a drop-off or a waypoint."""
+        pause = self.config["behaviours"]["pause"]
+        if pause["probability"] <= 0.0 or outcome.arrived is None:
+            return
+        assert self.state is not None
+        for i in np.flatnonzero(outcome.arrived):
+            rng = self.state.person_rngs[i]
+            if rng.random() < pause["probability"]:
+                self.pause_left[i] = round(rng.uniform(pause["min_s"], pause["max_s"]) * self.rate_hz)
 
 
 def _polar(delta: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -196,7 +262,8 @@ def _wall_distance(xy: np.ndarray, direction: np.ndarray, width: float, length: 
 
 
 def _train_start(i: int, rng: np.random.Generator, xy: np.ndarray, state: bh.BehaviourState,
-                 config: dict[str, Any]) -> float:
+                 config: dict[str, Any], person: np.random.Generator | None = None, v_top: float | None = None
+                 ) -> float:
     """Training start states: every leg the policy walks in data generation, and recoveries.
 
     Adversarial: 30 % start at a drop-off (0.2 m jitter) heading for the other one (the
@@ -204,10 +271,21 @@ def _train_start(i: int, rng: np.random.Generator, xy: np.ndarray, state: bh.Beh
     (as after a delivery), 20 % anywhere in the room outside 1.5 m of the robot. Neutral: 50 %
     anywhere (later waypoints start there). Collaborative: 30 % anywhere outside 1.5 m of the
     robot (recovering from an overshoot). The rest start in the spawn region, at rest.
+    With a shared route (``behaviours.route``) a third of the episodes walk one via leg (from the
+    spawn region, as in data generation, or from anywhere in the room toward a via point); the others
+    drop the via points and train the class's own legs as above.
     Returns the initial forward speed.
     """
     label = state.labels[i]
     draw = rng.random()
+    if len(state.via_left) and state.via_left[i] > 0:
+        assert person is not None
+        if person.random() < 1 / 3:
+            if person.random() < 0.5:
+                xy[i] = bh.sample_waypoint(rng, config, np.array([-10.0, -10.0]))
+            return 0.0
+        state.via_left[i] = 0
+        state.target[i] = state.goal_target[i]
     robot = np.array([config["robot"]["x"], config["robot"]["y"]])
 
     def anywhere(min_robot: float) -> np.ndarray:
@@ -223,7 +301,7 @@ def _train_start(i: int, rng: np.random.Generator, xy: np.ndarray, state: bh.Beh
         xy[i] = drops[start] + rng.uniform(-0.2, 0.2, size=2)
         state.dropoff_index[i] = (start + 1) % len(drops)
         state.target[i] = drops[state.dropoff_index[i]]
-        return float(rng.uniform(0.0, config["human"]["v_max"]))
+        return float(rng.uniform(0.0, config["human"]["v_max"] if v_top is None else v_top))
     if label == bh.ADV and draw < 0.5:
         xy[i] = anywhere(1.5)
     elif label == bh.NEU and draw < 0.5:

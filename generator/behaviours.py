@@ -16,7 +16,12 @@ Rules (DESIGN.md section 3; the numbers live in ``sim_params.yaml``):
   current delivery (-100 once, phase ``failed`` until that drop-off is reached, which then
   counts as no delivery).
 * **neutral** explores random waypoints (phase ``explore``), each at least ``_MIN_LEG`` m from
-  the person and clear of the robot, drawn inside ``waypoint_margin`` of the walls.
+  the person and clear of the robot, drawn inside ``waypoint_margin`` of the walls (optionally
+  only in front of the robot, and a ``near_robot_share`` of them in a ring near it).
+* **shared route** (``behaviours.route``, off in 1.0): every class first walks through
+  ``via_min..via_max`` via points drawn in the same region, then heads for its own goal, so the
+  start of a route says nothing about the intent. A via point is passed within ``via_radius``;
+  for neutrals it counts as a visited waypoint.
 
 Reward per 0.1 s control step: ``5 * progress - 2 * |omega| * dt`` (collaborative, adversarial;
 ``progress`` = decrease of the distance to the current target), ``5 * progress - 2 * (|v| +
@@ -67,18 +72,41 @@ def arrival_radii(config: dict[str, Any]) -> np.ndarray:
 
 
 def sample_waypoint(rng: np.random.Generator, config: dict[str, Any], here: np.ndarray) -> np.ndarray:
-    """A neutral waypoint: inside the wall margin, clear of the robot, at least ``_MIN_LEG`` from ``here``."""
+    """A neutral waypoint: inside the wall margin, clear of the robot, at least ``_MIN_LEG`` from ``here``.
+
+    With ``waypoints_behind_robot`` false it also lies at least ``behind_margin`` in front of the
+    robot; a ``near_robot_share`` of the waypoints are drawn in the ring ``near_robot_min..max``
+    around the robot (its front half), so neutral people also pass close by.
+    """
     world, robot = config["world"], config["robot"]
-    margin = config["behaviours"]["neutral"]["waypoint_margin"]
+    neutral = config["behaviours"]["neutral"]
+    margin = neutral["waypoint_margin"]
     keep_out = robot["radius"] + config["human"]["radius"] + 0.5
     centre = np.array([robot["x"], robot["y"]])
+    heading = np.array([np.cos(robot["yaw"]), np.sin(robot["yaw"])])
+    near = neutral["near_robot_share"] > 0.0 and rng.random() < neutral["near_robot_share"]
     point = here
     for _ in range(_WAYPOINT_TRIES):
-        point = np.array([rng.uniform(margin, world["lab_width"] - margin),
-                          rng.uniform(margin, world["lab_length"] - margin)])
-        if np.linalg.norm(point - centre) > keep_out and np.linalg.norm(point - here) >= _MIN_LEG:
+        if near:
+            radius = rng.uniform(neutral["near_robot_min"], neutral["near_robot_max"])
+            angle = robot["yaw"] + rng.uniform(-np.pi / 2, np.pi / 2)
+            point = centre + radius * np.array([np.cos(angle), np.sin(angle)])
+        else:
+            point = np.array([rng.uniform(margin, world["lab_width"] - margin),
+                              rng.uniform(margin, world["lab_length"] - margin)])
+        inside = (margin <= point[0] <= world["lab_width"] - margin
+                  and margin <= point[1] <= world["lab_length"] - margin)
+        in_front = neutral["waypoints_behind_robot"] or float((point - centre) @ heading) >= neutral["behind_margin"]
+        if (np.linalg.norm(point - centre) > keep_out and np.linalg.norm(point - here) >= _MIN_LEG
+                and inside and in_front):
             return point
     return point
+
+
+def sample_via(rng: np.random.Generator, config: dict[str, Any]) -> np.ndarray:
+    """A shared via point, uniform in ``behaviours.route.via_region``."""
+    x0, x1, y0, y1 = config["behaviours"]["route"]["via_region"]
+    return np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
 
 
 @dataclass
@@ -97,6 +125,11 @@ class BehaviourState:
     min_robot_distance: np.ndarray
     out_of_bounds: np.ndarray
     rngs: list[np.random.Generator] = field(default_factory=list)
+    # shared route (behaviours.route): via points left, the class goal waiting behind them, and the
+    # per-person generators the via points and pauses are drawn from (not the world's, so 1.0 is untouched)
+    via_left: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    goal_target: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    person_rngs: list[np.random.Generator] = field(default_factory=list)
 
     def select(self, index: np.ndarray) -> dict[str, np.ndarray]:
         """The counters of episodes ``index`` as a dict of arrays (for evaluation)."""
@@ -105,8 +138,11 @@ class BehaviourState:
 
 
 def initial_state(labels: np.ndarray, rngs: list[np.random.Generator], xy: np.ndarray,
-                  config: dict[str, Any]) -> BehaviourState:
-    """The behaviour state at reset: first targets and phases for people standing at ``xy``."""
+                  config: dict[str, Any], person_rngs: list[np.random.Generator] | None = None) -> BehaviourState:
+    """The behaviour state at reset: first targets and phases for people standing at ``xy``.
+
+    ``person_rngs`` (one per episode) draw the shared via points; without them there are none.
+    """
     e = len(labels)
     target = np.zeros((e, 2))
     phase = np.zeros(e, dtype=np.int8)
@@ -122,12 +158,21 @@ def initial_state(labels: np.ndarray, rngs: list[np.random.Generator], xy: np.nd
         else:
             target[i], phase[i] = sample_waypoint(rngs[i], config, xy[i]), P_EXPLORE
     robot = np.array([config["robot"]["x"], config["robot"]["y"]])
+    goal_target = target.copy()
+    via_left = np.zeros(e, dtype=np.int64)
+    route = config["behaviours"]["route"]
+    if person_rngs is not None and route["via_max"] > 0:
+        for i, rng in enumerate(person_rngs):
+            via_left[i] = int(rng.integers(route["via_min"], route["via_max"] + 1))
+            if via_left[i]:
+                target[i] = sample_via(rng, config)
     return BehaviourState(
         labels=np.asarray(labels, dtype=np.int8), target=target, phase=phase, dropoff_index=dropoff_index,
         leg_failed=np.zeros(e, dtype=bool), goals=np.zeros(e, dtype=np.int64),
         deliveries=np.zeros(e, dtype=np.int64), failures=np.zeros(e, dtype=np.int64),
         first_goal_t=np.full(e, np.nan), min_robot_distance=np.linalg.norm(xy - robot, axis=1),
-        out_of_bounds=np.zeros(e, dtype=bool), rngs=list(rngs),
+        out_of_bounds=np.zeros(e, dtype=bool), rngs=list(rngs), via_left=via_left, goal_target=goal_target,
+        person_rngs=list(person_rngs or []),
     )
 
 
@@ -139,6 +184,8 @@ class StepOutcome:
     goal: np.ndarray      # reached a goal this step (arrival, completed delivery, waypoint)
     failed: np.ndarray    # adversarial: came within the clearance this step (first time on this leg)
     left: np.ndarray      # left the lab this step
+    via: np.ndarray | None = None      # passed a shared via point this step
+    arrived: np.ndarray | None = None  # reached a via point, a drop-off or a waypoint (where people may pause)
 
 
 def update(state: BehaviourState, prev_xy: np.ndarray, xy: np.ndarray, v: np.ndarray, omega: np.ndarray,
@@ -171,7 +218,8 @@ def update(state: BehaviourState, prev_xy: np.ndarray, xy: np.ndarray, v: np.nda
     state.out_of_bounds |= ~in_bounds
     reward += np.where(left, FAIL_PENALTY, 0.0)
 
-    reached = np.linalg.norm(state.target - xy, axis=1) <= arrival_radii(config)[labels]
+    on_via = state.via_left > 0 if len(state.via_left) else np.zeros(len(labels), dtype=bool)
+    reached = (np.linalg.norm(state.target - xy, axis=1) <= arrival_radii(config)[labels]) & ~on_via
     goal = np.zeros(len(labels), dtype=bool)
 
     col = labels == COL
@@ -197,11 +245,23 @@ def update(state: BehaviourState, prev_xy: np.ndarray, xy: np.ndarray, v: np.nda
     for i in np.flatnonzero(visited):
         state.target[i] = sample_waypoint(state.rngs[i], config, xy[i])
 
+    via = on_via & (np.linalg.norm(state.target - xy, axis=1) <= config["behaviours"]["route"]["via_radius"])
+    for i in np.flatnonzero(via):
+        state.via_left[i] -= 1
+        if state.via_left[i] > 0:
+            state.target[i] = sample_via(state.person_rngs[i], config)
+        elif labels[i] == NEU:  # the goal drawn at reset may now be too close: draw the next waypoint from here
+            state.target[i] = sample_waypoint(state.rngs[i], config, xy[i])
+        else:
+            state.target[i] = state.goal_target[i]
+    goal |= via & (labels == NEU)  # a via point is a waypoint to a neutral walker
+
     state.goals += goal
     first = goal & np.isnan(state.first_goal_t)
     state.first_goal_t[first] = t
-    reward += np.where(goal, GOAL_BONUS, 0.0)
-    return StepOutcome(reward=reward, goal=goal, failed=failed, left=left)
+    reward += np.where(goal | via, GOAL_BONUS, 0.0)
+    return StepOutcome(reward=reward, goal=goal, failed=failed, left=left, via=via,
+                       arrived=via | adv_reached | visited)
 
 
 def engaged_actions(yaw: np.ndarray, xy: np.ndarray, config: dict[str, Any]) -> np.ndarray:

@@ -24,6 +24,11 @@ FORMAT = "hint-bench-policy/1"
 _RETRAIN = "Retrain it with `hint-gen agents train --intent {intent}` or restore the shipped file from git."
 
 
+def world_policy_dir(world: str = "default") -> Path:
+    """The shipped policies of a world: ``policies/`` for ``default`` (release 1.0), else ``policies/<world>/``."""
+    return POLICY_DIR if world == "default" else POLICY_DIR / world
+
+
 def policy_paths(intent: str, directory: str | Path | None = None) -> dict[str, Path]:
     """Paths of the model zip, sidecar JSON and curves CSV of ``intent``."""
     folder = Path(directory) if directory is not None else POLICY_DIR

@@ -110,10 +110,13 @@ def test_missing_and_corrupt_policy_files_are_refused(tmp_path, tiny_policies):
 def test_eval_reports_every_bar_key():
     result = evaluate_agents(episodes=3, seed=0, config=CONFIG, policies=scripted_policies(CONFIG))
     assert set(result) == set(INTENTS)
-    assert set(result["collaborative"]) == {"episodes", "reach_rate", "median_reach_s", "out_of_bounds"}
+    world = {"wall_contact", "detected_in_camera_range", "valid_track", "speed_mean", "speed_p90"}
+    assert set(result["collaborative"]) == {"episodes", "reach_rate", "median_reach_s", "out_of_bounds"} | world
     assert set(result["adversarial"]) == {"episodes", "delivery_rate", "clearance_rate", "min_distance_m",
-                                          "out_of_bounds"}
-    assert set(result["neutral"]) == {"episodes", "waypoint3_rate", "out_of_bounds"}
+                                          "out_of_bounds"} | world
+    assert set(result["neutral"]) == {"episodes", "waypoint3_rate", "out_of_bounds"} | world
+    for values in result.values():
+        assert all(0.0 <= values[k] <= 1.0 for k in ("wall_contact", "detected_in_camera_range", "valid_track"))
     assert all(v["episodes"] == 3 for v in result.values())
     assert result["adversarial"]["clearance_rate"] == 1.0 and bar_failures(result) == []
     worse = json.loads(json.dumps(result))

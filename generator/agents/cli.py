@@ -23,10 +23,23 @@ def intent_option(value: str | None) -> list[str]:
     return [value]
 
 
-def _config(path: str | None) -> dict[str, Any]:
-    from generator.config import load_config
+def _config(path: str | None, world: str) -> dict[str, Any]:
+    """``--config FILE`` when given (overrides on the defaults), else the named ``--world``."""
+    from generator.config import load_config, load_world
 
-    return load_config(path)
+    return load_config(path) if path is not None else load_world(world)
+
+
+def _policy_dir(policy_dir: str | None, world: str) -> Path:
+    from generator.policy_io import world_policy_dir
+
+    return Path(policy_dir) if policy_dir is not None else world_policy_dir(world)
+
+
+world_option = click.option(
+    "--world", default="default", show_default=True,
+    help="Named world: 'default' (release 1.0) or e.g. '2.0' (generator/config/sim_params-2.0.yaml, "
+         "policies in generator/agents/policies/2.0/).")
 
 
 @click.group("agents")
@@ -40,16 +53,21 @@ def agents() -> None:
 @click.option("--seed", type=int, default=0, show_default=True, help="Training seed.")
 @click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Folder for the policies (default: the shipped folder generator/agents/policies).")
+              help="Folder for the policies (default: the world's shipped folder under generator/agents/policies).")
+@click.option("--init-from", "init_from", type=click.Path(file_okay=False, exists=True), default=None,
+              help="Start from the policies in this folder (fine-tuning) instead of random weights.")
+@world_option
 @reports_errors
-def train_cmd(intent: str | None, steps: int | None, seed: int, config_path: str | None, out_dir: str | None) -> None:
+def train_cmd(intent: str | None, steps: int | None, seed: int, config_path: str | None, out_dir: str | None,
+              init_from: str | None, world: str) -> None:
     """Train one SAC policy per intent and save it with its sidecar JSON and training curves."""
     from generator.agents.training import train_agent
 
     names = intent_option(intent)
-    config = _config(config_path)
+    config = _config(config_path, world)
     for name in names:
-        meta = train_agent(name, steps=steps, seed=seed, config=config, out_dir=out_dir, progress=True)
+        meta = train_agent(name, steps=steps, seed=seed, config=config, out_dir=_policy_dir(out_dir, world),
+                           progress=True, init_from=init_from)
         click.echo(f"{name}: {meta['steps']} steps ({meta['demonstrations']} demonstration transitions) "
                    f"in {meta['training_s']:.0f} s")
 
@@ -63,16 +81,17 @@ def train_cmd(intent: str | None, steps: int | None, seed: int, config_path: str
 @click.option("--policies", "policy_dir", type=click.Path(file_okay=False), default=None,
               help="Folder of policies to evaluate (default: the shipped ones).")
 @click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
+@world_option
 @reports_errors
 def eval_cmd(episodes: int, seed: int, intent: str | None, as_json: bool, deterministic: bool,
-             policy_dir: str | None, config_path: str | None) -> None:
+             policy_dir: str | None, config_path: str | None, world: str) -> None:
     """Run seeded 60 s episodes per intent and report the behaviour bars."""
     from generator.agents import load_policies
-    from generator.agents.evaluate import BARS, bar_failures, evaluate_agents
+    from generator.agents.evaluate import BARS, bar_failures, evaluate_agents, world_bar_failures
 
     names = tuple(intent_option(intent))
-    config = _config(config_path)
-    policies = load_policies(names, policy_dir)
+    config = _config(config_path, world)
+    policies = load_policies(names, _policy_dir(policy_dir, world))
     result = evaluate_agents(episodes, seed, config=config, policies=policies, intents=names,
                              deterministic=deterministic, progress=not as_json)
     if as_json:
@@ -83,15 +102,19 @@ def eval_cmd(episodes: int, seed: int, intent: str | None, as_json: bool, determ
     misses = bar_failures(result)
     bars = ", ".join(f"{i} {k} >= {b}" for (i, k), b in BARS.items())
     click.echo(f"bars ({bars}, no out-of-bounds): " + ("all met" if not misses else "MISSED: " + "; ".join(misses)))
+    world = world_bar_failures(result)
+    click.echo("world (DESIGN.md section 11: wall contact <= 3 %, detected-in-camera-range spread <= 15 points, "
+               "valid-track spread <= 10): " + ("all met" if not world else "MISSED: " + "; ".join(world)))
 
 
 @agents.command("plot")
 @click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
 @click.option("--policies", "policy_dir", type=click.Path(file_okay=False), default=None,
-              help="Folder with the curves CSVs (default: the shipped policies).")
+              help="Folder with the curves CSVs (default: the world's shipped policies).")
+@world_option
 @reports_errors
-def plot_cmd(out: str, policy_dir: str | None) -> None:
+def plot_cmd(out: str, policy_dir: str | None, world: str) -> None:
     """Draw the training curves of the three agents (actor loss, critic Q, episodic return)."""
     from generator.agents.plot import plot_curves
 
-    click.echo(str(plot_curves(Path(out), policy_dir)))
+    click.echo(str(plot_curves(Path(out), _policy_dir(policy_dir, world))))

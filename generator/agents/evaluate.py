@@ -7,6 +7,12 @@ closer than ``behaviours.adversarial.clearance`` (1.0 m, centre to centre) to th
 whole episode; *waypoint3* = the neutral walker visited at least 3 waypoints; *out_of_bounds* =
 episodes whose person left the lab. Episode ``k`` of an evaluation with seed ``S`` is seeded
 ``EVAL_SEED_BASE + 1000 * S + k`` (the same seeds for every intent).
+
+Every intent also gets the world statistics of DESIGN.md section 11 (:mod:`generator.world_stats`),
+from the sensors run on the same episodes at sigma 0: ``wall_contact`` (share of frames within
+0.35 m of a wall), ``detected_in_camera_range`` (share of frames inside the camera's depth range
+with a person in the skeleton stream), ``valid_track`` (share of frames with a valid laser track)
+and the walking speed (``speed_mean``, ``speed_p90``, m/s, over frames faster than 0.2 m/s).
 """
 
 from __future__ import annotations
@@ -43,8 +49,9 @@ def evaluate_agents(episodes: int = 50, seed: int = 0, config: dict[str, Any] | 
     seeds_one = eval_seeds(episodes, seed)
     labels = np.repeat([INTENTS.index(name) for name in intents], episodes)
     seeds = np.tile(seeds_one, len(intents))
-    _, stats = simulate(labels, seeds, config=config, policies=policies, deterministic=deterministic,
-                        progress=progress)
+    batch, stats = simulate(labels, seeds, config=config, policies=policies, deterministic=deterministic,
+                            progress=progress)
+    world = _world_statistics(batch, config)
     clearance = config["behaviours"]["adversarial"]["clearance"]
     out: dict[str, dict[str, Any]] = {}
     for name in intents:
@@ -65,7 +72,45 @@ def evaluate_agents(episodes: int = 50, seed: int = 0, config: dict[str, Any] | 
         else:
             out[name] = {"episodes": n, "waypoint3_rate": float((stats["goals"][m] >= 3).mean()),
                          "out_of_bounds": oob}
+        out[name].update(world(m))
     return out
+
+
+def _world_statistics(batch: Any, config: dict[str, Any]) -> Any:
+    """A function of an episode mask giving the section 11 shares and speeds of those episodes."""
+    from generator.sensors.pipeline import observe
+    from generator.world_stats import class_shares, person_in_frame
+
+    seen = observe(batch, config, (0.0,))[0]
+    person = person_in_frame(seen.skeleton)
+    d_hr = batch.distance_to_robot()
+
+    def stats(m: np.ndarray) -> dict[str, Any]:
+        shares = class_shares(batch.human_xy[m], d_hr[m], person[m], seen.track_valid[m], config)
+        moving = batch.human_speed[m][batch.human_speed[m] > 0.2]
+        return {**{k: round(v, 3) for k, v in shares.items()},
+                "speed_mean": round(float(moving.mean()), 2) if moving.size else None,
+                "speed_p90": round(float(np.quantile(moving, 0.9)), 2) if moving.size else None}
+
+    return stats
+
+
+WORLD_BARS = {"wall_contact": 0.03, "detected_in_camera_range": 0.15, "valid_track": 0.10}
+
+
+def world_bar_failures(result: dict[str, dict[str, Any]]) -> list[str]:
+    """The section 11 world bars ``result`` misses: wall contact at most 3 % per class, and the spread
+    between classes of the detected-in-camera-range share at most 15 points, of the valid-track share
+    at most 10 (release 1.0 misses them; 2.0 is built to meet them)."""
+    misses = [f"{intent} wall_contact = {values['wall_contact']:.3f} > {WORLD_BARS['wall_contact']}"
+              for intent, values in result.items() if values["wall_contact"] > WORLD_BARS["wall_contact"]]
+    for key in ("detected_in_camera_range", "valid_track"):
+        shares = {intent: values[key] for intent, values in result.items()}
+        spread = max(shares.values()) - min(shares.values())
+        if len(shares) > 1 and spread > WORLD_BARS[key]:
+            shown = ", ".join(f"{k} {v:.2f}" for k, v in shares.items())
+            misses.append(f"{key} differs by {spread:.2f} > {WORLD_BARS[key]:.2f} between classes ({shown})")
+    return misses
 
 
 def bar_failures(result: dict[str, dict[str, Any]]) -> list[str]:

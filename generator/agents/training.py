@@ -43,8 +43,15 @@ def demo_count(steps: int) -> int:
 
 def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: dict[str, Any] | None = None,
                 out_dir: str | Path | None = None, progress: bool = True,
-                net_arch: tuple[int, ...] = NET_ARCH, ent_coef: str | float = "auto") -> dict[str, Any]:
-    """Train the ``intent`` agent for ``steps`` environment steps and save it; return its sidecar meta."""
+                net_arch: tuple[int, ...] = NET_ARCH, ent_coef: str | float = "auto",
+                init_from: str | Path | None = None) -> dict[str, Any]:
+    """Train the ``intent`` agent for ``steps`` environment steps and save it; return its sidecar meta.
+
+    ``init_from`` (a policy folder) starts from that folder's ``intent`` policy instead of random
+    weights (actor, critics and entropy coefficient; the replay buffer starts empty but for the
+    demonstrations): a world that changes the dynamics but not the task, such as 2.0 after 1.0,
+    fine-tunes in a fraction of the steps.
+    """
     check_intent(intent)
     import pandas as pd
     import stable_baselines3
@@ -64,6 +71,16 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
     model = SAC("MlpPolicy", env, learning_starts=0, buffer_size=steps + n_demo + 10, batch_size=256,
                 policy_kwargs={"net_arch": list(net_arch)}, seed=seed, device="cpu", verbose=0,
                 ent_coef=ent_coef)
+    warm_start = None
+    if init_from is not None:
+        from generator.policy_io import load_policy, policy_paths, sha256_file
+
+        previous = load_policy(intent, init_from)
+        model.policy.load_state_dict(previous.policy.state_dict())
+        if getattr(previous, "log_ent_coef", None) is not None and getattr(model, "log_ent_coef", None) is not None:
+            with torch.no_grad():
+                model.log_ent_coef.copy_(previous.log_ent_coef.detach())
+        warm_start = {"zip_sha256": sha256_file(policy_paths(intent, init_from)["zip"])}
     demos = collect_demonstrations(intent, n_demo, seed, config, TRAIN_EPISODE_S)
     buffer = model.replay_buffer
     for k in range(n_demo):
@@ -117,6 +134,7 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
         "sac": {"policy": "MlpPolicy", "net_arch": list(net_arch), "ent_coef": ent_coef, "learning_starts": 0,
                 "batch_size": 256,
                 "learning_rate": model.learning_rate, "gamma": model.gamma, "tau": model.tau},
+        "warm_start": warm_start,
         "train_episode_s": TRAIN_EPISODE_S, "config_digest": config_digest(config),
         "behaviour_config_digest": behaviour_digest(config),
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,

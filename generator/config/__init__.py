@@ -22,6 +22,19 @@ from generator.errors import ConfigError
 CONFIG_DIR = Path(__file__).resolve().parent
 DEFAULT_CONFIG = CONFIG_DIR / "sim_params.yaml"
 RANGES_FILE = CONFIG_DIR / "ranges.yaml"
+DEFAULT_WORLD = "default"
+
+# Keys added to sim_params.yaml after release 1.0 (dotted paths; a section name covers the whole
+# section). At their default they are left out of the digest, so a config that uses none of them
+# keeps the digest release 1.0 was built with, and 1.0 regenerates byte for byte.
+ADDED_AFTER_1_0: tuple[str, ...] = (
+    "human.preferred_speed_min", "human.preferred_speed_max",
+    "behaviours.neutral.waypoints_behind_robot", "behaviours.neutral.behind_margin",
+    "behaviours.neutral.near_robot_share", "behaviours.neutral.near_robot_min", "behaviours.neutral.near_robot_max",
+    "behaviours.route", "behaviours.pause", "behaviours.collaborative.brake",
+    "sensors.camera.torso_needs_visibility", "sensors.camera.pan_follows_track", "sensors.camera.pan_limit_deg",
+    "sensors.camera.pan_rate_deg_s",
+)
 
 
 def _read_yaml(path: Path) -> Any:
@@ -89,6 +102,21 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
 
 def _check_consistency(config: dict[str, Any]) -> None:
     spawn, world = config["spawn"], config["world"]
+    pairs = [("human.preferred_speed", config["human"]["preferred_speed_min"], config["human"]["preferred_speed_max"]),
+             ("behaviours.route.via", config["behaviours"]["route"]["via_min"],
+              config["behaviours"]["route"]["via_max"]),
+             ("behaviours.pause", config["behaviours"]["pause"]["min_s"], config["behaviours"]["pause"]["max_s"]),
+             ("behaviours.neutral.near_robot", config["behaviours"]["neutral"]["near_robot_min"],
+              config["behaviours"]["neutral"]["near_robot_max"])]
+    for name, low, high in pairs:
+        if low > high:
+            raise ConfigError(f"config keys {name}_min / _max: min must not exceed max, got {low} > {high}.")
+    region = config["behaviours"]["route"]["via_region"]
+    if (len(region) != 4 or not all(isinstance(v, (int, float)) for v in region)
+            or not (0 <= region[0] < region[1] <= world["lab_width"]
+                    and 0 <= region[2] < region[3] <= world["lab_length"])):
+        raise ConfigError(f"config key behaviours.route.via_region must be [x_min, x_max, y_min, y_max] inside the "
+                          f"{world['lab_width']} x {world['lab_length']} m lab with min < max, got {region!r}.")
     if not (0 < spawn["x_min"] < spawn["x_max"] < world["lab_width"]
             and 0 < spawn["y_min"] < spawn["y_max"] < world["lab_length"]):
         raise ConfigError("config keys spawn.*: the spawn region must lie inside the lab with min < max; "
@@ -96,7 +124,53 @@ def _check_consistency(config: dict[str, Any]) -> None:
                           f"in a {world['lab_width']} x {world['lab_length']} m lab.")
 
 
+def world_names() -> list[str]:
+    """The worlds a release preset may name: ``default`` and every ``sim_params-<name>.yaml``."""
+    prefix = "sim_params-"
+    return [DEFAULT_WORLD, *sorted(p.stem[len(prefix):] for p in CONFIG_DIR.glob(f"{prefix}*.yaml"))]
+
+
+def world_config_path(world: str) -> Path | None:
+    """The override file of ``world`` (None for the defaults); an unknown world raises :class:`ConfigError`."""
+    if world == DEFAULT_WORLD:
+        return None
+    path = CONFIG_DIR / f"sim_params-{world}.yaml"
+    if not path.is_file():
+        known = world_names()
+        close = difflib.get_close_matches(str(world), known, n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise ConfigError(f"unknown world config {world!r}: there is no {path}.{hint} Known worlds: "
+                          f"{', '.join(known)}. Fix the preset's 'config' in schemas/versions.json or pass one of "
+                          f"them.")
+    return path
+
+
+def load_world(world: str = DEFAULT_WORLD, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The validated config of a named world: the defaults with ``sim_params-<world>.yaml`` on top."""
+    return load_config(world_config_path(world), overrides)
+
+
+def _digest_view(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` without the keys of :data:`ADDED_AFTER_1_0` that are at their default value."""
+    if not ADDED_AFTER_1_0:
+        return config
+    defaults = _read_yaml(DEFAULT_CONFIG)
+    view = copy.deepcopy(config)
+    for dotted in ADDED_AFTER_1_0:
+        *parents, leaf = dotted.split(".")
+        node, default = view, defaults
+        for part in parents:
+            node, default = node.get(part, {}), default.get(part, {})
+        if leaf in node and leaf in default and node[leaf] == default[leaf]:
+            del node[leaf]
+    return view
+
+
 def config_digest(config: dict[str, Any]) -> str:
-    """sha256 of the config's canonical JSON; stamped into every artifact made from it."""
-    canonical = json.dumps(config, sort_keys=True, separators=(",", ":"))
+    """sha256 of the config's canonical JSON; stamped into every artifact made from it.
+
+    Keys added after release 1.0 count only when they differ from their default (see
+    :data:`ADDED_AFTER_1_0`), so older releases keep their digests.
+    """
+    canonical = json.dumps(_digest_view(config), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()

@@ -22,6 +22,8 @@ human:
   accel_max: 2.5            # m/s^2, bounded linear acceleration (stops from 1.4 m/s within 0.4 m)
   alpha_max: 4.0            # rad/s^2, bounded angular acceleration
   height: 1.75              # m, used by the skeleton
+  preferred_speed_min: 1.4  # m/s: each person's preferred (top) walking speed is drawn uniformly from
+  preferred_speed_max: 1.4  #   [min, max] per episode; 1.0: everyone walks at most v_max = 1.4
 
 spawn:
   x_min: 0.8
@@ -41,6 +43,8 @@ behaviours:
     approach_offset: 0.8    # m in front of the robot
     engaged_radius: 1.2     # m: stays engaged within this distance, facing the robot
     arrival_radius: 0.4     # m: counts as reached (approach point + 0.4 = engaged radius)
+    brake: false            # true: slow down on the way in so as to stop at the approach point (a person
+                            #   does not walk into the robot); 1.0: no braking before the hold
   adversarial:
     dropoffs: [[0.8, 0.8], [5.2, 0.8]]
     clearance: 1.0          # m: closer to the robot is a failed delivery
@@ -50,6 +54,20 @@ behaviours:
   neutral:
     arrival_radius: 0.4     # m: a waypoint counts as visited
     waypoint_margin: 0.6    # m from the walls
+    waypoints_behind_robot: true   # false: waypoints only in front of the robot (forward offset >= behind_margin)
+    behind_margin: 0.5      # m
+    near_robot_share: 0.0   # share of waypoints drawn near the robot (a ring in front of it): people pass by
+    near_robot_min: 1.3     # m, ring radii (centre to centre)
+    near_robot_max: 2.5
+  route:                    # a shared start of every class's route, so intention shows late
+    via_min: 0              # shared via points walked before the class's own goal: a uniform count in
+    via_max: 0              #   [via_min, via_max] (1.0: none), each drawn in the via region
+    via_region: [1.2, 4.8, 4.0, 7.0]   # x_min, x_max, y_min, y_max (m)
+    via_radius: 0.6         # m: a via point counts as passed within this distance
+  pause:                    # people stop now and then: at a via point, a drop-off or a waypoint
+    probability: 0.0        # chance of a pause at each of them (1.0: never)
+    min_s: 1.0
+    max_s: 3.0
 
 seeds:
   base: 0
@@ -90,6 +108,11 @@ sensors:
     depth_max: 6.0            # m
     landmark_noise: 0.01      # m, std of landmark jitter (baseline noise)
     min_torso_visible: 2      # of shoulders and hips; fewer visible -> no person detected, all-zero frame
+    torso_needs_visibility: false  # true: count a torso landmark only if its visibility > 0 (so a frame with a
+                              #   person always has a visible landmark); 1.0 counted landmarks merely in view
+    pan_follows_track: false  # true: the head pans to keep the tracked person centred (TIAGo-like head)
+    pan_limit_deg: 75.0       # head pan limit either side of the robot heading
+    pan_rate_deg_s: 90.0      # the head's top pan speed
   cues:                       # behaviour cues a camera can see (never the label); see DATACARD.md
     head_target_weight: 0.6   # head yaw = walking direction blended toward the current target by this weight
     max_head_yaw_deg: 75.0    # head yaw relative to the torso is limited to this

@@ -68,31 +68,32 @@ def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas
     return chunks
 
 
-_POLICIES: dict[str, Any] = {}
+_POLICIES: dict[str, dict[str, Any]] = {}  # world -> intent -> loaded policy (one load per process)
 
 
 def shipped_recorder(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | None = None,
-                     **kwargs: Any) -> EpisodeBatch:
-    """:func:`generator.recorder.record_episodes` with the shipped SAC policies, loaded once per process.
+                     world: str = "default", **kwargs: Any) -> EpisodeBatch:
+    """:func:`generator.recorder.record_episodes` with the shipped SAC policies of ``world``, loaded once per process.
 
     Data generation samples the policies' actions (``deterministic=False``), the sampling the
     behaviour bars are measured with.
     """
     from generator.recorder import record_episodes
 
-    preload_policies()
+    preload_policies(world)
     kwargs.pop("policies", None)
-    return record_episodes(labels, seeds, config=config, policies=_POLICIES, **kwargs)
+    return record_episodes(labels, seeds, config=config, policies=_POLICIES[world], **kwargs)
 
 
-def behaviour_source(recorder: Recorder | None) -> dict[str, Any]:
+def behaviour_source(recorder: Recorder | None, world: str = "default") -> dict[str, Any]:
     """What drove the episodes, for the manifest: the shipped policies' sha256, or the custom recorder's name."""
     if recorder is None:
         from generator.episodes import INTENTS
-        from generator.policy_io import policy_paths, sha256_file
+        from generator.policy_io import policy_paths, sha256_file, world_policy_dir
 
+        folder = world_policy_dir(world)
         return {"recorder": "generator.recorder.record_episodes", "sampling": "stochastic",
-                "policies": {i: sha256_file(policy_paths(i)["zip"]) for i in INTENTS}}
+                "policies": {i: sha256_file(policy_paths(i, folder)["zip"]) for i in INTENTS}}
     func = getattr(recorder, "func", recorder)  # functools.partial
     name = f"{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', type(func).__name__)}"
     policies = getattr(recorder, "keywords", {}).get("policies")
@@ -102,41 +103,46 @@ def behaviour_source(recorder: Recorder | None) -> dict[str, Any]:
     return out
 
 
-def preload_policies() -> int:
-    """Load the shipped policies into this process (once) and set torch to one thread; return the
-    previous thread count. Called in the parent before the workers fork, so that they share the loaded
+def preload_policies(world: str = "default") -> int:
+    """Load the shipped policies of ``world`` into this process (once) and set torch to one thread; return
+    the previous thread count. Called in the parent before the workers fork, so that they share the loaded
     models instead of each importing torch and loading them again."""
     import torch
 
-    from generator.policy_io import load_policies
+    from generator.policy_io import load_policies, world_policy_dir
 
     previous = torch.get_num_threads()
     torch.set_num_threads(1)  # one thread per process: the workers already use every core
-    if not _POLICIES:
-        _POLICIES.update(load_policies())
+    if world not in _POLICIES:
+        _POLICIES[world] = load_policies(directory=world_policy_dir(world))
     return previous
 
 
-def check_shipped_policies() -> None:
-    """Refuse early (before any worker starts) when a shipped policy file is missing."""
+def check_shipped_policies(world: str = "default") -> None:
+    """Refuse early (before any worker starts) when a shipped policy file of ``world`` is missing."""
     from generator.episodes import INTENTS
     from generator.errors import PolicyError
-    from generator.policy_io import policy_paths
+    from generator.policy_io import policy_paths, world_policy_dir
 
-    missing = [str(policy_paths(i)["zip"]) for i in INTENTS if not policy_paths(i)["zip"].is_file()]
+    folder = world_policy_dir(world)
+    missing = [str(policy_paths(i, folder)["zip"]) for i in INTENTS if not policy_paths(i, folder)["zip"].is_file()]
     if missing:
-        raise PolicyError(f"the shipped behaviour policies are missing ({', '.join(missing)}). Expected the trained "
-                          f"SAC zip files in generator/agents/policies/. Restore them from git or train them with "
-                          f"'hint-gen agents train'.")
+        raise PolicyError(f"the shipped behaviour policies of world {world!r} are missing ({', '.join(missing)}). "
+                          f"Expected the trained SAC zip files in {folder}. Restore them from git or train them "
+                          f"with 'hint-gen agents train --world {world}'.")
 
 
-def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any]) -> dict[str, Any]:
+def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any], world: str = "default"
+              ) -> dict[str, Any]:
     """Record and observe one chunk; return plain arrays (picklable, compact dtypes)."""
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
-    record = recorder or shipped_recorder
     labels = np.array(chunk.labels, np.int8)
-    batch = record(labels, np.array(chunk.seeds, np.int64), config=config, deterministic=False, progress=False)
+    seeds = np.array(chunk.seeds, np.int64)
+    if recorder is None:
+        batch = shipped_recorder(labels, seeds, config=config, world=world, deterministic=False, progress=False)
+    else:
+        batch = recorder(labels, seeds, config=config, deterministic=False, progress=False)
     observations = observe(batch, config, chunk.sigmas)
     snapshots = _snapshots(chunk, batch, observations) if chunk.split == "test" else []
     return {
@@ -170,18 +176,18 @@ def _init_worker() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def run_chunks(chunks: list[Chunk], recorder: Recorder | None, config: dict[str, Any], workers: int
-               ) -> Iterator[tuple[int, dict[str, Any]]]:
+def run_chunks(chunks: list[Chunk], recorder: Recorder | None, config: dict[str, Any], workers: int,
+               world: str = "default") -> Iterator[tuple[int, dict[str, Any]]]:
     """Yield ``(index, result)`` for every chunk as it completes (in-process when ``workers == 1``)."""
     if workers <= 1 or len(chunks) <= 1:
         for i, chunk in enumerate(chunks):
-            yield i, run_chunk(chunk, recorder, config)
+            yield i, run_chunk(chunk, recorder, config, world)
         return
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context, initializer=_init_worker)
     try:
-        futures = {pool.submit(run_chunk, chunk, recorder, config): i for i, chunk in enumerate(chunks)}
+        futures = {pool.submit(run_chunk, chunk, recorder, config, world): i for i, chunk in enumerate(chunks)}
         for future in as_completed(futures):
             yield futures[future], future.result()
     except BaseException:

@@ -22,8 +22,8 @@ import numpy as np
 import generator
 import schemas
 from generator.atomic import write_bytes_atomically
-from generator.config import config_digest, load_config
-from generator.errors import ReleaseError
+from generator.config import config_digest, load_world
+from generator.errors import ConfigError, ReleaseError
 from generator.release import tables
 from generator.release.datacard import render_datacard
 from generator.release.files import FileLog
@@ -55,7 +55,7 @@ FILES = LAYOUT["files"]
 def _identity(p: Preset, digest: str, recorder: Recorder | None, ids: dict[str, str]) -> dict[str, Any]:
     identity = {"format_version": LAYOUT["format_version"], "version": p.version,
                 "generator_version": generator.__version__, "config_digest": digest,
-                "behaviour": behaviour_source(recorder),
+                "behaviour": behaviour_source(recorder, p.config),
                 "seeds": {"base": p.seed, "rule": SEED_RULE, "split_offset": dict(SPLIT_OFFSET)},
                 "episodes_per_class": {"train": p.train_per_class, "test": p.test_per_class}}
     if ids["rule"] != "recipe":  # 1.0's manifest stays byte for byte what it was
@@ -118,13 +118,13 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     and counts) it is returned untouched; if it holds anything else, :class:`ReleaseError`.
     """
     p = preset(version, episodes_per_class, seed)
-    if p.config != "default":
-        raise ReleaseError(f"version {version!r} names config {p.config!r}; only 'default' is shipped. Fix "
-                           f"schemas/versions.json.")
-    config = load_config()
+    try:
+        config = load_world(p.config)  # the preset's world: its config overrides and its policies
+    except ConfigError as exc:
+        raise ReleaseError(f"version {version!r}: {exc}") from None
     digest = config_digest(config)
     if recorder is None:
-        check_shipped_policies()
+        check_shipped_policies(p.config)
     id_key = id_key_for(p, id_key_file)
     identity = _identity(p, digest, recorder, id_rule(p, id_key_file, id_key))
     out_dir = Path(out_dir).expanduser()
@@ -142,7 +142,7 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         _remove_stale_partials(out_dir, version)
         shutil.rmtree(partial, ignore_errors=True)
         partial.mkdir()
-        threads = preload_policies() if recorder is None else None
+        threads = preload_policies(p.config) if recorder is None else None
         try:
             _write(p, config, digest, identity, partial, n_workers, progress, recorder, id_key)
         finally:
@@ -186,7 +186,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
     test_card: dict[str, Any] | None = None
     with tqdm(total=3 * (p.train_per_class + p.test_per_class), desc=f"hint-{p.version}: episodes", unit="ep",
               disable=not progress, file=sys.stderr) as bar:
-        for i, result in run_chunks(chunks, recorder, config, workers):
+        for i, result in run_chunks(chunks, recorder, config, workers, p.config):
             results[i] = result
             bar.update(len(chunks[i].ks))
             if test_card is None and all(r is not None for r in results[:n_test]):

@@ -11,6 +11,7 @@ from generator.episodes import EpisodeBatch
 from generator.sensors import noise
 from generator.sensors.detection import detect_people, slot_std
 from generator.sensors.gait import gait
+from generator.sensors.head import head_pan
 from generator.sensors.lidar import leg_positions, lidar_geometry, scan_legs, window_size
 from generator.sensors.skeleton import BodyMotion, behaviour_cues, observe_skeleton
 from generator.sensors.tracker import track_people
@@ -52,16 +53,21 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
         config, batch.rate_hz, noise.uniforms(seeds, noise.STREAMS["cues"], (2, t)).transpose(1, 0, 2))
     motion = BodyMotion(xy=batch.human_xy, yaw=batch.human_yaw, head_yaw=head_yaw, wave=wave, gait=g,
                         t=np.arange(t) / batch.rate_hz)
-    jitter = np.concatenate(
-        [noise.normals(seeds, noise.STREAMS["landmarks"], (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)]
-        + [noise.normals(seeds, noise.level_stream(s, 3), (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)
-           for s in sigmas])
-    skeletons = observe_skeleton(motion, batch.robot_pose, config, height, jitter, sigmas)
-
     # All noise levels are tracked in one pass (stacked along the episode axis).
     noisy = np.concatenate([noise.detection_noise(detections, seeds, s) for s in sigmas])
     track = track_people(noisy, config, batch.rate_hz, np.repeat(np.asarray(sigmas, float), e),
                          slot_std(config["sensors"]["tracker"]["single_leg_std"]))
+    pan = None
+    if config["sensors"]["camera"]["pan_follows_track"]:
+        # the head follows the track of the first level (sigma 0 in every release), so the camera moves
+        # the same way at every noise level and the levels stay paired
+        pan = head_pan(track.state[:e, :, :2], track.valid[:e], batch.robot_pose, config, batch.rate_hz)
+    jitter = np.concatenate(
+        [noise.normals(seeds, noise.STREAMS["landmarks"], (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)]
+        + [noise.normals(seeds, noise.level_stream(s, 3), (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)
+           for s in sigmas])
+    skeletons = observe_skeleton(motion, batch.robot_pose, config, height, jitter, sigmas, pan)
+
     out = []
     for k, (sigma, skeleton) in enumerate(zip(sigmas, skeletons, strict=True)):
         state, valid = track.state[k * e:(k + 1) * e], track.valid[k * e:(k + 1) * e]

@@ -173,20 +173,27 @@ def _normal_angles() -> tuple[np.ndarray, np.ndarray]:
 
 
 def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[str, Any], height: float,
-                     jitter: np.ndarray, sigmas: tuple[float, ...]) -> list[np.ndarray]:
+                     jitter: np.ndarray, sigmas: tuple[float, ...], pan: np.ndarray | None = None) -> list[np.ndarray]:
     """Camera-frame landmarks, one (E, T, 135) float32 array per noise level in ``sigmas``.
 
     ``jitter`` (1 + len(sigmas), E, T, 33, 3) holds standard-normal draws: the first set scaled by
-    the config's baseline landmark noise, one further set per noise level.
+    the config's baseline landmark noise, one further set per noise level. ``pan`` (E, T) is the
+    head's pan angle relative to the robot heading (:mod:`generator.sensors.head`); None: a fixed head.
     """
     cam = config["sensors"]["camera"]
     lab = body_landmarks(motion, height).astype(np.float32)
-    yaw_r = robot_pose[2]
-    fwd = np.array([math.cos(yaw_r), math.sin(yaw_r)], np.float32)
-    right = np.array([math.sin(yaw_r), -math.cos(yaw_r)], np.float32)
     rel = lab[..., :2] - robot_pose[:2].astype(np.float32)
-    x = rel[..., 0] * right[0] + rel[..., 1] * right[1]
-    z = rel[..., 0] * fwd[0] + rel[..., 1] * fwd[1]
+    if pan is None:
+        yaw_r = robot_pose[2]
+        fwd = np.array([math.cos(yaw_r), math.sin(yaw_r)], np.float32)
+        right = np.array([math.sin(yaw_r), -math.cos(yaw_r)], np.float32)
+        x = rel[..., 0] * right[0] + rel[..., 1] * right[1]
+        z = rel[..., 0] * fwd[0] + rel[..., 1] * fwd[1]
+    else:
+        yaw_c = (robot_pose[2] + pan)[..., None]  # (E, T, 1): the camera heading of each frame
+        cos_c, sin_c = np.cos(yaw_c).astype(np.float32), np.sin(yaw_c).astype(np.float32)
+        x = rel[..., 0] * sin_c - rel[..., 1] * cos_c
+        z = rel[..., 0] * cos_c + rel[..., 1] * sin_c
     y = np.float32(cam["height"]) - lab[..., 2]
     tan_h, tan_v = math.tan(math.radians(cam["hfov_deg"]) / 2), math.tan(math.radians(cam["vfov_deg"]) / 2)
     in_view = (z >= cam["depth_min"]) & (z <= cam["depth_max"]) & (np.abs(x) <= tan_h * z) & (np.abs(y) <= tan_v * z)
@@ -201,7 +208,10 @@ def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[st
     threshold = np.where(np.arange(N_LANDMARKS) <= 10, 0.0, -0.5).astype(np.float32)
     vis = np.where(in_view & (facing > threshold),
                    np.clip(0.55 + 0.45 * (facing - threshold) / (1 - threshold), 0.55, 1.0), 0.0).astype(np.float32)
-    person = (in_view[..., list(TORSO)].sum(-1) >= cam["min_torso_visible"]).astype(np.float32)[..., None]
+    # A person is detected when enough of the torso is in view; with torso_needs_visibility (2.0) the
+    # torso landmarks must also be visible (vis > 0), so a detected frame never has visibility all 0.
+    torso = (vis if cam["torso_needs_visibility"] else in_view)[..., list(TORSO)]
+    person = ((torso > 0).sum(-1) >= cam["min_torso_visible"]).astype(np.float32)[..., None]
     base = np.stack([x, y, z], -1) + np.float32(cam["landmark_noise"]) * jitter[0]
     outputs = []
     for k, sigma in enumerate(sigmas):
