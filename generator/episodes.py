@@ -8,12 +8,12 @@ is the state right after ``reset``); ``actions[:, i]`` is the action taken at fr
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass
 
 import numpy as np
 
 from generator.errors import GeneratorError
+from schemas.kit.suggest import did_you_mean
 
 INTENTS: tuple[str, ...] = ("adversarial", "collaborative", "neutral")  # label order, DESIGN.md section 2
 
@@ -30,8 +30,7 @@ def check_intent(intent: str) -> int:
     """The label of ``intent``; an unknown name raises :class:`GeneratorError` with a suggestion."""
     if intent in INTENTS:
         return INTENTS.index(intent)
-    close = difflib.get_close_matches(str(intent), INTENTS, n=1)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
+    hint = did_you_mean(intent, INTENTS)
     raise GeneratorError(f"unknown intent {intent!r}.{hint} Expected one of: {', '.join(INTENTS)}.")
 
 

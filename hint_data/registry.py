@@ -8,7 +8,6 @@ per class) and where it can be downloaded (mirror URLs, the sha256 of the archiv
 
 from __future__ import annotations
 
-import difflib
 import re
 from dataclasses import dataclass
 from functools import cache
@@ -16,6 +15,7 @@ from typing import Any
 
 import schemas
 from hint_data.errors import DataError, UnknownVersionError
+from schemas.kit.suggest import did_you_mean
 
 VERSION_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
@@ -117,8 +117,7 @@ def is_registered(version: str) -> bool:
 def unknown_version_error(version: str) -> UnknownVersionError:
     """The error for an unregistered ``version``: a "did you mean" suggestion and the known list."""
     known = list(_table())
-    close = difflib.get_close_matches(str(version), known, n=1, cutoff=0.4)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
+    hint = did_you_mean(version, known, cutoff=0.4)
     return UnknownVersionError(
         f"unknown dataset version {version!r}.{hint} Known versions: {', '.join(known)}. "
         f"Run 'hint-data list' to see them, or pass the path of a release folder."

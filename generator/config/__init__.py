@@ -9,7 +9,6 @@ the key, what was expected and how to fix it.
 from __future__ import annotations
 
 import copy
-import difflib
 import hashlib
 import json
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 import yaml
 
 from generator.errors import ConfigError
+from schemas.kit.suggest import did_you_mean
 
 CONFIG_DIR = Path(__file__).resolve().parent
 DEFAULT_CONFIG = CONFIG_DIR / "sim_params.yaml"
@@ -62,8 +62,7 @@ def _merge(default: Any, override: Any, key: str, ranges: dict[str, list[float]]
         for name, value in override.items():
             dotted = f"{key}.{name}" if key else str(name)
             if name not in default:
-                close = difflib.get_close_matches(str(name), [str(k) for k in default], n=1)
-                hint = f" Did you mean {close[0]!r}?" if close else ""
+                hint = did_you_mean(name, default)
                 known = ", ".join(str(k) for k in default)
                 raise ConfigError(f"{source}: unknown config key {dotted!r}.{hint} Known keys here: {known}. "
                                   f"Remove or rename it.")
@@ -137,8 +136,7 @@ def world_config_path(world: str) -> Path | None:
     path = CONFIG_DIR / f"sim_params-{world}.yaml"
     if not path.is_file():
         known = world_names()
-        close = difflib.get_close_matches(str(world), known, n=1)
-        hint = f" Did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(world, known)
         raise ConfigError(f"unknown world config {world!r}: there is no {path}.{hint} Known worlds: "
                           f"{', '.join(known)}. Fix the preset's 'config' in schemas/versions.json or pass one of "
                           f"them.")

@@ -24,7 +24,6 @@ Test episode ids (``"ids"`` of the version's entry):
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import hmac
 from dataclasses import dataclass
@@ -33,6 +32,7 @@ from typing import Any
 
 import schemas
 from generator.errors import ReleaseError
+from schemas.kit.suggest import did_you_mean
 
 SPLIT_OFFSET = {"train": 0, "test": 500_000}
 MAX_EPISODES_PER_CLASS = 10_000
@@ -64,8 +64,7 @@ def preset(version: str, episodes_per_class: int | None = None, seed: int | None
     table: dict[str, Any] = schemas.load("versions.json")
     if version.startswith("$") or version not in table:
         known = known_versions()
-        close = difflib.get_close_matches(version, known, n=1)
-        hint = f" Did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(version, known)
         raise ReleaseError(f"unknown dataset version {version!r}.{hint} Known versions: {', '.join(known)} "
                            f"(schemas/versions.json). Pass one of them to --version.")
     entry = table[version]

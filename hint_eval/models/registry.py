@@ -7,13 +7,13 @@ when that model is asked for, so listing models never imports torch. The paper's
 
 from __future__ import annotations
 
-import difflib
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
 from hint_eval.api import Model, validate_model_class
 from hint_eval.errors import ModelLoadError, UnknownModelError
+from schemas.kit.suggest import did_you_mean
 
 GROUP = "hint_bench.models"
 ALIASES: dict[str, str] = {"tran": "trans", "stg": "stgcnn", "mlp": "simlpe", "fuse": "fusion"}
@@ -52,8 +52,7 @@ def canonical_name(name: str) -> str:
     if name in ALIASES and ALIASES[name] in known:
         return ALIASES[name]
     choices = sorted(set(known) | {a for a, t in ALIASES.items() if t in known})
-    close = difflib.get_close_matches(name, choices, n=1)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
+    hint = did_you_mean(name, choices)
     raise UnknownModelError(
         f"unknown model {name!r}.{hint} Registered models: {', '.join(known) or '(none)'}"
         f" (aliases: {', '.join(f'{a}={t}' for a, t in ALIASES.items())}). A model is found through the "

@@ -16,6 +16,8 @@ from typing import Any
 
 import click
 
+from schemas.kit.suggest import did_you_mean
+
 
 class LazyGroup(click.Group):
     """A click group whose subcommands are imported on first use."""
@@ -36,11 +38,8 @@ class LazyGroup(click.Group):
     def resolve_command(self, ctx: click.Context, args: list[str]):
         name = args[0] if args else ""
         if name and not name.startswith("-") and self.get_command(ctx, name) is None:
-            import difflib
-
             known = self.list_commands(ctx)
-            close = difflib.get_close_matches(name, known, n=1)
-            hint = f" Did you mean {close[0]!r}?" if close else ""
+            hint = did_you_mean(name, known)
             ctx.fail(f"No such command {name!r}.{hint} Known commands: {', '.join(known)}.")
         return super().resolve_command(ctx, args)
 
