@@ -3,7 +3,8 @@
 A version name is one token of letters, digits, dots, dashes and underscores (``1.0``,
 ``mini``). Each entry says how to regenerate the release (generator config, seed, episodes
 per class) and where it can be downloaded (mirror URLs, the sha256 of the archive and of its
-``manifest.json``). Nothing else in the project reads ``versions.json``.
+``manifest.json``). The file is read through :func:`schemas.versions`, the one reader that the
+generator uses too; this module checks the entries and serves them.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from schemas.kit.suggest import did_you_mean
 VERSION_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
 #: The version every command uses when none is given (``"$default"`` of versions.json).
-DEFAULT_VERSION: str = str(schemas.load("versions.json")["$default"])
+DEFAULT_VERSION: str = schemas.default_version()
 
 
 @dataclass(frozen=True)
@@ -100,8 +101,7 @@ def _parse_entry(name: str, raw: Any) -> VersionInfo:
 
 @cache
 def _table() -> dict[str, VersionInfo]:
-    raw = schemas.load("versions.json")
-    return {name: _parse_entry(name, entry) for name, entry in raw.items() if not name.startswith("$")}
+    return {name: _parse_entry(name, entry) for name, entry in schemas.versions().items()}
 
 
 def versions() -> dict[str, VersionInfo]:

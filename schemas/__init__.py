@@ -34,3 +34,17 @@ def load(name: str) -> dict[str, Any]:
 def layout() -> dict[str, Any]:
     """The release layout (labels, noise levels, triggers, columns, file names)."""
     return load("layout.json")
+
+
+def versions() -> dict[str, dict[str, Any]]:
+    """The release versions of ``versions.json`` by name, in file order (without its ``$`` keys).
+
+    The one reader of that file: the generator takes the episode counts, seeds and config of an
+    entry, ``hint_data.registry`` the hosting fields and the checks.
+    """
+    return {name: entry for name, entry in load("versions.json").items() if not name.startswith("$")}
+
+
+def default_version() -> str:
+    """The version every command uses when none is given (``"$default"`` of ``versions.json``)."""
+    return str(load("versions.json")["$default"])

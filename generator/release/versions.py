@@ -56,13 +56,13 @@ class Preset:
 
 def known_versions() -> list[str]:
     """Every version in ``schemas/versions.json``."""
-    return sorted(k for k in schemas.load("versions.json") if not k.startswith("$"))
+    return sorted(schemas.versions())
 
 
 def preset(version: str, episodes_per_class: int | None = None, seed: int | None = None) -> Preset:
     """The preset of ``version``, with the optional overrides; unknown versions raise :class:`ReleaseError`."""
-    table: dict[str, Any] = schemas.load("versions.json")
-    if version.startswith("$") or version not in table:
+    table: dict[str, Any] = schemas.versions()
+    if version not in table:
         known = known_versions()
         hint = did_you_mean(version, known)
         raise ReleaseError(f"unknown dataset version {version!r}.{hint} Known versions: {', '.join(known)} "
