@@ -16,8 +16,8 @@ import numpy as np
 from baselines.lstm import LSTMModel
 from baselines.stgcnn import STGCNNModel
 from baselines.torch_base import CODE_URL
-from hint_data.atomic import write_bytes_atomically
 from hint_eval.api import Batch, Model, ModelLoadError
+from schemas.kit.atomic import write_bytes_atomically
 
 
 class FusionModel(Model):

@@ -176,7 +176,7 @@ class GeoModel(Model):
 
     def save(self, path: str | Path) -> None:
         """Write ``geo.json`` (thresholds) and ``training.json`` into the folder ``path``."""
-        from hint_data.atomic import write_bytes_atomically
+        from schemas.kit.atomic import write_bytes_atomically
 
         folder = Path(path)
         params = {k: v for k, v in self.config().items() if k != "window"}

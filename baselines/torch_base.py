@@ -23,8 +23,8 @@ from torch import nn
 
 from baselines.shipped import shipped_weights
 from baselines.training import TRAIN_DEFAULTS
-from hint_data.atomic import write_atomically, write_bytes_atomically
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
+from schemas.kit.atomic import write_atomically, write_bytes_atomically
 
 FORMAT_VERSION = 1
 CODE_URL = "https://github.com/valerio-bo/HINT-Bench"

@@ -15,9 +15,9 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from generator.atomic import write_atomically
 from generator.episodes import INTENTS, check_intent
 from generator.errors import PolicyError
+from schemas.kit.atomic import write_atomically
 
 POLICY_DIR = Path(__file__).resolve().parent / "agents" / "policies"
 FORMAT = "hint-bench-policy/1"

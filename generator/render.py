@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from generator.atomic import write_atomically
 from generator.behaviours import approach_point, dropoffs
 from generator.episodes import INTENTS, PHASES, EpisodeBatch
 from generator.errors import GeneratorError
+from schemas.kit.atomic import write_atomically
 
 FORMATS = (".png", ".gif")
 

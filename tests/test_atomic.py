@@ -1,15 +1,13 @@
-"""The atomic writers: a failed write leaves the old file and no temporary file behind."""
+"""The atomic writer: a failed write leaves the old file and no temporary file behind."""
 
 from __future__ import annotations
 
 import pytest
 
-from generator.atomic import write_atomically as generator_write_atomically
-from hint_data.atomic import write_atomically, write_bytes_atomically
+from schemas.kit.atomic import write_atomically, write_bytes_atomically
 
 
-@pytest.mark.parametrize("writer", [write_atomically, generator_write_atomically])
-def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path, writer):
+def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
     target = tmp_path / "sub" / "result.csv"
     write_bytes_atomically(target, "old\n")
 
@@ -18,7 +16,7 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path, wri
         raise RuntimeError("disk full")
 
     with pytest.raises(RuntimeError, match="disk full"):
-        writer(target, explode)
+        write_atomically(target, explode)
     assert target.read_text() == "old\n"
     assert sorted(p.name for p in target.parent.iterdir()) == ["result.csv"]
 

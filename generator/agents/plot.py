@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from generator.atomic import write_atomically
 from generator.episodes import INTENTS
 from generator.errors import GeneratorError, PolicyError
 from generator.policy_io import policy_paths
+from schemas.kit.atomic import write_atomically
 
 PANELS = (("actor_loss", "actor loss"), ("critic_q", "critic Q-value"), ("episode_return", "episodic return"))
 COLOURS = {"adversarial": "tab:red", "collaborative": "tab:green", "neutral": "tab:blue"}

@@ -10,7 +10,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from generator.atomic import write_bytes_atomically
+from schemas.kit.atomic import write_bytes_atomically
 
 
 @dataclass

@@ -14,8 +14,8 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 import schemas
-from generator.atomic import write_atomically
 from generator.errors import ReleaseError
+from schemas.kit.atomic import write_atomically
 
 LAYOUT = schemas.layout()
 FILES = LAYOUT["files"]

@@ -21,7 +21,6 @@ import numpy as np
 
 import generator
 import schemas
-from generator.atomic import write_bytes_atomically
 from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
 from generator.release import tables
@@ -45,6 +44,7 @@ from generator.release.versions import (
     preset,
     split_of,
 )
+from schemas.kit.atomic import write_bytes_atomically
 
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])

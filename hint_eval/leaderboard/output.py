@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hint_data.atomic import write_bytes_atomically
 from hint_eval.leaderboard.html import render_page
 from hint_eval.leaderboard.labels import rank_label, stamp_text
 from hint_eval.leaderboard.ranking import METRIC_BY_KEY, Leaderboard, LeaderboardMetric, Standing, confusions
@@ -22,6 +21,7 @@ from hint_eval.report.build import build_report
 from hint_eval.report.data import Estimate
 from hint_eval.report.tables import MODALITY_NAMES, format_number
 from hint_eval.scoring.results import STAMP_COLUMNS
+from schemas.kit.atomic import write_bytes_atomically
 
 DIRECTION_WORDS = {"higher": "higher is better", "lower": "lower is better"}
 

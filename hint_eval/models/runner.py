@@ -20,13 +20,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hint_data.atomic import write_bytes_atomically
 from hint_data.release import NOISE_LEVELS, open_release
 from hint_data.windows import Episodes, causal_windows, load_test_inputs
 from hint_eval.api import Model, batch_keys
 from hint_eval.errors import EvalError, ModelLoadError
 from hint_eval.models import latency as lat
 from hint_eval.models.registry import canonical_name, create
+from schemas.kit.atomic import write_bytes_atomically
 
 PROBA_DECIMALS = 4  # rows still sum to 1 within 2e-4; keeps each submission a few MB
 PREDICTIONS_FILE = "predictions.parquet"

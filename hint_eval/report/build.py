@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hint_data.atomic import write_bytes_atomically
 from hint_eval.report.data import Summary, check_summary
 from hint_eval.report.figures import all_figures
 from hint_eval.report.paper import comparison_csv, comparison_markdown
 from hint_eval.report.tables import ModelMeta, Table, all_tables
+from schemas.kit.atomic import write_bytes_atomically
 
 FIGURE_CAPTIONS: dict[str, str] = {
     "accuracy_vs_distance.png": "Accuracy versus distance at the spatial triggers, per model, with 95 % bands.",

@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hint_data.atomic import write_bytes_atomically
 from hint_eval.submission.testset import LABELS, REFERENCE_NOISE
+from schemas.kit.atomic import write_bytes_atomically
 
 SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
                    "ci_high", "n"]

@@ -21,10 +21,10 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
-from hint_data.atomic import write_atomically
 from hint_eval.errors import Problem, SubmissionError
 from hint_eval.submission.reading import META_NAME, read_meta, row_schema, suffix_of
 from hint_eval.submission.validation import check_rows
+from schemas.kit.atomic import write_atomically
 
 PROBA_COLUMNS = ("p_adversarial", "p_collaborative", "p_neutral")
 _CSV_OPTIONS = pacsv.WriteOptions(quoting_style="needed")

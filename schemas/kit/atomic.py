@@ -1,7 +1,6 @@
 """Write a file through a temporary name and a rename, so a reader never sees half a file.
 
-The generator's one implementation (the generator imports no other project package, so
-hint_data, hint_eval and baselines share the twin in ``hint_data/atomic.py``).
+The one implementation for every package (generator, hint_data, hint_eval, baselines).
 """
 
 from __future__ import annotations
