@@ -12,8 +12,7 @@ The public names below are imported on first use, so ``import hint_data`` is che
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from hint_data.lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -43,15 +42,4 @@ _LAZY: dict[str, str] = {
 
 __all__ = sorted(_LAZY)
 
-def __getattr__(name: str) -> Any:
-    target = _LAZY.get(name)
-    if target is None:
-        raise AttributeError(f"module 'hint_data' has no attribute {name!r}")
-    module_name, attribute = target.split(":")
-    value = getattr(importlib.import_module(module_name), attribute)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())

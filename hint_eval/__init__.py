@@ -1,5 +1,7 @@
 """HINT-Bench evaluation: model plugins, submissions, metrics, scoring, runner, leaderboard."""
 
+from hint_data.lazy import lazy_exports
+
 __version__ = "0.1.0"
 
 # Public API, imported on first use so that ``import hint_eval`` stays light.
@@ -12,16 +14,4 @@ _LAZY: dict[str, str] = {
     "ValidationReport": "hint_eval.submission.validation:ValidationReport",
 }
 
-
-def __getattr__(name: str):
-    """Import a public API entry of ``_LAZY`` on first access."""
-    if name in _LAZY:
-        import importlib
-
-        module, attribute = _LAZY[name].split(":")
-        return getattr(importlib.import_module(module), attribute)
-    raise AttributeError(f"module 'hint_eval' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_LAZY])
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())
