@@ -20,6 +20,8 @@ COMMANDS: dict[str, str] = {
     "run": "hint_eval.cli.models:run_command",
     "train": "hint_eval.cli.models:train_command",
     "check-model": "hint_eval.cli.models:check_model_command",
+    "serve": "hint_eval.cli.board:serve_command", "team": "hint_eval.cli.board:team_group",
+    "submit": "hint_eval.cli.board:submit_command", "board": "hint_eval.cli.board:board_group",
 }
 
 

@@ -1,0 +1,18 @@
+"""The hidden-label board: ``hint-eval serve``, ``team``, ``submit`` and ``board reveal`` (DESIGN.md section 12).
+
+Modules, one job each:
+
+- :mod:`~hint_eval.board.db`: the SQL tables (SQLAlchemy 2.x) and the engine for a SQLite or PostgreSQL URL;
+- :mod:`~hint_eval.board.auth`: team tokens (stored hashed, compared in constant time) and team admin;
+- :mod:`~hint_eval.board.storage`: uploads and results on disk, atomic writes, server-chosen names;
+- :mod:`~hint_eval.board.upload`: the streaming multipart reader that enforces the size limit;
+- :mod:`~hint_eval.board.split`: the public and private halves of the test episodes (HMAC with the board secret);
+- :mod:`~hint_eval.board.jobs`: validation and scoring of one submission (runs in a worker process);
+- :mod:`~hint_eval.board.worker`: the queue: claims submissions, runs jobs in worker processes, records results;
+- :mod:`~hint_eval.board.standings`: the board's JSON and HTML page (the ``hint-eval leaderboard`` renderer);
+- :mod:`~hint_eval.board.app`: the FastAPI app and its endpoints;
+- :mod:`~hint_eval.board.client`: ``hint-eval submit`` (progress bar, retries, ``--wait``).
+
+Nothing here is imported by ``import hint_eval``; the board's dependencies are the optional
+extra ``board`` (``pip install 'hint-bench[board]'``).
+"""

@@ -1,0 +1,173 @@
+"""The board's SQL tables and database engine (SQLAlchemy 2.x; SQLite file or PostgreSQL by URL).
+
+Three tables: ``board`` (one row: the secret that splits the test episodes, the release it
+scores against, when it was revealed), ``teams`` (hashed tokens) and ``submissions`` (status,
+problems and scores). Every change is one transaction, so a crash leaves each row either as
+it was or as it became, never half-written.
+"""
+
+from __future__ import annotations
+
+import secrets
+from collections.abc import Iterator
+from contextlib import contextmanager
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, ClassVar
+
+from sqlalchemy import JSON, DateTime, Float, ForeignKey, Integer, String, Text, UniqueConstraint, create_engine, event
+from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.exc import ArgumentError, IntegrityError, OperationalError
+from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
+
+from hint_eval.board.errors import BoardError
+
+DEFAULT_DB = "board.sqlite3"
+STATUSES = ("queued", "scoring", "scored", "invalid", "failed")
+FINAL_STATUSES = ("scored", "invalid", "failed")
+
+
+def now() -> datetime:
+    """The current time in UTC (stored timezone-aware)."""
+    return datetime.now(UTC)
+
+
+class Base(DeclarativeBase):
+    """Declarative base of the board tables."""
+
+    type_annotation_map: ClassVar[dict] = {datetime: DateTime(timezone=True), dict[str, Any]: JSON}
+
+
+class BoardRow(Base):
+    """The board's settings: one row, id 1."""
+
+    __tablename__ = "board"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    secret: Mapped[str] = mapped_column(String(128))
+    created_at: Mapped[datetime] = mapped_column(default=now)
+    revealed_at: Mapped[datetime | None] = mapped_column(default=None)
+    data_version: Mapped[str | None] = mapped_column(String(64), default=None)
+    config_digest: Mapped[str | None] = mapped_column(String(128), default=None)
+
+
+class Team(Base):
+    """A team and the hash of its token (the token itself is shown once and never stored)."""
+
+    __tablename__ = "teams"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    name: Mapped[str] = mapped_column(String(64), unique=True)
+    key_id: Mapped[str] = mapped_column(String(32), unique=True)
+    token_hash: Mapped[str] = mapped_column(String(128))
+    created_at: Mapped[datetime] = mapped_column(default=now)
+    revoked_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class Submission(Base):
+    """One upload and what became of it."""
+
+    __tablename__ = "submissions"
+    __table_args__ = (UniqueConstraint("team_id", "client_key", name="uq_submission_client_key"),)
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    team_id: Mapped[int] = mapped_column(ForeignKey("teams.id"), index=True)
+    created_at: Mapped[datetime] = mapped_column(default=now, index=True)
+    status: Mapped[str] = mapped_column(String(16), default="queued", index=True)
+    client_key: Mapped[str | None] = mapped_column(String(64), default=None)
+    file_name: Mapped[str] = mapped_column(String(64))  # server-chosen, inside the submission's folder
+    size_bytes: Mapped[int] = mapped_column(Integer)
+    model: Mapped[str | None] = mapped_column(String(200), default=None)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    started_at: Mapped[datetime | None] = mapped_column(default=None)
+    finished_at: Mapped[datetime | None] = mapped_column(default=None)
+    problems: Mapped[dict[str, Any] | None] = mapped_column(default=None)
+    public_scores: Mapped[dict[str, Any] | None] = mapped_column(default=None)
+    private_scores: Mapped[dict[str, Any] | None] = mapped_column(default=None)
+    public_accuracy: Mapped[float | None] = mapped_column(Float, default=None)  # picks each team's entry
+    error: Mapped[str | None] = mapped_column(Text, default=None)
+
+
+def database_url(db: str) -> str:
+    """A SQLAlchemy URL for ``db``: a URL as given (``postgresql://`` uses psycopg 3), else a SQLite file path."""
+    if "://" not in db:
+        return f"sqlite:///{Path(db).expanduser().resolve()}"
+    if db.startswith(("postgresql://", "postgres://")):
+        return "postgresql+psycopg://" + db.split("://", 1)[1]
+    return db
+
+
+def shown_url(db: str) -> str:
+    """``db`` with any password hidden, for messages."""
+    try:
+        return make_url(database_url(db)).render_as_string(hide_password=True)
+    except ArgumentError:
+        return db
+
+
+def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
+    # WAL lets readers go on while the worker records a result; the busy timeout makes a second
+    # process (a 'hint-eval team add' beside the server) wait for the lock instead of failing.
+    cursor = dbapi_connection.cursor()
+    cursor.execute("PRAGMA journal_mode=WAL")
+    cursor.execute("PRAGMA busy_timeout=30000")
+    cursor.execute("PRAGMA foreign_keys=ON")
+    cursor.close()
+
+
+def make_engine(db: str) -> Engine:
+    """Open the database ``db`` (a URL or a SQLite file path) and create the tables if they are missing."""
+    url = database_url(db)
+    try:
+        if url.startswith("sqlite"):
+            Path(make_url(url).database or ".").parent.mkdir(parents=True, exist_ok=True)
+            engine = create_engine(url, connect_args={"timeout": 30, "check_same_thread": False})
+            event.listen(engine, "connect", _sqlite_pragmas)
+        else:
+            engine = create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+        Base.metadata.create_all(engine)
+    except ArgumentError as exc:
+        raise BoardError(f"--db {db!r} is not a database URL SQLAlchemy understands ({exc}). Expected a SQLite "
+                         "file path (board.sqlite3) or a URL such as postgresql://user:password@host:5432/board.") \
+            from None
+    except ModuleNotFoundError as exc:
+        raise BoardError(f"the database driver for {shown_url(db)} is not installed ({exc.name}). Install the "
+                         "board extra: pip install 'hint-bench[board]' (psycopg 3 for PostgreSQL).") from None
+    except OperationalError as exc:
+        reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
+        raise BoardError(f"cannot open the board database {shown_url(db)}: {reason}. Check that the server is "
+                         "running and the URL, user and password are right (or give a SQLite file path).") from None
+    ensure_board_row(engine)
+    return engine
+
+
+def ensure_board_row(engine: Engine) -> None:
+    """Create the board row with a fresh random secret the first time the database is used."""
+    with Session(engine) as session:
+        if session.get(BoardRow, 1) is not None:
+            return
+        session.add(BoardRow(id=1, secret=secrets.token_hex(32)))
+        try:
+            session.commit()
+        except IntegrityError:  # another process made it first: keep theirs
+            session.rollback()
+
+
+@contextmanager
+def transaction(factory: sessionmaker[Session]) -> Iterator[Session]:
+    """A session whose changes are committed together at the end, or rolled back on any error."""
+    with factory() as session, session.begin():
+        yield session
+
+
+def sessions(engine: Engine) -> sessionmaker[Session]:
+    """A session factory for ``engine`` (objects stay readable after commit)."""
+    return sessionmaker(engine, expire_on_commit=False)
+
+
+def reveal(factory: sessionmaker[Session]) -> tuple[datetime, bool]:
+    """End the challenge: private scores and the final ranking become public. Returns (when, newly revealed)."""
+    with transaction(factory) as session:
+        row = session.get(BoardRow, 1)
+        assert row is not None  # ensure_board_row made it
+        if row.revealed_at is not None:
+            return row.revealed_at, False
+        row.revealed_at = now()
+        return row.revealed_at, True

@@ -1,0 +1,195 @@
+"""Validate and score one board submission; this runs in a worker process, never in the API's.
+
+The submission is checked by the toolkit's validator against the host's full release, then
+against the board's coverage rule (DESIGN.md section 11: every frame of every test episode at
+each submitted noise level), then scored by the toolkit's scorer twice: on the public half of
+the test episodes and on the private half. Both results are written under the submission's
+``results/`` folder; the returned dict is what the database keeps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hint_data.atomic import write_atomically, write_bytes_atomically
+from hint_data.errors import DataError
+from hint_eval.board.specs import BundleInfo, Job
+from hint_eval.board.split import HALVES, public_mask
+from hint_eval.errors import EvalError, Problem, SubmissionError
+from hint_eval.submission.testset import REFERENCE_NOISE, TestSet, load_testset
+from hint_eval.submission.validation import DEFAULT_CAP, Columns, ValidationReport, validate
+
+COVERAGE_RULE = "board.coverage"
+DROP_NOISE = 0.1
+
+
+@lru_cache(maxsize=2)
+def _testset(bundle: str) -> TestSet:
+    return load_testset(bundle)
+
+
+@lru_cache(maxsize=4)
+def _public(bundle: str, secret: str) -> np.ndarray:
+    testset = _testset(bundle)
+    return public_mask(testset.episodes, testset.labels, secret)
+
+
+def warm_up(data: str) -> None:
+    """Load the test set of release ``data`` once per worker process, so the first job does not pay for it."""
+    from hint_data.release import open_release
+
+    _testset(str(open_release(data).root))
+
+
+def bundle_info(bundle: str, secret: str) -> BundleInfo:
+    """Open the private scoring bundle and check that it can score (a full release with labels)."""
+    from hint_data.release import open_release
+    from hint_eval.board.errors import BoardError
+
+    release = open_release(bundle)
+    root = str(release.root)
+    testset = _testset(root)
+    if release.public or testset.labels is None or (testset.labels < 0).any():
+        raise BoardError(
+            f"release {release.root} has no test labels (a public export), so the board cannot score against it. "
+            f"Expected the host's full release of version {release.version} (the private scoring bundle, with "
+            "test/labels.parquet): serve it with --data, and give teams the public export."
+        )
+    keep = _public(root, secret)
+    return BundleInfo(root=root, version=release.version, config_digest=str(release.manifest.get("config_digest", "")),
+                      episodes={"public": int(keep.sum()), "private": int((~keep).sum())})
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Validate and score ``job``; return ``{"status": "scored" | "invalid" | "failed", ...}``."""
+    if job.hold_s:
+        time.sleep(job.hold_s)  # test hook (hint-eval serve --hold-s): keeps a job in 'scoring' for a while
+    try:
+        testset = _testset(job.bundle)
+        report = validate(job.predictions, data=testset, meta=job.meta)
+        check_complete(report)
+        keep = _public(job.bundle, job.secret)
+        out: dict[str, Any] = {"status": "scored", "model": str(report.meta.get("model") or "") or None}
+        for half, mask in zip(HALVES, (keep, ~keep), strict=True):
+            results = score_half(report, mask, half, job)
+            out[half] = headline(results, int(mask.sum()))
+        accuracy = out["public"]["accuracy"]
+        out["public_accuracy"] = None if accuracy is None else accuracy["value"]
+        return out
+    except SubmissionError as exc:
+        return {"status": "invalid", "problems": problems_json(exc, job.predictions)}
+    except (EvalError, DataError) as exc:
+        return {"status": "failed", "error": str(exc).replace(str(Path(job.predictions).parent), "<submission>")}
+
+
+def check_complete(report: ValidationReport, cap: int = DEFAULT_CAP) -> None:
+    """Raise SubmissionError unless every frame of every test episode is there at each submitted noise level."""
+    testset, columns = report.testset, report.columns
+    assert testset is not None and columns is not None
+    width = int(testset.frames.max())
+    needed = np.arange(width)[None, :] < testset.frames[:, None]
+    problems: list[Problem] = []
+    total = 0
+    for level in report.noise_levels:
+        rows = columns.noise == testset.noise_levels.index(level)
+        if int(rows.sum()) == testset.complete_rows:  # keys are unique and in range, so the count decides
+            continue
+        present = np.zeros_like(needed)
+        present[columns.code[rows], columns.frame[rows]] = True
+        episode, frame = np.nonzero(needed & ~present)
+        total += episode.size
+        for e, f in zip(episode[: cap - len(problems)], frame[: cap - len(problems)], strict=True):
+            problems.append(Problem(
+                None, None, f"a row for episode {testset.episodes[e]!r}, frame {int(f)}, noise {level:g}",
+                "no such row",
+                f"a hidden-label board scores every frame of every test episode at each noise level submitted "
+                f"({testset.n_episodes} episodes, {testset.complete_rows:,} rows per noise level): predict every "
+                "frame, or leave the whole noise level out", COVERAGE_RULE,
+            ))
+    if total:
+        raise SubmissionError(report.source, problems, total=total, cap=cap, counts={COVERAGE_RULE: total})
+
+
+def restrict(report: ValidationReport, keep: np.ndarray, half: str) -> ValidationReport:
+    """``report`` with only the episodes where ``keep`` is True (codes renumbered)."""
+    testset, columns = report.testset, report.columns
+    assert testset is not None and columns is not None
+    renumber = np.cumsum(keep) - 1
+    triggers = testset.triggers[keep[testset.triggers["code"].to_numpy()]].copy()
+    triggers["code"] = renumber[triggers["code"].to_numpy()]
+    labels = None if testset.labels is None else testset.labels[keep]
+    sub_testset = dataclasses.replace(testset, episodes=testset.episodes[keep], frames=testset.frames[keep],
+                                      labels=labels, triggers=triggers.reset_index(drop=True))
+    rows = keep[columns.code]
+    sub_columns = Columns(code=renumber[columns.code[rows]], frame=columns.frame[rows], noise=columns.noise[rows],
+                          proba=columns.proba[rows])
+    return dataclasses.replace(report, rows=int(rows.sum()), columns=sub_columns, testset=sub_testset,
+                               source=f"{report.source} ({half} half)")
+
+
+def score_half(report: ValidationReport, keep: np.ndarray, half: str, job: Job):
+    """Score the ``half`` of the episodes where ``keep`` is True and write its results under ``job.results_dir``."""
+    import json
+
+    from hint_eval.scoring.score import score_report
+
+    results = score_report(restrict(report, keep, half), bootstrap=job.bootstrap, seed=job.seed,
+                           model=job.submission_id)
+    folder = Path(job.results_dir)
+    snapshots = results.snapshot_predictions
+    write_atomically(folder / f"{half}-snapshots.parquet", lambda tmp: snapshots.to_parquet(tmp, index=False))
+    write_bytes_atomically(folder / f"{half}.json", json.dumps(results.to_json(), allow_nan=False))
+    return results
+
+
+def _estimate(details: pd.DataFrame, metric: str, trigger_type: str, trigger_value: float | None,
+              noise: float) -> dict[str, float | None] | None:
+    sel = (details["metric"] == metric) & (details["trigger_type"] == trigger_type)
+    sel &= details["trigger_value"].isna() if trigger_value is None else details["trigger_value"] == trigger_value
+    sel &= np.isclose(details["noise"].astype(float), noise)
+    hit = details.loc[sel]
+    if hit.empty or not math.isfinite(float(hit["value"].iloc[0])):
+        return None
+    row = hit.iloc[0]
+
+    def plain(x: Any) -> float | None:
+        return None if x is None or pd.isna(x) else round(float(x), 6)
+
+    return {"value": plain(row["value"]), "ci_low": plain(row["ci_low"]), "ci_high": plain(row["ci_high"]),
+            "n": None if pd.isna(row["n"]) else int(row["n"])}
+
+
+def headline(results: Any, episodes: int) -> dict[str, Any]:
+    """The scores a team sees for one half: the leaderboard's numbers with their 95 % intervals.
+
+    Only aggregates: no per-snapshot predictions, labels or class counts leave the worker.
+    """
+    d = results.details
+    levels = sorted({float(s) for s in d.loc[d["trigger_type"] == "reference", "noise"].dropna()})
+    return {
+        "episodes": episodes,
+        "accuracy": _estimate(d, "accuracy", "reference", None, REFERENCE_NOISE),
+        "f1": _estimate(d, "f1", "reference", None, REFERENCE_NOISE),
+        "mtcp_3m": _estimate(d, "mtcp", "spatial", 3.0, REFERENCE_NOISE),
+        "noise_drop": _estimate(d, "accuracy_drop", "reference", None, DROP_NOISE),
+        "accuracy_by_noise": {f"{s:g}": _estimate(d, "accuracy", "reference", None, s) for s in levels},
+    }
+
+
+def problems_json(exc: SubmissionError, predictions: str) -> dict[str, Any]:
+    """The validator's problems as JSON, with the server's paths left out."""
+    folder = str(Path(predictions).parent) + "/"
+    return {
+        "total": exc.total,
+        "counts": exc.counts,
+        "message": str(exc).replace(folder, ""),
+        "items": [dataclasses.asdict(p) for p in exc.problems],
+    }

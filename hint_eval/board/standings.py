@@ -1,0 +1,75 @@
+"""The board's standings as JSON and as the HTML page of ``hint-eval leaderboard``.
+
+Each team's entry is its scored submission with the best public accuracy (the earliest among
+equals), as Kaggle picks one when a team selects none. During the challenge entries are ranked
+on the public half; after reveal on the private half, with both halves' scores in the JSON.
+Ranking and page are the leaderboard package's own (:func:`~hint_eval.leaderboard.rank_entries`,
+:func:`~hint_eval.html.render_page`): the same paired bootstrap, shared ranks and page.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from hint_data.atomic import write_bytes_atomically
+from hint_eval.board.specs import BoardSpec
+
+BOARD_JSON = "leaderboard.json"
+BOARD_HTML = "index.html"
+
+
+def load_results(results_dir: str | Path, half: str, label: str):
+    """The stored :class:`~hint_eval.results.Results` of one half, renamed to ``label``."""
+    import pandas as pd
+
+    from hint_eval.scoring.results import Results
+
+    folder = Path(results_dir)
+    document = json.loads((folder / f"{half}.json").read_text(encoding="utf-8"))
+    details = pd.DataFrame(document["results"])
+    details["model"] = label
+    snapshots = pd.read_parquet(folder / f"{half}-snapshots.parquet")
+    return Results(details=details, snapshot_predictions=snapshots, meta=document.get("meta") or {},
+                   stamp=document.get("stamp") or {}, missing=document.get("missing") or [], model=label)
+
+
+def build_board(spec: BoardSpec) -> tuple[bytes, bytes]:
+    """Rank the entries, write ``leaderboard.json`` and ``index.html`` into ``spec.out_dir`` and return both."""
+    from hint_eval.leaderboard.html import render_page
+    from hint_eval.leaderboard.labels import rank_label
+    from hint_eval.leaderboard.ranking import Entry, rank_entries
+
+    half = "private" if spec.revealed else "public"
+    by_label = {ref.label: ref for ref in spec.entries}
+    entries = []
+    for ref in spec.entries:
+        results = load_results(ref.results_dir, half, ref.label)
+        entries.append(Entry(folder=Path(ref.submission_id), meta=results.meta, results=results, label=ref.label))
+    board = rank_entries(entries, spec.version, bootstrap=spec.bootstrap, seed=spec.seed)
+    shown = f"{half} half ({spec.episodes.get(half, '?')} test episodes)"
+    board.data = f"{spec.version}, {shown}" + (", final" if spec.revealed else "")
+    board.stamp["ranked_on"] = shown
+    board.stamp["updated"] = spec.updated_at
+    rows = []
+    for standing in board.standings:
+        ref = by_label[standing.entry.name]
+        row: dict[str, Any] = {
+            "rank": standing.rank, "rank_shown": rank_label(standing), "shared_rank": standing.shared,
+            "team": ref.team, "model": ref.model, "submitted_at": ref.submitted_at, "public": ref.public,
+        }
+        if spec.revealed:
+            row["private"] = ref.private
+        rows.append(row)
+    document = {
+        "dataset_version": spec.version, "revealed": spec.revealed, "ranked_on": half,
+        "episodes": spec.episodes, "updated_at": spec.updated_at, "bootstrap": spec.bootstrap, "seed": spec.seed,
+        "entries": rows,
+    }
+    payload = json.dumps(document, allow_nan=False).encode("utf-8")
+    page = render_page(board, {}).encode("utf-8")
+    out = Path(spec.out_dir)
+    write_bytes_atomically(out / BOARD_JSON, payload)
+    write_bytes_atomically(out / BOARD_HTML, page)
+    return payload, page
