@@ -114,7 +114,7 @@ def test_a_challenge_from_first_submission_to_reveal(db_url, fake_release, entri
     done = hint_eval("submit", str(entries / "oracle" / "predictions.parquet"), "--server", server.url,
                      "--token", alpha, "--wait")
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "public half (6 episodes): accuracy 100.0" in done.stdout
+    assert "public half (6 episodes): early recognition " in done.stdout and "accuracy 100.0" in done.stdout
     oracle_id = done.stdout.split("submission ", 1)[1].split()[0]
     refused = hint_eval("submit", str(entries / "noisy" / "predictions.parquet"), "--server", server.url,
                         "--token", "hb_0123456789abcdef_" + "x" * 43)

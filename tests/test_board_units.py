@@ -24,7 +24,7 @@ def test_halves_are_balanced_per_class_stable_and_depend_on_the_secret():
 
 
 def test_check_complete_names_missing_frames_and_restrict_keeps_one_half(fake_release):
-    from hint_eval.validation import validate
+    from hint_eval.submission.validation import validate
 
     full = _predictions(fake_release, 0.8, 0)
     report = validate(full, data=fake_release)

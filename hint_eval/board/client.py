@@ -144,24 +144,30 @@ def _refused(answer: Answer, what: str) -> BoardError:
     return BoardError(f"the board refused {what} (HTTP {answer.status}): {answer.body.get('detail', answer.body)}")
 
 
+# How the board's score keys read in a terminal: label, scale, unit (the page uses hint_eval.leaderboard.METRICS).
+SHOWN = {"early_score": ("early recognition", 100, " %"), "accuracy": ("accuracy", 100, " %"),
+         "f1": ("F1", 100, " %"), "commit_hm": ("commit HM", 100, " %"), "mtcp_3m": ("MTCP 3 m", 1, " s"),
+         "noise_drop": ("noise drop 0.1", 100, " pp")}
+
+
 def format_scores(scores: dict[str, Any]) -> list[str]:
-    """One line per scored half: accuracy, F1, MTCP at 3 m and the noise drop, with 95 % intervals."""
+    """One line per scored half: the board's columns (ranking metric first) with their 95 % intervals."""
     lines = []
     for half in ("public", "private"):
         block = scores.get(half)
         if not block:
             continue
         parts = []
-        for key, label, scale, unit in (("accuracy", "accuracy", 100, " %"), ("f1", "F1", 100, " %"),
-                                        ("mtcp_3m", "MTCP 3 m", 1, " s"), ("noise_drop", "noise drop 0.1", 100,
-                                                                           " pp")):
-            est = block.get(key)
-            if est is None:
+        for key, value in block.items():
+            if key not in SHOWN:
+                continue
+            label, scale, unit = SHOWN[key]
+            if value is None:
                 parts.append(f"{label} n/a")
                 continue
-            text = f"{label} {est['value'] * scale:.1f}"
-            if est.get("ci_low") is not None:
-                text += f" [{est['ci_low'] * scale:.1f}, {est['ci_high'] * scale:.1f}]"
+            text = f"{label} {value['value'] * scale:.1f}"
+            if value.get("ci_low") is not None:
+                text += f" [{value['ci_low'] * scale:.1f}, {value['ci_high'] * scale:.1f}]"
             parts.append(text + unit)
         lines.append(f"{half} half ({block.get('episodes', '?')} episodes): " + ", ".join(parts))
     return lines

@@ -81,7 +81,7 @@ class Submission(Base):
     problems: Mapped[dict[str, Any] | None] = mapped_column(default=None)
     public_scores: Mapped[dict[str, Any] | None] = mapped_column(default=None)
     private_scores: Mapped[dict[str, Any] | None] = mapped_column(default=None)
-    public_accuracy: Mapped[float | None] = mapped_column(Float, default=None)  # picks each team's entry
+    public_rank_score: Mapped[float | None] = mapped_column(Float, default=None)  # picks each team's entry
     error: Mapped[str | None] = mapped_column(Text, default=None)
 
 

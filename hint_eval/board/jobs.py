@@ -17,18 +17,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from hint_data.atomic import write_atomically, write_bytes_atomically
 from hint_data.errors import DataError
 from hint_eval.board.specs import BundleInfo, Job
 from hint_eval.board.split import HALVES, public_mask
 from hint_eval.errors import EvalError, Problem, SubmissionError
-from hint_eval.submission.testset import REFERENCE_NOISE, TestSet, load_testset
+from hint_eval.submission.testset import TestSet, load_testset
 from hint_eval.submission.validation import DEFAULT_CAP, Columns, ValidationReport, validate
 
 COVERAGE_RULE = "board.coverage"
-DROP_NOISE = 0.1
 
 
 @lru_cache(maxsize=2)
@@ -80,9 +78,9 @@ def run_job(job: Job) -> dict[str, Any]:
         out: dict[str, Any] = {"status": "scored", "model": str(report.meta.get("model") or "") or None}
         for half, mask in zip(HALVES, (keep, ~keep), strict=True):
             results = score_half(report, mask, half, job)
-            out[half] = headline(results, int(mask.sum()))
-        accuracy = out["public"]["accuracy"]
-        out["public_accuracy"] = None if accuracy is None else accuracy["value"]
+            out[half] = headline(results, int(mask.sum()), testset.version, report.meta, job)
+        ranked = out["public"][out["public"]["ranked_by"]]
+        out["public_rank_score"] = None if ranked is None else ranked["value"]  # picks each team's entry
         return out
     except SubmissionError as exc:
         return {"status": "invalid", "problems": problems_json(exc, job.predictions)}
@@ -150,38 +148,38 @@ def score_half(report: ValidationReport, keep: np.ndarray, half: str, job: Job):
     return results
 
 
-def _estimate(details: pd.DataFrame, metric: str, trigger_type: str, trigger_value: float | None,
-              noise: float) -> dict[str, float | None] | None:
-    sel = (details["metric"] == metric) & (details["trigger_type"] == trigger_type)
-    sel &= details["trigger_value"].isna() if trigger_value is None else details["trigger_value"] == trigger_value
-    sel &= np.isclose(details["noise"].astype(float), noise)
-    hit = details.loc[sel]
-    if hit.empty or not math.isfinite(float(hit["value"].iloc[0])):
+def _plain(est: Any) -> dict[str, float | int | None] | None:
+    """An :class:`~hint_eval.report.data.Estimate` as JSON (None when the number is missing)."""
+    if est is None or not math.isfinite(float(est.value)):
         return None
-    row = hit.iloc[0]
 
-    def plain(x: Any) -> float | None:
-        return None if x is None or pd.isna(x) else round(float(x), 6)
+    def num(x: Any) -> float | None:
+        return None if x is None or not math.isfinite(float(x)) else round(float(x), 6)
 
-    return {"value": plain(row["value"]), "ci_low": plain(row["ci_low"]), "ci_high": plain(row["ci_high"]),
-            "n": None if pd.isna(row["n"]) else int(row["n"])}
+    return {"value": num(est.value), "ci_low": num(est.ci_low), "ci_high": num(est.ci_high),
+            "n": None if est.n is None else int(est.n)}
 
 
-def headline(results: Any, episodes: int) -> dict[str, Any]:
-    """The scores a team sees for one half: the leaderboard's numbers with their 95 % intervals.
+def headline(results: Any, episodes: int, version: str, meta: dict[str, Any], job: Job) -> dict[str, Any]:
+    """The scores a team sees for one half: the leaderboard's own columns for ``version``, with 95 % intervals.
 
-    Only aggregates: no per-snapshot predictions, labels or class counts leave the worker.
+    They come from :func:`~hint_eval.leaderboard.ranking.rank_entries` on this one entry, so they
+    are the numbers the page shows. Only aggregates: no per-snapshot predictions, labels or class
+    counts leave the worker.
     """
-    d = results.details
-    levels = sorted({float(s) for s in d.loc[d["trigger_type"] == "reference", "noise"].dropna()})
-    return {
-        "episodes": episodes,
-        "accuracy": _estimate(d, "accuracy", "reference", None, REFERENCE_NOISE),
-        "f1": _estimate(d, "f1", "reference", None, REFERENCE_NOISE),
-        "mtcp_3m": _estimate(d, "mtcp", "spatial", 3.0, REFERENCE_NOISE),
-        "noise_drop": _estimate(d, "accuracy_drop", "reference", None, DROP_NOISE),
-        "accuracy_by_noise": {f"{s:g}": _estimate(d, "accuracy", "reference", None, s) for s in levels},
-    }
+    from hint_eval.leaderboard.ranking import Entry, rank_entries, ranking_for
+
+    ranking = ranking_for(version)
+    entry = Entry(folder=Path(job.submission_id), meta=meta, results=results, label=results.model)
+    scores = rank_entries([entry], version, bootstrap=job.bootstrap, seed=job.seed).standings[0].scores
+    out: dict[str, Any] = {"episodes": episodes, "ranked_by": ranking.key}
+    out.update({m.key: _plain(scores.get(m.key)) for m in ranking.metrics})
+    from hint_eval.report.data import Summary, check_summary
+
+    summary = Summary(check_summary(results.summary, source=job.submission_id))
+    levels = sorted({float(s) for s in results.summary["noise"].dropna()})
+    out["accuracy_by_noise"] = {f"{s:g}": _plain(summary.reference(results.model, "accuracy", s)) for s in levels}
+    return out
 
 
 def problems_json(exc: SubmissionError, predictions: str) -> dict[str, Any]:

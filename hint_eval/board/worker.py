@@ -220,7 +220,7 @@ class Dispatcher:
             row.error = result.get("error")
             row.public_scores = result.get("public")
             row.private_scores = result.get("private")
-            row.public_accuracy = result.get("public_accuracy")
+            row.public_rank_score = result.get("public_rank_score")
             if result.get("model"):
                 row.model = str(result["model"])[:200]
 
@@ -262,7 +262,7 @@ class Dispatcher:
             rows = session.execute(
                 select(Submission, Team.name).join(Team, Team.id == Submission.team_id)
                 .where(Submission.status == "scored")
-                .order_by(Team.name, Submission.public_accuracy.desc().nulls_last(), Submission.created_at)
+                .order_by(Team.name, Submission.public_rank_score.desc().nulls_last(), Submission.created_at)
             ).all()
             total = session.scalar(select(func.count()).select_from(Submission)) or 0
         best: dict[str, EntryRef] = {}
