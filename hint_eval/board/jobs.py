@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from hint_data.atomic import write_atomically, write_bytes_atomically
+
 from hint_data.errors import DataError
 from hint_eval.board.specs import BundleInfo, Job
 from hint_eval.board.split import HALVES, public_mask

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from hint_data.atomic import write_bytes_atomically
+
 from hint_eval.board.specs import BoardSpec
 
 BOARD_JSON = "leaderboard.json"
