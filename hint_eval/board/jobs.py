@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hint_data.atomic import write_atomically, write_bytes_atomically
 
 from hint_data.errors import DataError
 from hint_eval.board.specs import BundleInfo, Job
@@ -25,6 +24,7 @@ from hint_eval.board.split import HALVES, public_mask
 from hint_eval.errors import EvalError, Problem, SubmissionError
 from hint_eval.submission.testset import TestSet, load_testset
 from hint_eval.submission.validation import DEFAULT_CAP, Columns, ValidationReport, validate
+from schemas.kit.atomic import write_atomically, write_bytes_atomically
 
 COVERAGE_RULE = "board.coverage"
 

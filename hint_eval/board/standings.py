@@ -13,9 +13,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hint_data.atomic import write_bytes_atomically
-
 from hint_eval.board.specs import BoardSpec
+from schemas.kit.atomic import write_bytes_atomically
 
 BOARD_JSON = "leaderboard.json"
 BOARD_HTML = "index.html"

@@ -20,7 +20,7 @@ import shutil
 import uuid
 from pathlib import Path
 
-from hint_data.atomic import write_bytes_atomically
+from schemas.kit.atomic import write_bytes_atomically
 
 PARQUET_MAGIC = b"PAR1"
 GZIP_MAGIC = b"\x1f\x8b"
