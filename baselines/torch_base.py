@@ -25,6 +25,7 @@ from baselines.shipped import shipped_weights
 from baselines.training import TRAIN_DEFAULTS
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
+from schemas.kit.version import package_version
 
 FORMAT_VERSION = 1
 CODE_URL = "https://github.com/valerio-bo/HINT-Bench"
@@ -218,7 +219,7 @@ class TorchBaseline(Model):
         payload = {
             "format_version": FORMAT_VERSION, "name": self.name, "config": self.cfg,
             "state_dict": {k: v.detach().cpu() for k, v in self.net.state_dict().items()},
-            "versions": {"torch": str(torch.__version__), "hint_bench": _package_version(),
+            "versions": {"torch": str(torch.__version__), "hint_bench": package_version(),
                          "python": platform.python_version()},
         }
         write_atomically(folder / "model.pt", lambda tmp: torch.save(payload, tmp))
@@ -260,10 +261,3 @@ class TorchBaseline(Model):
         return cls.load(shipped_weights(cls.name, version))
 
 
-def _package_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("hint-bench")
-    except PackageNotFoundError:
-        return "unknown"

@@ -5,7 +5,9 @@ pymunk and the env module load only when the env is made), so
 ``gymnasium.make("hint/Lab-v0", intent="adversarial")`` works after ``import generator``.
 """
 
-__version__ = "0.1.0"
+from schemas.kit.version import package_version
+
+__version__ = package_version()  # from the package metadata (pyproject.toml is the one place it is written)
 
 ENV_ID = "hint/Lab-v0"
 

@@ -14,10 +14,9 @@ from __future__ import annotations
 
 from hint_data.lazy import lazy_exports
 
-__version__ = "0.1.0"
-
 # public name -> "module:attribute", imported lazily by __getattr__
 _LAZY: dict[str, str] = {
+    "__version__": "schemas.kit.version:__version__",  # from the package metadata
     "get": "hint_data.acquire:get",
     "obtain": "hint_data.acquire:obtain",
     "verify": "hint_data.integrity:verify_release",

@@ -2,11 +2,10 @@
 
 from hint_data.lazy import lazy_exports
 
-__version__ = "0.1.0"
-
 # Public API, imported on first use so that ``import hint_eval`` stays light.
 # name -> "module:attribute"; each area adds its entries here.
 _LAZY: dict[str, str] = {
+    "__version__": "schemas.kit.version:__version__",  # from the package metadata
     "validate": "hint_eval.submission.validation:validate",
     "score": "hint_eval.scoring.score:score",
     "write_submission": "hint_eval.submission.writer:write_submission",

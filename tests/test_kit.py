@@ -18,3 +18,18 @@ def test_versions_reader_leaves_out_the_dollar_keys_and_knows_the_default():
     assert table and not any(name.startswith("$") for name in table)
     assert schemas.default_version() in table
     assert list(table) == [k for k in schemas.load("versions.json") if not k.startswith("$")]  # file order
+
+
+def test_every_package_reports_the_one_version_of_pyproject():
+    import tomllib
+    from pathlib import Path
+
+    import generator
+    import hint_data
+    import hint_eval
+    from hint_eval.scoring.results import toolkit_version
+    from schemas.kit.version import package_version
+
+    written = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["version"]
+    assert package_version() == written
+    assert generator.__version__ == hint_data.__version__ == hint_eval.__version__ == toolkit_version() == written

@@ -13,6 +13,7 @@ import pandas as pd
 
 from hint_eval.submission.testset import LABELS, REFERENCE_NOISE
 from schemas.kit.atomic import write_bytes_atomically
+from schemas.kit.version import package_version
 
 SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
                    "ci_high", "n"]
@@ -22,15 +23,8 @@ STAMP_COLUMNS = ["dataset_version", "manifest_sha256", "toolkit_version", "boots
 
 
 def toolkit_version() -> str:
-    """The installed hint-bench version."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("hint-bench")
-    except PackageNotFoundError:
-        from hint_eval import __version__
-
-        return __version__
+    """The installed hint-bench version (package metadata)."""
+    return package_version()
 
 
 @dataclass
