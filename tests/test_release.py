@@ -198,7 +198,7 @@ def test_ctrl_c_leaves_no_release_behind(tmp_path):
 
 
 def test_a_full_disk_is_reported_and_cleaned_up(tmp_path, monkeypatch):
-    def full(self, relative, data, rows=None):
+    def full(self, relative, data, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", str(self.root / relative))
 
     monkeypatch.setattr(writer_mod.FileLog, "write_bytes", full)

@@ -13,17 +13,24 @@ import click
               help="Parent folder; the release is written to OUT/hint-<version>/.")
 @click.option("--episodes-per-class", type=click.IntRange(min=1), default=None,
               help="Override the training and test episodes per class of the preset.")
-@click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes (default: all cores).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Worker processes, or the CPUs of a local Ray instance (default: all cores).")
 @click.option("--seed", type=click.IntRange(min=0, max=2**32 - 1), default=None,
               help="Override the version's base seed.")
 @click.option("--id-key", "id_key", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="File of secret bytes that keys the test ids (hidden-label release; never written into it).")
+@click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="Where episodes are simulated: local worker processes, or Ray tasks (the optional 'scale' "
+                   "extra); both give the same bytes.")
+@click.option("--address", default=None, metavar="ADDR",
+              help="With --executor ray: the Ray cluster (host:port of 'ray start --head', or 'auto'). "
+                   "Default: a local Ray instance with --workers CPUs.")
 @click.option("--quiet", is_flag=True, help="No progress bars.")
 def dataset(version: str, out_dir: Path, episodes_per_class: int | None, workers: int | None, seed: int | None,
-            id_key: Path | None, quiet: bool) -> None:
+            id_key: Path | None, executor: str, address: str | None, quiet: bool) -> None:
     """Generate dataset release VERSION (train, test, triggers at three noise levels, data card, manifest)."""
     from generator.release.writer import build_release
 
     path = build_release(version, out_dir, episodes_per_class=episodes_per_class, seed=seed, workers=workers,
-                         progress=not quiet, id_key_file=id_key)
+                         progress=not quiet, id_key_file=id_key, executor=executor, address=address)
     click.echo(str(path))

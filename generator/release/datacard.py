@@ -24,21 +24,38 @@ def _rms(err: np.ndarray) -> float:
     return float(np.sqrt(np.mean(err**2))) if err.size else float("nan")
 
 
-def tracker_error(lidar: np.ndarray, valid: np.ndarray, human_xy: np.ndarray) -> dict[str, float]:
-    """Position RMS error (m) on valid frames and the valid rate; ``lidar`` is column-major (9, E, T)."""
-    err = np.hypot(lidar[3].astype(np.float64) - human_xy[..., 0], lidar[4].astype(np.float64) - human_xy[..., 1])
+def position_error(lidar: np.ndarray, human_xy: np.ndarray) -> np.ndarray:
+    """Per-frame distance (m) between the tracked and the true position, (E, T) float64; ``lidar`` is
+    column-major (9, E, T). Computed chunk by chunk as the episodes arrive (the writer keeps only this)."""
+    return np.hypot(lidar[3].astype(np.float64) - human_xy[..., 0], lidar[4].astype(np.float64) - human_xy[..., 1])
+
+
+def tracker_error(err: np.ndarray, valid: np.ndarray) -> dict[str, float]:
+    """Position RMS error (m) on valid frames and the valid rate, from :func:`position_error`'s ``err``."""
     return {"rms_m": _rms(err[valid]), "p95_m": float(np.quantile(err[valid], 0.95)) if valid.any() else float("nan"),
             "valid_rate": float(valid.mean())}
 
 
-def skeleton_rates(skeleton: np.ndarray) -> dict[str, float]:
-    """Share of frames with a person in view and landmark visibility rates; ``skeleton`` is (135, E, T)."""
+SKELETON_GROUPS: tuple[tuple[str, range], ...] = (("face", FACE), ("arms", ARMS), ("legs", LEGS), ("all", range(33)))
+
+
+def skeleton_counts(skeleton: np.ndarray) -> np.ndarray:
+    """Per episode: frames with a person in view, then visible landmarks on those frames per group of
+    :data:`SKELETON_GROUPS`; ``skeleton`` is column-major (135, E, T). Returns (E, 5) int64 counts, which
+    add up across chunks exactly (the rates are counts over counts)."""
     vis = np.moveaxis(skeleton[3:132:4], 0, -1)  # (E, T, 33)
     person = vis.max(axis=-1) > 0
-    seen = vis[person] > 0
-    out = {"person_in_view": float(person.mean())}
-    for name, group in (("face", FACE), ("arms", ARMS), ("legs", LEGS), ("all", range(33))):
-        out[f"visible_{name}"] = float(seen[:, list(group)].mean()) if seen.size else 0.0
+    seen = (vis > 0) & person[..., None]
+    cols = [person.sum(axis=1)] + [seen[..., list(group)].sum(axis=(1, 2)) for _, group in SKELETON_GROUPS]
+    return np.stack(cols, axis=1).astype(np.int64)
+
+
+def skeleton_rates(counts: np.ndarray, n_frames: int) -> dict[str, float]:
+    """Share of frames with a person in view and landmark visibility rates from :func:`skeleton_counts`."""
+    person = int(counts[:, 0].sum())
+    out = {"person_in_view": person / (counts.shape[0] * n_frames)}
+    for i, (name, group) in enumerate(SKELETON_GROUPS, start=1):
+        out[f"visible_{name}"] = int(counts[:, i].sum()) / (person * len(group)) if person else 0.0
     return out
 
 
@@ -154,33 +171,32 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
                "frames with `track_valid` true; `valid` is the share of frames with a valid track.\n")
     rows = []
     tracker_summary: dict[str, Any] = {}
-    sets = [("train (sigma 0)", train["labels"], train["lidar"], train["valid"], train["human_xy"])]
-    sets += [(f"test sigma {s:g}", test["labels"], lv["lidar"], lv["valid"], test["human_xy"])
-             for s, lv in test["levels"].items()]
-    for title, labels, lidar, valid, xy in sets:
+    sets = [("train (sigma 0)", train["labels"], train["err"], train["valid"])]
+    sets += [(f"test sigma {s:g}", test["labels"], lv["err"], lv["valid"]) for s, lv in test["levels"].items()]
+    for title, labels, err, valid in sets:
         row = [title]
-        allv = tracker_error(lidar, valid, xy)
+        allv = tracker_error(err, valid)
         tracker_summary[title] = allv
         row += [_fmt(allv["rms_m"]), _fmt(allv["p95_m"]), _fmt(allv["valid_rate"])]
         for lab in range(3):
             m = labels == lab
-            stats = tracker_error(lidar[:, m], valid[m], xy[m]) if m.any() else {"rms_m": np.nan, "valid_rate": np.nan}
+            stats = tracker_error(err[m], valid[m]) if m.any() else {"rms_m": np.nan, "valid_rate": np.nan}
             row += [f"{_fmt(stats['rms_m'])} / {_fmt(stats['valid_rate'], 2)}"]
         rows.append(row)
     out.append(_table(["data", "RMS m", "p95 m", "valid", *(f"{n} RMS / valid" for n in LABELS)], rows))
     out.append("\nSkeleton visibility: share of frames with a person in view (non-zero frame) and, on those frames, "
                "the share of landmarks with visibility > 0 (face 0-10, arms 11-22, legs 23-32).\n")
     rows = []
-    sk_sets = [("train", train["labels"], train["skeleton"])]
+    sk_sets = [("train", train["labels"], train["skeleton_counts"])]
     first = next(iter(test["levels"].values()))
-    sk_sets.append(("test", test["labels"], first["skeleton"]))
+    sk_sets.append(("test", test["labels"], first["skeleton_counts"]))
     skeleton_summary = {}
     for title, labels, skel in sk_sets:
         for lab, name in enumerate(LABELS):
             m = labels == lab
             if not m.any():
                 continue
-            r = skeleton_rates(skel[:, m])
+            r = skeleton_rates(skel[m], n_frames)
             skeleton_summary[f"{title}/{name}"] = r
             rows.append([title, name, *(_fmt(r[k], 2) for k in ("person_in_view", "visible_face", "visible_arms",
                                                                 "visible_legs", "visible_all"))])

@@ -24,9 +24,12 @@ import schemas
 from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
 from generator.release import tables
-from generator.release.datacard import render_datacard
+from generator.release.datacard import position_error, render_datacard, skeleton_counts
 from generator.release.files import FileLog
+from generator.release.scratch import Scratch
 from generator.release.simulate import (
+    EXECUTORS,
+    Chunk,
     Recorder,
     behaviour_source,
     check_shipped_policies,
@@ -99,7 +102,8 @@ def _remove_stale_partials(out_dir: Path, version: str) -> None:
 
 def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None = None, seed: int | None = None,
                   workers: int | None = None, progress: bool = True, recorder: Recorder | None = None,
-                  id_key_file: str | Path | None = None) -> Path:
+                  id_key_file: str | Path | None = None, executor: str = "local", address: str | None = None
+                  ) -> Path:
     """Generate release ``version`` into ``out_dir/hint-<version>/`` and return that folder.
 
     Args:
@@ -113,6 +117,10 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
             shipped SAC policies); tests pass :func:`generator.release.scripted.scripted_episodes`.
         id_key_file: a file whose bytes key the test ids (a hidden-label release); without it a keyed
             version derives its key from its seed. The key is never written into the release.
+        executor: ``"local"`` (worker processes) or ``"ray"`` (Ray tasks; the optional ``scale`` extra).
+            Both give the same bytes.
+        address: with ``executor="ray"``, the Ray cluster to run on (``host:port`` or ``"auto"``);
+            default: a local Ray instance with ``workers`` CPUs.
 
     If the folder already holds this exact release (same version, generator, config digest, seeds
     and counts) it is returned untouched; if it holds anything else, :class:`ReleaseError`.
@@ -136,6 +144,15 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ReleaseError(f"--workers must be at least 1, got {workers}. Leave it out to use all cores.")
+    if executor not in EXECUTORS:
+        raise ReleaseError(f"unknown executor {executor!r}; expected one of {', '.join(EXECUTORS)}.")
+    if address is not None and executor != "ray":
+        raise ReleaseError(f"--address {address} names a Ray cluster, but the executor is {executor!r}. Add "
+                           f"--executor ray, or leave --address out.")
+    if executor == "ray":
+        from generator.release.ray_executor import import_ray
+
+        import_ray()  # refuse before anything is written when Ray is missing
     partial = out_dir / f".hint-{version}.partial-{os.getpid()}"
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -144,7 +161,7 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         partial.mkdir()
         threads = preload_policies(p.config) if recorder is None else None
         try:
-            _write(p, config, digest, identity, partial, n_workers, progress, recorder, id_key)
+            _write(p, config, digest, identity, partial, n_workers, progress, recorder, id_key, executor, address)
         finally:
             if threads is not None:
                 sys.modules["torch"].set_num_threads(threads)  # leave the caller's torch as it was
@@ -162,15 +179,38 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     return final
 
 
-def _stack(results: list[dict[str, Any]], key: str, level: int | None = None, axis: int = 0) -> np.ndarray:
-    """Join one array of every chunk along the episode axis (axis 1 for column-major (C, E, T) arrays)."""
-    if level is None:
-        return np.concatenate([r[key] for r in results], axis=axis)
-    return np.concatenate([r["obs"][level][key] for r in results], axis=axis)
+ROW_GROUP_EPISODES = 300
+"""Episodes per Parquet row group (180,000 rows of 600 frames): a registered release (300 episodes per
+split) has one row group per file, as ``pq.write_table`` wrote it; larger ones stream in row groups
+of this size, so the writer's memory does not grow with the release."""
+SCRATCH = ".scratch"
+
+
+def _kept(result: dict[str, Any]) -> dict[str, Any]:
+    """What the writer keeps of a chunk in memory: per-frame scalars for the tables of one row per episode,
+    the triggers and the data card (copies, so a Ray result's shared memory is released)."""
+    xy = result["human_xy"]
+    return {"rate_hz": int(result["rate_hz"]), "robot_pose": np.array(result["robot_pose"]),
+            "speed": np.array(result["human_speed"]), "d_hr": np.array(result["d_hr"]),
+            "levels": [{"err": position_error(o["lidar"], xy), "valid": np.array(o["valid"]),
+                        "skeleton_counts": skeleton_counts(o["skeleton"])} for o in result["obs"]]}
+
+
+def _spilled(result: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The arrays of a chunk that go to the scratch folder (those of the large tables)."""
+    arrays = {}
+    for level, o in enumerate(result["obs"]):
+        arrays.update({f"lidar{level}": o["lidar"], f"valid{level}": o["valid"], f"skeleton{level}": o["skeleton"]})
+    if result["chunk"].split == "train":
+        arrays["actions"] = result["actions"]
+    else:
+        arrays.update({name: result[name] for name in ("human_xy", "human_yaw", "phase")})
+    return arrays
 
 
 def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, Any], root: Path, workers: int,
-           progress: bool, recorder: Recorder | None, id_key: bytes | None) -> None:
+           progress: bool, recorder: Recorder | None, id_key: bytes | None, executor: str, address: str | None
+           ) -> None:
     from tqdm import tqdm
 
     test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS, id_key)
@@ -181,21 +221,27 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
     log = FileLog(root)
     meta = {"hint.dataset_version": p.version, "hint.format_version": LAYOUT["format_version"],
             "hint.config_digest": digest, "hint.generator_version": generator.__version__}
-    results: list[dict[str, Any] | None] = [None] * len(chunks)
+    kept: list[dict[str, Any] | None] = [None] * len(chunks)
     n_test = len(test_chunks)
     test_card: dict[str, Any] | None = None
+    scratch = Scratch(root / SCRATCH)
     with tqdm(total=3 * (p.train_per_class + p.test_per_class), desc=f"hint-{p.version}: episodes", unit="ep",
               disable=not progress, file=sys.stderr) as bar:
-        for i, result in run_chunks(chunks, recorder, config, workers, p.config):
-            results[i] = result
+        for i, result in run_chunks(chunks, recorder, config, workers, p.config, executor, address):
+            # the snapshot files were cut in the workers; here they are only written
+            for path, data, sha in result["snapshots"]:
+                log.write_bytes(path, data, sha256=sha)
+            kept[i] = _kept(result)
+            scratch.put(i, _spilled(result))
+            del result
             bar.update(len(chunks[i].ks))
-            if test_card is None and all(r is not None for r in results[:n_test]):
+            if test_card is None and all(k is not None for k in kept[:n_test]):
                 bar.set_postfix_str("writing the test set")
-                test_card = _write_test(p, [r for r in results[:n_test] if r is not None], log, meta)
+                test_card = _write_test(p, test_chunks, kept[:n_test], scratch, log, meta)
                 bar.set_postfix_str("")
-    train = [r for r in results[n_test:] if r is not None]
-    assert test_card is not None and len(train) == len(train_chunks)
-    train_card = _write_train(p, train, log, meta)
+    assert test_card is not None and all(k is not None for k in kept)
+    train_card = _write_train(p, train_chunks, kept[n_test:], n_test, scratch, log, meta)
+    scratch.remove()
     card_inputs = {"preset": p, "config": config, "digest": digest, "rate_hz": test_card["rate_hz"],
                    "behaviour": identity["behaviour"],
                    "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
@@ -216,59 +262,72 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
     write_bytes_atomically(root / FILES["manifest"], text)
 
 
-def _labels_and_ks(results: list[dict[str, Any]]) -> tuple[np.ndarray, list[int]]:
-    labels = np.concatenate([np.array(r["chunk"].labels, np.int8) for r in results])
-    return labels, [k for r in results for k in r["chunk"].ks]
+def _joined(kept: list[dict[str, Any]], key: str, level: int | None = None) -> np.ndarray:
+    """One kept array of every chunk, joined along the episode axis."""
+    if level is None:
+        return np.concatenate([k[key] for k in kept])
+    return np.concatenate([k["levels"][level][key] for k in kept])
 
 
-def _write_train(p: Preset, train: list[dict[str, Any]], log: FileLog, meta: dict[str, str]) -> dict[str, Any]:
+def _row_groups(n: int) -> list[slice]:
+    return [slice(lo, min(n, lo + ROW_GROUP_EPISODES)) for lo in range(0, n, ROW_GROUP_EPISODES)]
+
+
+def _addresses(chunks: list[Chunk], first: int) -> tuple[np.ndarray, np.ndarray]:
+    """(chunk index, position in the chunk) of every episode of ``chunks``, in chunk order."""
+    where = [(first + c, j) for c, chunk in enumerate(chunks) for j in range(len(chunk.ks))]
+    return np.array([w[0] for w in where], np.int64), np.array([w[1] for w in where], np.int64)
+
+
+def _write_train(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], first: int, scratch: Scratch,
+                 log: FileLog, meta: dict[str, str]) -> dict[str, Any]:
     """The training corpus, split 60/20/20 by episode within each class; returns the data card's inputs."""
-    rate = int(train[0]["rate_hz"])
-    labels, ks = _labels_and_ks(train)
-    ids = [eid for r in train for eid in r["chunk"].episode_ids]
-    splits = [split_of(k, p.train_per_class) for k in ks]
-    lidar, valid = _stack(train, "lidar", 0, axis=1), _stack(train, "valid", 0)
-    log.write_table(FILES["train_lidar"], tables.lidar_table(
-        ids, lidar, valid, rate, splits, labels, _stack(train, "actions", axis=1)), meta)
-    skeleton = _stack(train, "skeleton", 0, axis=1)
-    log.write_table(FILES["train_skeleton"], tables.skeleton_table(ids, skeleton, rate, splits, labels), meta)
-    return {"labels": labels, "splits": splits, "human_xy": _stack(train, "human_xy"),
-            "speed": _stack(train, "human_speed"), "d_hr": _stack(train, "d_hr"), "lidar": lidar, "valid": valid,
-            "skeleton": skeleton}
+    rate = kept[0]["rate_hz"]
+    labels = np.concatenate([np.array(c.labels, np.int8) for c in chunks])
+    ids = [eid for c in chunks for eid in c.episode_ids]
+    splits = [split_of(k, p.train_per_class) for c in chunks for k in c.ks]
+    cw, pw = _addresses(chunks, first)
+    groups = _row_groups(len(ids))
+    log.write_row_groups(FILES["train_lidar"], (tables.lidar_table(
+        ids[g], scratch.gather("lidar0", cw[g], pw[g], 1), scratch.gather("valid0", cw[g], pw[g], 0), rate,
+        splits[g], labels[g], scratch.gather("actions", cw[g], pw[g], 1)) for g in groups), meta)
+    log.write_row_groups(FILES["train_skeleton"], (tables.skeleton_table(
+        ids[g], scratch.gather("skeleton0", cw[g], pw[g], 1), rate, splits[g], labels[g]) for g in groups), meta)
+    return {"labels": labels, "splits": splits, "speed": _joined(kept, "speed"), "d_hr": _joined(kept, "d_hr"),
+            "err": _joined(kept, "err", 0), "valid": _joined(kept, "valid", 0),
+            "skeleton_counts": _joined(kept, "skeleton_counts", 0)}
 
 
-def _write_test(p: Preset, test: list[dict[str, Any]], log: FileLog, meta: dict[str, str]) -> dict[str, Any]:
+def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scratch: Scratch, log: FileLog,
+                meta: dict[str, str]) -> dict[str, Any]:
     """The test set (opaque ids, rows sorted by id), triggers and snapshots; returns the data card's inputs."""
-    rate = int(test[0]["rate_hz"])
-    robot_pose = test[0]["robot_pose"]
-    labels, _ = _labels_and_ks(test)
-    ids = [eid for r in test for eid in r["chunk"].episode_ids]
+    rate = kept[0]["rate_hz"]
+    robot_pose = kept[0]["robot_pose"]
+    ids = [eid for c in chunks for eid in c.episode_ids]
     if len(set(ids)) != len(ids):
         raise ReleaseError("two test episodes got the same opaque id; choose another --seed.")
     order = np.argsort(np.array(ids))
     test_ids = [ids[i] for i in order]
-    labels = labels[order]
-    human_xy, human_yaw = _stack(test, "human_xy")[order], _stack(test, "human_yaw")[order]
-    d_hr, phase = _stack(test, "d_hr")[order], _stack(test, "phase")[order]
+    labels = np.concatenate([np.array(c.labels, np.int8) for c in chunks])[order]
+    cw, pw = (a[order] for a in _addresses(chunks, 0))
+    d_hr = _joined(kept, "d_hr")[order]
+    groups = _row_groups(len(test_ids))
     log.write_table(FILES["test_labels"], tables.labels_table(test_ids, labels), meta)
-    log.write_table(FILES["test_truth"], tables.truth_table(test_ids, robot_pose, human_xy, human_yaw, d_hr, phase,
-                                                           rate), meta)
+    log.write_row_groups(FILES["test_truth"], (tables.truth_table(
+        test_ids[g], robot_pose, scratch.gather("human_xy", cw[g], pw[g], 0),
+        scratch.gather("human_yaw", cw[g], pw[g], 0), d_hr[g], scratch.gather("phase", cw[g], pw[g], 0), rate)
+        for g in groups), meta)
     triggers = find_triggers(test_ids, labels, d_hr, rate)
     log.write_table(FILES["test_triggers"], trigger_table(triggers, rate), meta)
     levels = {}
     for level, sigma in enumerate(NOISE_LEVELS):
-        lidar, valid = _stack(test, "lidar", level, axis=1)[:, order], _stack(test, "valid", level)[order]
-        skeleton = _stack(test, "skeleton", level, axis=1)[:, order]
-        log.write_table(FILES["test_lidar"].format(noise=sigma), tables.lidar_table(test_ids, lidar, valid, rate), meta)
-        log.write_table(FILES["test_skeleton"].format(noise=sigma), tables.skeleton_table(test_ids, skeleton, rate),
-                        meta)
-        levels[sigma] = {"lidar": lidar, "valid": valid, "skeleton": skeleton}
-    # the snapshot files were cut in the workers; here they are only written
-    for r in test:
-        for path, data, sha in r["snapshots"]:
-            log.write_bytes(path, data, sha256=sha)
-        r["snapshots"] = []
+        log.write_row_groups(FILES["test_lidar"].format(noise=sigma), (tables.lidar_table(
+            test_ids[g], scratch.gather(f"lidar{level}", cw[g], pw[g], 1),
+            scratch.gather(f"valid{level}", cw[g], pw[g], 0), rate) for g in groups), meta)
+        log.write_row_groups(FILES["test_skeleton"].format(noise=sigma), (tables.skeleton_table(
+            test_ids[g], scratch.gather(f"skeleton{level}", cw[g], pw[g], 1), rate) for g in groups), meta)
+        levels[sigma] = {key: _joined(kept, key, level)[order] for key in ("err", "valid", "skeleton_counts")}
     if sum(1 for f in log.entries if f.endswith(".pkl")) != len(triggers) * len(NOISE_LEVELS):
         raise ReleaseError("the snapshot files do not match the trigger table; this is a bug, please report it.")
-    return {"labels": labels, "human_xy": human_xy, "speed": _stack(test, "human_speed")[order], "d_hr": d_hr,
-            "levels": levels, "triggers": triggers, "rate_hz": rate}
+    return {"labels": labels, "speed": _joined(kept, "speed")[order], "d_hr": d_hr, "levels": levels,
+            "triggers": triggers, "rate_hz": rate}

@@ -1,0 +1,99 @@
+"""The release writer at scale: Ray executor, row-group streaming (scripted episodes on ``mini``)."""
+
+from __future__ import annotations
+
+import builtins
+import hashlib
+import subprocess
+import sys
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from generator.errors import ReleaseError
+from generator.release import build_release
+from generator.release import writer as writer_mod
+from generator.release.scripted import scripted_episodes
+
+
+def build(out: Path, **kw) -> Path:
+    kw.setdefault("workers", 2)
+    return build_release("mini", out, recorder=scripted_episodes, progress=False, **kw)
+
+
+def digests(root: Path) -> dict[str, str]:
+    return {p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def local_mini(tmp_path_factory) -> Path:
+    return build(tmp_path_factory.mktemp("local"))
+
+
+@pytest.mark.slow
+def test_a_ray_build_equals_the_local_build_file_for_file(local_mini, tmp_path):
+    ray_root = build(tmp_path, executor="ray", workers=2)
+    local, remote = digests(local_mini), digests(ray_root)
+    assert len(local) > 100 and remote == local
+
+
+def test_large_releases_stream_in_row_groups_with_the_same_content(local_mini, tmp_path, monkeypatch):
+    monkeypatch.setattr(writer_mod, "ROW_GROUP_EPISODES", 4)
+    root = build(tmp_path, workers=1)
+    n_frames = 600
+    for rel in ("train/lidar.parquet", "train/skeleton.parquet", "test/truth.parquet",
+                "test/noise-0.05/lidar.parquet", "test/noise-0.10/skeleton.parquet"):
+        streamed = pq.ParquetFile(root / rel)
+        whole = pq.read_table(local_mini / rel)
+        episodes = whole.num_rows // n_frames
+        assert streamed.num_row_groups == -(-episodes // 4) > 1
+        assert all(streamed.metadata.row_group(i).num_rows == 4 * n_frames for i in range(episodes // 4))
+        assert streamed.read().equals(whole)
+        # the same bytes as pyarrow's own writer given the whole table and that row-group size
+        strings = [f.name for f in whole.schema if pa.types.is_string(f.type)]
+        sink = pa.BufferOutputStream()
+        pq.write_table(whole, sink, compression="zstd", use_dictionary=strings, row_group_size=4 * n_frames)
+        assert (root / rel).read_bytes() == sink.getvalue().to_pybytes()
+    assert not (root / writer_mod.SCRATCH).exists()
+
+
+def test_without_ray_the_error_names_the_extra(tmp_path, monkeypatch):
+    real_import = builtins.__import__
+
+    def no_ray(name, *args, **kwargs):
+        if name == "ray" or name.startswith("ray."):
+            raise ImportError("No module named 'ray'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_ray)
+    with pytest.raises(ReleaseError, match=r"needs Ray.*hint-bench\[scale\]"):
+        build(tmp_path, executor="ray")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_address_without_the_ray_executor_is_refused(tmp_path):
+    with pytest.raises(ReleaseError, match="--executor ray"):
+        build(tmp_path, address="127.0.0.1:6379")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unreachable_cluster_is_refused_quickly(tmp_path):
+    with pytest.raises(ReleaseError, match=r"no Ray cluster answers at 127\.0\.0\.1:9"):
+        build(tmp_path, executor="ray", address="127.0.0.1:9")
+    with pytest.raises(ReleaseError, match="is not host:port"):
+        build(tmp_path, executor="ray", address="head-node")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_address_needs_the_ray_executor(tmp_path):
+    hint_gen = Path(sys.executable).with_name("hint-gen")
+    done = subprocess.run([str(hint_gen), "dataset", "--version", "mini", "--out", str(tmp_path), "--address",
+                           "127.0.0.1:6379"], capture_output=True, text=True)
+    assert done.returncode == 1
+    assert "--executor ray" in done.stderr and "Traceback" not in done.stderr
+    bad = subprocess.run([str(hint_gen), "dataset", "--version", "mini", "--out", str(tmp_path), "--executor",
+                          "spark"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "spark" in bad.stderr
