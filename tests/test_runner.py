@@ -18,6 +18,7 @@ from hint_eval.cli import cli
 from hint_eval.models.latency import gpu_available
 from hint_eval.models.runner import round_probabilities, run
 from hint_eval.models.train import train_models
+from hint_eval.scoring.results import STAMP_COLUMNS
 
 NAMES = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,7 +57,11 @@ def test_run_end_to_end(fake_release, quick_weights, tmp_path):
     summary = pd.read_csv(tmp_path / "summary.csv")
     assert sorted(summary["model"].unique()) == sorted(NAMES)
     assert list(summary.columns) == ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value",
-                                     "ci_low", "ci_high", "n"]
+                                     "ci_low", "ci_high", "n", *STAMP_COLUMNS]
+    scored = summary[summary["trigger_type"] != "all"]
+    assert set(scored["dataset_version"]) == {"fake"} and set(scored["bootstrap"]) == {20}
+    twin = json.loads((tmp_path / "summary.json").read_text())
+    assert set(twin["reliability"]) == set(NAMES) and "0" in twin["reliability"]["geo"]
     ref = summary[(summary.trigger_type == "reference") & (summary.metric == "accuracy")]
     assert len(ref) == 6 * 3  # every model at every noise level
     cpu = summary[(summary.metric == "latency_ms_mean") & (summary.device == "cpu")]

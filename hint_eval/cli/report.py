@@ -73,10 +73,11 @@ def leaderboard_command(submissions_dir: Path, out: Path, data: str, bootstrap: 
 
     board = build_leaderboard(submissions_dir, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)
     written = write_leaderboard(board, out)
+    ranked_by = board.metrics[0]
     for s in board.standings:
-        acc = s.scores["accuracy"]
-        shown = "n/a" if acc is None else f"{100 * acc.value:.1f}%"
-        click.echo(f"{rank_label(s):>4}  {s.entry.name:<24} accuracy {shown}")
+        score = s.scores[ranked_by.key]
+        shown = "n/a" if score is None else f"{100 * score.value:.1f}%"
+        click.echo(f"{rank_label(s):>4}  {s.entry.name:<24} {ranked_by.header.split(' (')[0].lower()} {shown}")
     for entry in board.rejected:
         click.echo(f"   x  {entry.folder.name:<24} rejected: {entry.reason}")
     if not any(s.rank is not None for s in board.standings):

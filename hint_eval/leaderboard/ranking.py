@@ -198,13 +198,16 @@ class Leaderboard:
         """:attr:`summary` as a :class:`Summary`, with each entry's notes (why a value is missing, sources)."""
         notes: dict[tuple, str] = {}
         sources: dict[tuple[str, str], str] = {}
+        reliability: dict[str, dict] = {}
         for s in self.standings:
             details = getattr(s.entry.results, "details", None)
             if isinstance(details, pd.DataFrame) and "note" in details.columns:
                 n, src = notes_from_rows(details.to_dict(orient="records"), default_model=s.entry.name)
                 notes.update(n)
                 sources.update(src)
-        return Summary(check_summary(self.summary, source="leaderboard summary"), notes, sources)
+            if hasattr(s.entry.results, "reliability_by_noise"):
+                reliability[s.entry.name] = s.entry.results.reliability_by_noise()
+        return Summary(check_summary(self.summary, source="leaderboard summary"), notes, sources, reliability)
 
 
 # ---- entries -------------------------------------------------------------------------------------------------------

@@ -146,9 +146,13 @@ def _measured_rows(name: str, latencies: Sequence[lat.Latency]) -> pd.DataFrame:
 
 
 
-def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any]) -> Path:
-    """Write the combined summary CSV and its JSON twin (temporary names renamed into place)."""
-    csv = summary.copy()
+def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any],
+                  stamps: dict[str, dict[str, Any]] | None = None) -> Path:
+    """Write the combined summary CSV (each model's rows stamped from ``stamps``) and its JSON twin (temporary
+    names renamed into place)."""
+    from hint_eval.scoring.results import stamped_by_model
+
+    csv = stamped_by_model(summary, stamps or {})
     csv["trigger_value"] = pd.to_numeric(csv["trigger_value"], errors="coerce").round().astype("Int64")
     write_bytes_atomically(out, csv.to_csv(index=False, na_rep="").encode("utf-8"))
     records = json.loads(summary.to_json(orient="records"))
@@ -183,6 +187,8 @@ def run(
         raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
     result = RunResult()
     summaries = []
+    stamps: dict[str, dict[str, Any]] = {}  # per model: what its rows were scored with
+    reliability: dict[str, dict[str, Any]] = {}
     cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # shipped-weight predictions
     for name in names:
         model = create(name, weights=(weights or {}).get(name), data_version=release.version)
@@ -237,6 +243,8 @@ def run(
             results = hint_eval.score(path, data=release.root, meta=path.parent / "meta.json", bootstrap=bootstrap,
                                       seed=seed, model=name)
             run_.results = results
+            stamps[name] = results.stamp
+            reliability[name] = results.reliability_by_noise()
             summary = results.summary
             has_latency = summary["metric"].str.startswith("latency_").any()
             parts = [summary] if has_latency else [summary, _measured_rows(name, latencies)]
@@ -248,7 +256,8 @@ def run(
         if out is not None:
             absent = {f"{r.name}/{x.device}": x.reason for r in result.runs for x in r.latency if not x.available}
             extra = {"dataset_version": release.version, "models": names, "noise": levels,
-                     "devices": list(devices), "absent_devices": absent, "latency_runs": latency_runs}
-            result.out = write_summary(result.summary, Path(out), extra)
+                     "devices": list(devices), "absent_devices": absent, "latency_runs": latency_runs,
+                     "reliability": reliability}
+            result.out = write_summary(result.summary, Path(out), extra, stamps)
             echo(f"summary of {len(names)} model(s) -> {result.out}")
     return result

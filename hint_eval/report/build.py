@@ -29,12 +29,19 @@ from hint_eval.report.tables import ModelMeta, Table, all_tables
 from schemas.kit.atomic import write_bytes_atomically
 
 FIGURE_CAPTIONS: dict[str, str] = {
-    "accuracy_vs_distance.png": "Accuracy versus distance at the spatial triggers, per model, with 95 % bands.",
-    "accuracy_vs_time.png": "Accuracy versus elapsed time at the temporal triggers, per model, with 95 % bands.",
+    "accuracy_vs_distance.png": "Accuracy versus distance at the spatial triggers, per model, with 95 % bands; the "
+    "legend gives each accuracy_auc.",
+    "accuracy_vs_time.png": "Accuracy versus elapsed time at the temporal triggers, per model, with 95 % bands; "
+    "the legend gives each accuracy_auc.",
     "mtcp.png": "Mean time to correct prediction at each spatial and temporal trigger.",
     "accuracy_vs_noise.png": "Reference-condition accuracy at each noise level.",
     "confusion.png": "Confusion matrices at the reference condition.",
+    "reliability.png": "Reliability diagram per model at the reference condition (sigma 0): accuracy against top "
+    "probability in the 15 bins of ECE.",
 }
+NO_RELIABILITY_NOTE = ("The reliability diagrams are skipped: they need the reference condition's calibration bins, "
+                       "which the summary's JSON twin (written by 'hint-eval score' and 'hint-eval run') or "
+                       "--submissions provide; none was found.")
 NO_CONFUSION_NOTE = ("The confusion-matrix figure is skipped: it needs per-snapshot predictions, which a summary "
                      "CSV does not hold. Pass --submissions DIR (folders with predictions and meta.json) to draw it.")
 
@@ -98,6 +105,8 @@ def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Pa
         if lacking:
             out.notes.append(f"No confusion matrix for {', '.join(lacking)}: no scored entry with sigma-0 "
                              "predictions under that model name was given (the name is meta.json's 'model').")
+    if "reliability.png" not in out.figures:
+        out.notes.append(NO_RELIABILITY_NOTE)
 
     def put(name: str, content: str | bytes) -> None:
         path = out.out_dir / name

@@ -25,7 +25,8 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 )
 TRIGGER_TYPES: tuple[str, ...] = ("spatial", "temporal", "reference", "episode", "all")
 PERCENT_METRICS: frozenset[str] = frozenset(
-    {"accuracy", "precision", "recall", "f1", "accuracy_drop", "never_correct_rate"}
+    {"accuracy", "precision", "recall", "f1", "accuracy_drop", "never_correct_rate", "stable_wrong_rate", "ece",
+     "accuracy_auc", "commit_accuracy", "commit_earliness", "commit_hm"}
 )
 """Metrics stored as fractions in [0, 1] and shown in percent."""
 
@@ -184,14 +185,33 @@ def read_twin(csv_path: Path) -> tuple[dict[tuple, str], dict[tuple[str, str], s
     return notes, sources
 
 
+def read_twin_reliability(csv_path: Path) -> dict[str, dict[str, dict]]:
+    """model -> noise (``f"{sigma:g}"``) -> reliability bins, from the JSON twin's ``reliability`` (``hint-eval
+    score`` and ``hint-eval run`` write it); empty when the twin is missing, unreadable or has none."""
+    try:
+        doc = json.loads(csv_path.with_suffix(".json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    found = doc.get("reliability") if isinstance(doc, dict) else None
+    if not isinstance(found, dict):
+        return {}
+    return {str(m): v for m, v in found.items() if isinstance(v, dict)}
+
+
 class Summary:
-    """Lookups into a checked summary table (and the notes of its JSON twin, when read from a file)."""
+    """Lookups into a checked summary table (and the notes of its JSON twin, when read from a file).
+
+    ``reliability`` holds, per model and noise level, the reference condition's reliability
+    bins (:func:`hint_eval.scoring.metrics.reliability`), when the twin or the scorer gave them.
+    """
 
     def __init__(self, df: pd.DataFrame, notes: dict[tuple, str] | None = None,
-                 latency_sources: dict[tuple[str, str], str] | None = None):
+                 latency_sources: dict[tuple[str, str], str] | None = None,
+                 reliability: dict[str, dict[str, dict]] | None = None):
         self.df = df
         self.notes = dict(notes or {})
         self.latency_sources = dict(latency_sources or {})
+        self.reliability = dict(reliability or {})
         self._index: dict[tuple, Estimate] = {}
         for row in df.itertuples(index=False):
             value = _num(row.value)
@@ -212,7 +232,7 @@ class Summary:
     def from_csv(cls, path: str | Path) -> Summary:
         """Read, check and index a summary CSV (and its JSON twin's notes, if present)."""
         notes, sources = read_twin(Path(path))
-        return cls(read_summary(path), notes, sources)
+        return cls(read_summary(path), notes, sources, read_twin_reliability(Path(path)))
 
     def note(self, model: str, metric: str, trigger_type: str, trigger_value: float | None = None,
              noise: float | None = REFERENCE_NOISE, device: str = "") -> str | None:

@@ -70,13 +70,14 @@ def _legend_or_note(ax, drawn: bool) -> None:
 
 
 def accuracy_vs_trigger(summary: Summary, trigger_type: str, noise: float = REFERENCE_NOISE) -> bytes:
-    """Accuracy (%) against trigger distance or elapsed time, one curve per model with its 95 % band."""
+    """Accuracy (%) against trigger distance or elapsed time, one curve per model with its 95 % band; the legend
+    gives each model's accuracy_auc."""
     xlabel, values = AXIS[trigger_type]
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     drawn = False
     for i, model in enumerate(summary.models()):
         ests = [summary.get(model, "accuracy", trigger_type, v, noise) for v in values]
-        drawn |= _band(ax, list(values), ests, 100.0, model, _colour(i))
+        drawn |= _band(ax, list(values), ests, 100.0, auc_label(summary, model, trigger_type, noise), _colour(i))
     ax.set_xlabel(xlabel)
     ax.set_ylabel("accuracy (%)")
     ax.set_xticks(list(values))
@@ -86,6 +87,59 @@ def accuracy_vs_trigger(summary: Summary, trigger_type: str, noise: float = REFE
                  f"(sigma = {noise:g}; 95 % bands; dotted: chance)", fontsize=10)
     ax.grid(alpha=0.3)
     _legend_or_note(ax, drawn)
+    return _png(fig)
+
+
+def auc_label(summary: Summary, model: str, trigger_type: str, noise: float = REFERENCE_NOISE) -> str:
+    """Legend entry of an accuracy curve: the model and its accuracy_auc (%) with the interval, when known."""
+    auc = summary.get(model, "accuracy_auc", trigger_type, None, noise)
+    if auc is None:
+        return f"{model} (AUC n/a)"
+    text = f"{model} (AUC {100 * auc.value:.1f}"
+    if auc.has_interval:
+        text += f" [{100 * auc.ci_low:.1f}, {100 * auc.ci_high:.1f}]"  # type: ignore[operator]
+    return text + ")"
+
+
+def reliability_diagrams(summary: Summary, noise: float = REFERENCE_NOISE) -> bytes | None:
+    """One reliability diagram per model (reference condition at ``noise``): accuracy against mean top
+    probability in the 15 ECE bins, bar widths = bins, counts on the bars, ECE in the title; None without bins."""
+    key = f"{noise:g}"
+    models = [m for m in summary.models() if key in summary.reliability.get(m, {})]
+    if not models:
+        return None
+    cols = min(3, len(models))
+    rows = int(np.ceil(len(models) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.5 * rows), squeeze=False)
+    for k, ax in enumerate(axes.flat):
+        if k >= len(models):
+            ax.axis("off")
+            continue
+        model = models[k]
+        bins = summary.reliability[model][key]
+        low, high = np.array(bins["low"], float), np.array(bins["high"], float)
+        acc = np.array([np.nan if a is None else a for a in bins["accuracy"]], float)
+        conf = np.array([np.nan if c is None else c for c in bins["confidence"]], float)
+        filled = np.isfinite(acc)
+        ax.bar(low[filled], acc[filled], width=(high - low)[filled], align="edge", color=_colour(k), alpha=0.75,
+               edgecolor="black", linewidth=0.5, label="accuracy in bin")
+        ax.plot(conf[filled], acc[filled], "k.", markersize=4, label="(mean confidence, accuracy)")
+        ax.plot([0, 1], [0, 1], color="grey", linestyle="--", linewidth=1, label="perfect calibration")
+        for x, w, a, n in zip(low[filled], (high - low)[filled], acc[filled],
+                              np.array(bins["count"])[filled], strict=True):
+            ax.text(x + w / 2, min(a + 0.02, 0.97), str(int(n)), ha="center", fontsize=6)
+        ece = summary.reference(model, "ece", noise)
+        ax.set_title(f"{model}: ECE {'n/a' if ece is None else f'{100 * ece.value:.1f} %'}", fontsize=10)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
+        ax.set_xlabel("top probability (confidence)", fontsize=8)
+        ax.set_ylabel("accuracy", fontsize=8)
+        ax.grid(alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize=6, frameon=False, loc="upper left")
+    fig.suptitle(f"Reliability at the reference condition (3 m and 5 s, sigma = {noise:g}); numbers: snapshots "
+                 "per bin", fontsize=10)
+    fig.tight_layout()
     return _png(fig)
 
 
@@ -174,4 +228,7 @@ def all_figures(summary: Summary, confusions: Mapping[str, np.ndarray] | None = 
     }
     if confusions:
         figures["confusion.png"] = confusion_matrices(confusions)
+    reliability = reliability_diagrams(summary)
+    if reliability is not None:
+        figures["reliability.png"] = reliability
     return figures

@@ -32,6 +32,12 @@ NOTES: dict[str, str] = {
     "the trigger to the episode end that MTCP needs (DESIGN.md section 6). Reported as missing, never as 0.",
     "metric": "not in the summary: the submission leaves out this noise level, or the cell has no snapshots.",
     "self": "self-reported in the submission's meta.json, not measured by the runner.",
+    "commit": "commitment metrics missing: the submission lacks some frame of the first 10 s of a test episode "
+    "(frames 0-100), which they need (docs/evaluation.md). Reported as missing, never as 0.",
+    "tail": "missing: the submission lacks the frames from the trigger to the episode end that MTCP and the "
+    "stable-wrong rate need (DESIGN.md section 6). Reported as missing, never as 0.",
+    "auc": "missing: fewer than two trigger values of this type have snapshots, or the noise level was not "
+    "submitted.",
     "meta": "Blank modality, architecture or trainable: no metadata was found for that model. Pass --submissions "
     "DIR (entries with meta.json) or install the model's plugin to fill them.",
 }
@@ -235,7 +241,54 @@ def table3(summary: Summary) -> Table:
                   lambda model, spec: summary.note(model, *query(spec)))
 
 
+EARLY_COLUMNS: tuple[tuple[ColumnSpec, tuple[str, str]], ...] = (
+    (ColumnSpec("accuracy_auc_spatial", "AUC spatial (%)", scale=100.0, note="auc"), ("accuracy_auc", "spatial")),
+    (ColumnSpec("accuracy_auc_temporal", "AUC temporal (%)", scale=100.0, note="auc"), ("accuracy_auc", "temporal")),
+    (ColumnSpec("commit_accuracy", "Commit acc (%)", scale=100.0, note="commit"), ("commit_accuracy", "episode")),
+    (ColumnSpec("commit_earliness", "Commit earliness (%)", scale=100.0, note="commit"),
+     ("commit_earliness", "episode")),
+    (ColumnSpec("commit_hm", "Commit HM (%)", scale=100.0, note="commit"), ("commit_hm", "episode")),
+    (ColumnSpec("mtcp", "MTCP ref (s)", digits=2, note="tail"), ("mtcp", "reference")),
+    (ColumnSpec("never_correct_rate", "Never correct (%)", scale=100.0, note="tail"),
+     ("never_correct_rate", "reference")),
+    (ColumnSpec("stable_wrong_rate", "Stable wrong (%)", scale=100.0, note="tail"), ("stable_wrong_rate", "reference")),
+    (ColumnSpec("ece", "ECE (%)", scale=100.0), ("ece", "reference")),
+)
+"""The early-recognition table's columns and the (metric, trigger_type) each reads; trigger_value is empty."""
+
+
+def table_early(summary: Summary) -> Table:
+    """Early recognition per model and noise level: both accuracy AUCs, the commitment metrics, and MTCP,
+    never-correct and stable-wrong rates and ECE at the reference condition.
+
+    A noise level a model was not scored at gets no row (Table 3 shows which were submitted).
+    """
+    columns = [ColumnSpec("noise", "sigma (m)", text=True), *(spec for spec, _ in EARLY_COLUMNS)]
+    table = Table(name="table_early", title="Early recognition: normalized area under accuracy against trigger "
+                  "distance and time (AUC), commitment on the first 5 equal predictions by 10 s (accuracy, "
+                  "earliness, harmonic mean), and at the reference condition MTCP, never-correct and stable-wrong "
+                  "rates and expected calibration error (15 bins).", columns=columns, rows=[])
+    skipped = []
+    for model in summary.models():
+        for noise in NOISE_LEVELS:
+            cells: list[Any] = [f"{noise:g}"]
+            cells += [summary.get(model, metric, ttype, None, noise) for _, (metric, ttype) in EARLY_COLUMNS]
+            scored = summary.reference(model, "accuracy", noise) is not None or any(
+                isinstance(c, Estimate) for c in cells[1:])
+            if not scored:
+                skipped.append(f"{model} at sigma {noise:g}")
+                continue
+            r = len(table.rows)
+            for c, (spec, (metric, ttype)) in enumerate(EARLY_COLUMNS, start=1):
+                if cells[c] is None:
+                    table.cell_notes[(r, c)] = summary.note(model, metric, ttype, None, noise) or spec.note
+            table.rows.append((model, cells))
+    if skipped:
+        table.extra_notes.append(f"No row for {', '.join(skipped)}: not scored at that noise level.")
+    return table
+
+
 def all_tables(summary: Summary, meta: Mapping[str, ModelMeta] | None = None) -> list[Table]:
-    """Tables 1, 2 and 3."""
-    return [table1(summary, meta), table2(summary), table3(summary)]
+    """Tables 1, 2 and 3 and the early-recognition table."""
+    return [table1(summary, meta), table2(summary), table3(summary), table_early(summary)]
 

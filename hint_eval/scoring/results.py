@@ -84,9 +84,14 @@ class Results:
         for rec in self.details.to_dict(orient="records"):
             rows.append({k: _plain(v) for k, v in rec.items()})
         return {"stamp": self.stamp, "model": self.model, "meta": self.meta, "missing": self.missing, "results": rows,
-                "reliability": {f"{noise:g}": self.reliability("reference", None, noise)
-                                for noise in sorted(self.snapshot_predictions["noise"].unique())}
-                if len(self.snapshot_predictions) else {}}
+                "reliability": {self.model: self.reliability_by_noise()}}
+
+    def reliability_by_noise(self) -> dict[str, dict[str, list]]:
+        """Reliability bins of the reference condition at each scored noise level (key: ``f"{noise:g}"``)."""
+        if not len(self.snapshot_predictions):
+            return {}
+        return {f"{noise:g}": self.reliability("reference", None, noise)
+                for noise in sorted(self.snapshot_predictions["noise"].unique())}
 
     def reliability(self, trigger_type: str = "reference", trigger_value: float | None = None,
                     noise: float = REFERENCE_NOISE) -> dict[str, list]:
@@ -181,6 +186,15 @@ def stamped(summary: pd.DataFrame, stamp: dict[str, Any]) -> pd.DataFrame:
     for column in STAMP_COLUMNS:
         value = stamp.get(column)
         out[column] = "" if value is None else str(value)
+    return out
+
+
+def stamped_by_model(summary: pd.DataFrame, stamps: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """A summary of several models with each model's :data:`STAMP_COLUMNS` from ``stamps[model]``."""
+    out = summary.copy()
+    for column in STAMP_COLUMNS:
+        values = {m: "" if st.get(column) is None else str(st.get(column)) for m, st in stamps.items()}
+        out[column] = out["model"].map(values).fillna("")
     return out
 
 

@@ -21,11 +21,14 @@ from hint_eval.report.tables import MODALITY_NAMES, format_number
 from schemas.kit.version import package_version
 
 FIGURE_CAPTIONS: dict[str, str] = {
-    "accuracy_vs_distance.png": "Accuracy versus distance to the robot at the spatial triggers (95 % bands).",
-    "accuracy_vs_time.png": "Accuracy versus elapsed time at the temporal triggers (95 % bands).",
+    "accuracy_vs_distance.png": "Accuracy versus distance to the robot at the spatial triggers (95 % bands; "
+    "accuracy AUC in the legend).",
+    "accuracy_vs_time.png": "Accuracy versus elapsed time at the temporal triggers (95 % bands; accuracy AUC in "
+    "the legend).",
     "mtcp.png": "Mean time to correct prediction at each trigger (lower is better).",
     "accuracy_vs_noise.png": "Reference accuracy versus noise sigma (95 % intervals).",
     "confusion.png": "Confusion matrices at the reference condition.",
+    "reliability.png": "Reliability diagram per model at the reference condition (sigma 0).",
 }
 
 
