@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -70,24 +72,53 @@ def _fmt(x: float, digits: int = 3) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
 
 
-def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    """Return the data card text and a summary for the manifest's ``counts``."""
-    p, config, rate = inputs["preset"], inputs["config"], inputs["rate_hz"]
-    train, test, triggers = inputs["train"], inputs["test"], inputs["triggers"]
-    n_frames = train["d_hr"].shape[1] if train["d_hr"].size else test["d_hr"].shape[1]
-    noise_levels = list(test["levels"])
-    out: list[str] = []
-    out.append(f"# HINT-Bench dataset release {p.version}\n")
-    out.append(f"{p.description}\n")
+@dataclass
+class Card:
+    """What the data card's sections read: the writer's inputs, plus the manifest summary they fill.
+
+    ``inputs`` holds ``preset, config, digest, rate_hz, behaviour, train, test, triggers`` (see
+    :func:`generator.release.writer.build_release`); a section that computes something the
+    manifest's ``counts`` needs stores it in ``summary``.
+    """
+
+    inputs: dict[str, Any]
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def preset(self) -> Any:
+        return self.inputs["preset"]
+
+    @property
+    def train(self) -> dict[str, Any]:
+        return self.inputs["train"]
+
+    @property
+    def test(self) -> dict[str, Any]:
+        return self.inputs["test"]
+
+    @property
+    def n_frames(self) -> int:
+        train, test = self.train, self.test
+        return train["d_hr"].shape[1] if train["d_hr"].size else test["d_hr"].shape[1]
+
+    @property
+    def noise_levels(self) -> list[float]:
+        return list(self.test["levels"])
+
+
+def header_section(card: Card) -> list[str]:
+    """Title, description, the release's identity table and what ``train/`` and ``test/`` hold."""
+    p, rate, n_frames = card.preset, card.inputs["rate_hz"], card.n_frames
+    out = [f"# HINT-Bench dataset release {p.version}\n", f"{p.description}\n"]
     out.append(_table(["field", "value"], [
         ["dataset version", p.version], ["format version", LAYOUT["format_version"]],
-        ["generator version", generator.__version__], ["config digest", f"`{inputs['digest']}`"],
+        ["generator version", generator.__version__], ["config digest", f"`{card.inputs['digest']}`"],
         ["base seed", p.seed], ["episodes per class", f"{p.train_per_class} training, {p.test_per_class} test"],
         ["episode length", f"{n_frames} frames at {rate} Hz ({n_frames / rate:g} s), never cut short"],
-        ["noise levels (test)", ", ".join(f"{s:g} m" for s in noise_levels)],
-        ["episodes from", _behaviour_text(inputs["behaviour"])],
+        ["noise levels (test)", ", ".join(f"{s:g} m" for s in card.noise_levels)],
+        ["episodes from", _behaviour_text(card.inputs["behaviour"])],
     ]))
-    if "sampling" not in inputs["behaviour"]:
+    if "sampling" not in card.inputs["behaviour"]:
         out.append("\n**These episodes were not made by the shipped SAC policies** (a stand-in recorder, for tests "
                    "and benchmarks): do not use them to train or compare models.\n")
     out.append("\nThe training corpus (`train/`) is split 60/20/20 by episode within each class into "
@@ -95,9 +126,12 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
                "corpus. The `test/` folder is the separate test set of "
                f"{3 * p.test_per_class} episodes with its trigger snapshots; its episode ids are opaque and its rows "
                "are sorted by id, not by class.\n")
+    return out
 
-    # frames per class and split
-    out.append("## Frames per class and split\n")
+
+def frames_section(card: Card) -> list[str]:
+    """Frames per class and split (training corpus splits and the test set); fills ``summary["frames"]``."""
+    train, test, n_frames = card.train, card.test, card.n_frames
     splits = np.array(train["splits"])
     rows, frames_summary = [], {"train": {}, "val": {}, "test": {}, "test_set": {}}
     for lab, name in enumerate(LABELS):
@@ -110,15 +144,37 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
         frames_summary["test_set"][name] = n_test
         rows.append([*row, n_test])
     rows.append(["total", *(sum(frames_summary[s].values()) for s in ("train", "val", "test", "test_set"))])
-    out.append(_table(["class", "train", "val", "hold-out (split=test)", "test set (test/)"], rows))
+    card.summary["frames"] = frames_summary
+    return ["## Frames per class and split\n",
+            _table(["class", "train", "val", "hold-out (split=test)", "test set (test/)"], rows)]
 
-    # snapshots per trigger and class
-    out.append("\n## Snapshots per trigger and class\n")
-    out.append(f"Each count is per noise level (the same frames at every level: {len(triggers)} snapshots, "
-               f"{len(triggers) * len(noise_levels)} files). Test episodes per class: {p.test_per_class}.\n")
+
+def _missing_note(card: Card, ttype: str, v: Any, lab: int, name: str, missing: int) -> str:
+    """Why ``missing`` test episodes of class ``name`` have no snapshot at trigger ``ttype v``."""
+    p, test = card.preset, card.test
+    clearance = card.inputs["config"]["behaviours"]["adversarial"]["clearance"]
+    why = (f"{missing} of {p.test_per_class} {name} episodes never came within {v} m of the robot"
+           if ttype == "spatial" else f"{missing} {name} episodes are shorter than {v} s")
+    if ttype == "spatial":
+        closest = test["d_hr"][test["labels"] == lab].min(axis=1)
+        closest = closest[closest > v]
+        why += (f"; their closest approach: median {np.median(closest):.2f} m, "
+                f"lowest {closest.min():.2f} m")
+    if ttype == "spatial" and name == "adversarial" and v <= clearance:
+        why += f" (adversarial agents keep at least {clearance:g} m from the robot by design)"
+    if ttype == "spatial" and name == "neutral":
+        why += " (neutral agents wander and ignore the robot)"
+    return f"- {ttype} {v}: {why}."
+
+
+def snapshots_section(card: Card) -> list[str]:
+    """Snapshots per trigger and class, and why cells are short; fills ``summary["snapshots_per_trigger"]``."""
+    p, triggers = card.preset, card.inputs["triggers"]
+    out = ["\n## Snapshots per trigger and class\n",
+           f"Each count is per noise level (the same frames at every level: {len(triggers)} snapshots, "
+           f"{len(triggers) * len(card.noise_levels)} files). Test episodes per class: {p.test_per_class}.\n"]
     counts: dict[str, dict[str, dict[str, int]]] = {}
     rows, notes = [], []
-    clearance = config["behaviours"]["adversarial"]["clearance"]
     for ttype, values in LAYOUT["triggers"].items():
         counts[ttype] = {}
         for v in values:
@@ -129,25 +185,18 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
             for lab, name in enumerate(LABELS):
                 missing = p.test_per_class - cell[name]
                 if missing:
-                    why = (f"{missing} of {p.test_per_class} {name} episodes never came within {v} m of the robot"
-                           if ttype == "spatial" else f"{missing} {name} episodes are shorter than {v} s")
-                    if ttype == "spatial":
-                        closest = test["d_hr"][test["labels"] == lab].min(axis=1)
-                        closest = closest[closest > v]
-                        why += (f"; their closest approach: median {np.median(closest):.2f} m, "
-                                f"lowest {closest.min():.2f} m")
-                    if ttype == "spatial" and name == "adversarial" and v <= clearance:
-                        why += f" (adversarial agents keep at least {clearance:g} m from the robot by design)"
-                    if ttype == "spatial" and name == "neutral":
-                        why += " (neutral agents wander and ignore the robot)"
-                    notes.append(f"- {ttype} {v}: {why}.")
+                    notes.append(_missing_note(card, ttype, v, lab, name, missing))
     out.append(_table(["trigger", *LABELS, "total"], rows))
     if notes:
         out.append("\nEmpty or short cells, and why:\n")
         out.append("\n".join(notes))
+    card.summary["snapshots_per_trigger"] = counts
+    return out
 
-    # behaviour statistics
-    out.append("\n\n## Behaviour statistics per class (ground truth, training and test episodes)\n")
+
+def behaviour_section(card: Card) -> list[str]:
+    """Speed and distance-to-robot statistics per class over training and test episodes (ground truth)."""
+    train, test = card.train, card.test
     rows = []
     labels_all = np.concatenate([train["labels"], test["labels"]])
     speed_all = np.concatenate([train["speed"], test["speed"]]).astype(np.float64)
@@ -161,14 +210,18 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
         rows.append([name, int(m.sum()), _fmt(sp.mean(), 2), _fmt(np.median(sp), 2), _fmt((sp > 0.2).mean(), 2),
                      _fmt(np.median(d[:, 0]), 2), _fmt(np.median(min_d), 2), _fmt(min_d.min(), 2), _fmt(d.mean(), 2),
                      *(_fmt((min_d <= r).mean(), 2) for r in (1, 2, 3))])
-    out.append(_table(["class", "episodes", "mean speed m/s", "median speed", "share moving (>0.2 m/s)",
-                       "median start d_HR m", "median min d_HR", "lowest min d_HR", "mean d_HR",
-                       "reach 1 m", "reach 2 m", "reach 3 m"], rows))
+    return ["\n\n## Behaviour statistics per class (ground truth, training and test episodes)\n",
+            _table(["class", "episodes", "mean speed m/s", "median speed", "share moving (>0.2 m/s)",
+                    "median start d_HR m", "median min d_HR", "lowest min d_HR", "mean d_HR",
+                    "reach 1 m", "reach 2 m", "reach 3 m"], rows)]
 
-    # sensors
-    out.append("\n\n## Sensor quality\n")
-    out.append("Tracker position error is the distance between the tracked `x_H, y_H` and the ground truth on "
-               "frames with `track_valid` true; `valid` is the share of frames with a valid track.\n")
+
+def sensor_quality_section(card: Card) -> list[str]:
+    """Tracker error and skeleton visibility per data set and class; fills ``summary["tracker_rms_m"]``."""
+    train, test = card.train, card.test
+    out = ["\n\n## Sensor quality\n",
+           "Tracker position error is the distance between the tracked `x_H, y_H` and the ground truth on "
+           "frames with `track_valid` true; `valid` is the share of frames with a valid track.\n"]
     rows = []
     tracker_summary: dict[str, Any] = {}
     sets = [("train (sigma 0)", train["labels"], train["err"], train["valid"])]
@@ -190,22 +243,24 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     sk_sets = [("train", train["labels"], train["skeleton_counts"])]
     first = next(iter(test["levels"].values()))
     sk_sets.append(("test", test["labels"], first["skeleton_counts"]))
-    skeleton_summary = {}
     for title, labels, skel in sk_sets:
         for lab, name in enumerate(LABELS):
             m = labels == lab
             if not m.any():
                 continue
-            r = skeleton_rates(skel[m], n_frames)
-            skeleton_summary[f"{title}/{name}"] = r
+            r = skeleton_rates(skel[m], card.n_frames)
             rows.append([title, name, *(_fmt(r[k], 2) for k in ("person_in_view", "visible_face", "visible_arms",
                                                                 "visible_legs", "visible_all"))])
     out.append(_table(["set", "class", "person in view", "face", "arms", "legs", "all"], rows))
+    card.summary["tracker_rms_m"] = {k: v["rms_m"] for k, v in tracker_summary.items()}
+    return out
 
-    s = config["sensors"]
-    out.append("\n\n## Sensor and cue settings\n")
+
+def sensor_settings_section(card: Card) -> list[str]:
+    """The LiDAR, tracker, odometry, camera and intent-cue settings of the config."""
+    s = card.inputs["config"]["sensors"]
     cues = s["cues"]
-    out.append(_table(["setting", "value"], [
+    return ["\n\n## Sensor and cue settings\n", _table(["setting", "value"], [
         ["LiDAR", f"{s['lidar']['fov_deg']:g} deg field of view, {s['lidar']['resolution_deg']:g} deg steps, "
                   f"{s['lidar']['range_min']:g}-{s['lidar']['range_max']:g} m, range noise "
                   f"{s['lidar']['range_noise']:g} m, legs of radius {s['lidar']['leg_radius']:g} m cut at "
@@ -221,13 +276,28 @@ def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
         ["glances at the robot", ", ".join(f"{k} {v:g}/s" for k, v in cues["glance_rate_per_s"].items())
          + f"; {cues['glance_duration_s']:g} s each"],
         ["wave gesture", f"{cues['wave_rate_per_s']:g}/s while engaged, {cues['wave_duration_s']:g} s each"],
-    ]))
-    out.append("\n\n## Modelling choices and deviations from the paper\n")
-    out.append("\n".join(f"- {line}" for line in MODELLING_NOTES))
-    out.append("")
-    summary = {"frames": frames_summary, "snapshots_per_trigger": counts,
-               "tracker_rms_m": {k: v["rms_m"] for k, v in tracker_summary.items()}}
-    return "\n".join(out) + "\n", summary
+    ])]
+
+
+def modelling_section(card: Card) -> list[str]:
+    """The modelling choices and deviations from the paper (:data:`MODELLING_NOTES`)."""
+    return ["\n\n## Modelling choices and deviations from the paper\n",
+            "\n".join(f"- {line}" for line in MODELLING_NOTES), ""]
+
+
+#: The data card's sections in order; each returns its Markdown pieces (joined by newlines). To add a
+#: section, write one function ``(card: Card) -> list[str]`` and insert it here.
+SECTIONS: tuple[Callable[[Card], list[str]], ...] = (
+    header_section, frames_section, snapshots_section, behaviour_section, sensor_quality_section,
+    sensor_settings_section, modelling_section,
+)
+
+
+def render_datacard(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """Return the data card text and a summary for the manifest's ``counts``."""
+    card = Card(inputs)
+    out = [piece for section in SECTIONS for piece in section(card)]
+    return "\n".join(out) + "\n", card.summary
 
 
 MODELLING_NOTES = (
