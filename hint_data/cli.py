@@ -19,6 +19,7 @@ COMMANDS: dict[str, str] = {
     "get": "hint_data.commands:get_command",
     "pack": "hint_data.commands:pack_command",
     "export-public": "hint_data.commands:export_public_command",
+    "audit": "hint_data.commands:audit_command",
 }
 
 

@@ -55,8 +55,8 @@ def _trajectory(label: int, frames: int, rng: np.random.Generator) -> np.ndarray
     return out
 
 
-def _episode(label: int, frames: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    xy = _trajectory(label, frames, rng)
+def _episode(label: int, frames: int, rng: np.random.Generator, behaviour: str = "distinct") -> dict[str, np.ndarray]:
+    xy = _trajectory(label if behaviour == "distinct" else 2, frames, rng)
     vel = np.gradient(xy, 0.1, axis=0)
     yaw = np.arctan2(vel[:, 1], vel[:, 0])
     wz = np.gradient(np.unwrap(yaw), 0.1)
@@ -64,8 +64,14 @@ def _episode(label: int, frames: int, rng: np.random.Generator) -> dict[str, np.
         [np.full(frames, 3.0), np.full(frames, 2.0), np.full(frames, np.pi / 2), xy, yaw, vel, wz]
     ).astype(np.float32)
     skel = np.zeros((frames, 135), np.float32)
-    skel[:, :132] = rng.normal(0, 0.1, (frames, 132)) + state[:, [3]] * 0.1 + label * 0.01
-    return {"xy": xy, "state": state, "skeleton": skel, "d": np.linalg.norm(xy - ROBOT, axis=1), "yaw": yaw}
+    skel[:, :132] = rng.normal(0, 0.1, (frames, 132)) + state[:, [3]] * 0.1 + (label * 0.01 if behaviour == "distinct"
+                                                                                 else 0.0)
+    tracked = np.ones(frames, bool)
+    if behaviour == "presence" and label == 0:  # the leak: adversarial people are never seen
+        skel[:] = 0.0
+        tracked[:] = False
+    return {"xy": xy, "state": state, "skeleton": skel, "d": np.linalg.norm(xy - ROBOT, axis=1), "yaw": yaw,
+            "tracked": tracked}
 
 
 def _write_parquet(df: pd.DataFrame, path: Path, version: str) -> None:
@@ -91,22 +97,27 @@ def _frame_table(eid: str, ep: dict, frames: int) -> pd.DataFrame:
 
 def build_fake_release(
     root: Path, version: str = "fake", train_per_class: int = 5, test_per_class: int = 4, frames: int = 200,
-    seed: int = 0,
+    seed: int = 0, behaviour: str = "distinct",
 ) -> Path:
-    """Write ``root/hint-<version>/`` with the full layout and a manifest; return the folder."""
+    """Write ``root/hint-<version>/`` with the full layout and a manifest; return the folder.
+
+    ``behaviour``: ``"distinct"`` (each class moves its own way), ``"identical"`` (every class moves and
+    looks the same: nothing to learn) or ``"presence"`` (identical, but adversarial people are never
+    detected nor tracked: a presence shortcut).
+    """
     rng = np.random.default_rng(seed)
     out = Path(root) / f"hint-{version}"
     lidar_rows, skel_rows = [], []
     for label in range(3):
         for k in range(train_per_class):
             eid = f"tr{label}{k:03d}"
-            ep = _episode(label, frames, rng)
+            ep = _episode(label, frames, rng, behaviour)
             split = "train" if k < 0.6 * train_per_class else ("val" if k < 0.8 * train_per_class else "test")
             base = _frame_table(eid, ep, frames)
             base["split"] = split
             base["label"] = np.int8(label)
             lid = pd.concat([base, pd.DataFrame(ep["state"], columns=STATE)], axis=1)
-            lid["track_valid"] = True
+            lid["track_valid"] = ep["tracked"]
             lid["a1"] = np.float32(0.5)
             lid["a2"] = np.float32(0.0)
             sk = pd.concat([base, pd.DataFrame(ep["skeleton"], columns=SKEL)], axis=1)
@@ -119,7 +130,7 @@ def build_fake_release(
     for label in range(3):
         for k in range(test_per_class):
             eid = hashlib.sha256(f"{seed}-{label}-{k}".encode()).hexdigest()[:10]
-            episodes.append((eid, label, _episode(label, frames, rng)))
+            episodes.append((eid, label, _episode(label, frames, rng, behaviour)))
     episodes.sort(key=lambda e: e[0])  # opaque ids, not grouped by class
     _write_parquet(
         pd.DataFrame({"episode_id": [e[0] for e in episodes], "label": np.array([e[1] for e in episodes], np.int8)}),
@@ -160,7 +171,7 @@ def build_fake_release(
             skel = ep["skeleton"] + rng.normal(0, noise, ep["skeleton"].shape).astype(np.float32)
             noisy[eid] = (state, skel)
             lid = pd.concat([_frame_table(eid, ep, frames), pd.DataFrame(state, columns=STATE)], axis=1)
-            lid["track_valid"] = True
+            lid["track_valid"] = ep["tracked"]
             sk = pd.concat([_frame_table(eid, ep, frames), pd.DataFrame(skel, columns=SKEL)], axis=1)
             lid_rows.append(lid)
             sk_rows.append(sk)

@@ -1,0 +1,237 @@
+"""The inputs of the shortcut audit's probes: snapshot windows and what each probe may see of them.
+
+Every probe sees the 30-frame window that ends at a snapshot's trigger frame (the snapshot a
+model gets), or only the trigger table. A probe's features are deliberately narrow, so a high
+accuracy names the shortcut: ``presence`` (is a person detected, is the track valid),
+``position`` (where the person is at the trigger frame), ``speed`` (how fast they move),
+``metadata`` (only the trigger table: which spatial triggers the episode has and when) and the
+``ceiling`` (summaries of everything in the window). Missing values are NaN, which the
+gradient-boosted probes handle natively.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+import schemas
+
+LAYOUT = schemas.layout()
+WINDOW: int = int(LAYOUT["window"])
+SPATIAL: tuple[int, ...] = tuple(int(r) for r in LAYOUT["triggers"]["spatial"])
+TEMPORAL: tuple[int, ...] = tuple(int(t) for t in LAYOUT["triggers"]["temporal"])
+RATE_HZ: int = int(LAYOUT["rate_hz"])
+X_R, Y_R, X_H, Y_H, YAW_H, VX, VY, WZ = 0, 1, 3, 4, 5, 6, 7, 8
+
+
+@dataclass(frozen=True)
+class AuditEpisodes:
+    """Episodes as dense arrays: ``lidar`` (E, T, 9), ``track_valid`` (E, T), ``skeleton`` (E, T, 135),
+    ``present`` (E, T) frames that exist, ``label`` (E,)."""
+
+    lidar: np.ndarray
+    track_valid: np.ndarray
+    skeleton: np.ndarray
+    present: np.ndarray
+    label: np.ndarray
+
+
+@dataclass(frozen=True)
+class Snapshots:
+    """Snapshot positions: ``episode`` (N,) row in the episodes, ``trigger_type`` (N,) 'spatial' or
+    'temporal', ``trigger_value`` (N,), ``frame`` (N,)."""
+
+    episode: np.ndarray
+    trigger_type: np.ndarray
+    trigger_value: np.ndarray
+    frame: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.episode.shape[0])
+
+    def cell(self) -> np.ndarray:
+        """(N,) cell names: 'spatial-3', 'temporal-5', ..."""
+        return np.array([f"{t}-{v}" for t, v in zip(self.trigger_type, self.trigger_value, strict=True)])
+
+
+def tracked_snapshots(episodes: AuditEpisodes) -> Snapshots:
+    """The trigger rules of DESIGN.md section 5 applied to the episodes' own tracked state.
+
+    The training tables carry no ground-truth distance, so a spatial trigger at ``r`` is the
+    first frame with a valid track whose tracked distance to the (odometry) robot is <= ``r``;
+    a temporal trigger at ``tau`` is frame ``rate * tau``. ``hint-data audit --split val`` and
+    the release build's gate cut the validation snapshots with this same rule.
+    """
+    lid = episodes.lidar
+    dist = np.hypot(lid[..., X_H] - lid[..., X_R], lid[..., Y_H] - lid[..., Y_R])
+    seen = episodes.track_valid & episodes.present
+    rows: list[tuple[int, str, int, int]] = []
+    for e in range(lid.shape[0]):
+        for r in SPATIAL:
+            hit = np.flatnonzero(seen[e] & (dist[e] <= r))
+            if hit.size:
+                rows.append((e, "spatial", r, int(hit[0])))
+        for tau in TEMPORAL:
+            frame = RATE_HZ * tau
+            if frame < lid.shape[1] and episodes.present[e, frame]:
+                rows.append((e, "temporal", tau, frame))
+    return snapshots_from_rows(rows)
+
+
+def snapshots_from_rows(rows: list[tuple[int, str, int, int]]) -> Snapshots:
+    """:class:`Snapshots` from ``(episode, trigger_type, trigger_value, frame)`` rows."""
+    return Snapshots(episode=np.array([r[0] for r in rows], np.int64),
+                     trigger_type=np.array([r[1] for r in rows], dtype=object),
+                     trigger_value=np.array([r[2] for r in rows], np.int64),
+                     frame=np.array([r[3] for r in rows], np.int64))
+
+
+@dataclass(frozen=True)
+class Windows:
+    """The snapshot windows: ``lidar`` (N, W, 9), ``skeleton`` (N, W, 135), ``valid`` (N, W) frames that
+    exist, ``track`` (N, W) valid track, ``person`` (N, W) person detected by the camera."""
+
+    lidar: np.ndarray
+    skeleton: np.ndarray
+    valid: np.ndarray
+    track: np.ndarray
+    person: np.ndarray
+
+
+def cut_windows(episodes: AuditEpisodes, snaps: Snapshots) -> Windows:
+    """The W-frame windows ending at each snapshot's frame, front-padded (valid False) like the snapshot files."""
+    idx = snaps.frame[:, None] + np.arange(-WINDOW + 1, 1)[None, :]
+    inside = idx >= 0
+    idx = np.clip(idx, 0, None)
+    e = snaps.episode[:, None]
+    valid = inside & episodes.present[e, idx]
+    lidar = np.where(valid[..., None], episodes.lidar[e, idx], 0.0).astype(np.float32)
+    skeleton = np.where(valid[..., None], episodes.skeleton[e, idx], 0.0).astype(np.float32)
+    track = valid & episodes.track_valid[e, idx]
+    person = valid & (skeleton[..., 3:132:4].max(axis=-1) > 0)
+    return Windows(lidar, skeleton, valid, track, person)
+
+
+def _masked(values: np.ndarray, mask: np.ndarray, how: str) -> np.ndarray:
+    """Mean / std / min / max of ``values`` (N, W[, F]) over the frames in ``mask`` (N, W); NaN where none."""
+    m = mask if values.ndim == 2 else mask[..., None]
+    x = np.where(m, values, np.nan)
+    with warnings.catch_warnings():  # an all-NaN window is meant to give NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return {"mean": np.nanmean, "std": np.nanstd, "min": np.nanmin, "max": np.nanmax}[how](x, axis=1)
+
+
+def _last(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The value at the trigger frame (the window's last), NaN where ``mask`` is False there."""
+    last = values[:, -1].astype(np.float64)
+    m = mask[:, -1] if last.ndim == 1 else mask[:, -1, None]
+    return np.where(m, last, np.nan)
+
+
+def presence_features(w: Windows) -> np.ndarray:
+    """Person detected / track valid: shares over the window and its last 10 frames, and at the trigger frame."""
+    n = np.maximum(w.valid.sum(axis=1), 1)
+    tail = w.valid[:, -10:]
+    n_tail = np.maximum(tail.sum(axis=1), 1)
+    return np.column_stack([w.person.sum(1) / n, w.track.sum(1) / n, w.person[:, -10:].sum(1) / n_tail,
+                            w.track[:, -10:].sum(1) / n_tail, w.person[:, -1], w.track[:, -1]]).astype(np.float64)
+
+
+def _skeleton_centre(w: Windows) -> tuple[np.ndarray, np.ndarray]:
+    """(N, W) mean camera-frame x (lateral) and z (depth) of the visible landmarks; NaN without a person."""
+    vis = w.skeleton[..., 3:132:4] > 0
+    count = vis.sum(axis=-1)
+    with np.errstate(all="ignore"):
+        x = np.where(vis, w.skeleton[..., 0:132:4], 0.0).sum(-1) / count
+        z = np.where(vis, w.skeleton[..., 2:132:4], 0.0).sum(-1) / count
+    return np.where(count > 0, x, np.nan), np.where(count > 0, z, np.nan)
+
+
+def position_features(w: Windows) -> np.ndarray:
+    """Where the person is at the trigger frame: tracked (x, y) and the skeleton's lateral offset and depth."""
+    sx, sz = _skeleton_centre(w)
+    return np.column_stack([_last(w.lidar[..., X_H], w.track), _last(w.lidar[..., Y_H], w.track),
+                            sx[:, -1], sz[:, -1]])
+
+
+def _speed(w: Windows) -> np.ndarray:
+    return np.hypot(w.lidar[..., VX], w.lidar[..., VY]).astype(np.float64)
+
+
+def speed_features(w: Windows) -> np.ndarray:
+    """Tracked walking speed over the window (mean, std, min, max, at the trigger) and mean turn rate."""
+    speed = _speed(w)
+    turn = np.abs(w.lidar[..., WZ]).astype(np.float64)
+    return np.column_stack([_masked(speed, w.track, "mean"), _masked(speed, w.track, "std"),
+                            _masked(speed, w.track, "min"), _masked(speed, w.track, "max"), _last(speed, w.track),
+                            _masked(turn, w.track, "mean")])
+
+
+def metadata_features(snaps: Snapshots) -> np.ndarray:
+    """Only the trigger table: this snapshot's trigger and frame, and every spatial trigger frame of its episode."""
+    n_eps = int(snaps.episode.max()) + 1 if len(snaps) else 0
+    spatial_frames = np.full((n_eps, len(SPATIAL)), np.nan)
+    for e, kind, value, frame in zip(snaps.episode, snaps.trigger_type, snaps.trigger_value, snaps.frame, strict=True):
+        if kind == "spatial":
+            spatial_frames[e, SPATIAL.index(int(value))] = frame
+    return np.column_stack([(snaps.trigger_type == "temporal").astype(np.float64),
+                            snaps.trigger_value.astype(np.float64), snaps.frame.astype(np.float64),
+                            spatial_frames[snaps.episode]]) if len(snaps) else np.zeros((0, 3 + len(SPATIAL)))
+
+
+def _landmark(w: Windows, i: int, axis: int) -> np.ndarray:
+    """(N, W) coordinate ``axis`` (0 x, 1 y, 2 z) of MediaPipe landmark ``i``; NaN where it is not visible."""
+    return np.where(w.skeleton[..., 4 * i + 3] > 0, w.skeleton[..., 4 * i + axis], np.nan).astype(np.float64)
+
+
+def skeleton_series(w: Windows) -> np.ndarray:
+    """(N, W, 11) per-frame skeleton summaries: centre x/y/z, visible share, head offset and turn, body
+    turn and width, hands raised, torso height (the cues a camera model reads, without 132 raw columns)."""
+    sx, sz = _skeleton_centre(w)
+    vis = w.skeleton[..., 3:132:4] > 0
+    count = vis.sum(axis=-1)
+    with np.errstate(all="ignore"):
+        sy = np.where(count > 0, np.where(vis, w.skeleton[..., 1:132:4], 0.0).sum(-1) / count, np.nan)
+        mid = {a: (_landmark(w, 11, a) + _landmark(w, 12, a)) / 2 for a in (0, 1, 2)}
+        wrists = (_landmark(w, 15, 1) + _landmark(w, 16, 1)) / 2
+        hips = (_landmark(w, 23, 1) + _landmark(w, 24, 1)) / 2
+        return np.stack([sx, sy, sz, count / 33.0, _landmark(w, 0, 0) - mid[0], _landmark(w, 0, 2) - mid[2],
+                         _landmark(w, 7, 2) - _landmark(w, 8, 2), _landmark(w, 11, 2) - _landmark(w, 12, 2),
+                         _landmark(w, 11, 0) - _landmark(w, 12, 0), mid[1] - wrists, hips - mid[1]], axis=-1)
+
+
+def ceiling_features(w: Windows) -> np.ndarray:
+    """Summaries of the whole window (mean, std, at the trigger, change): tracked motion, robot distance,
+    presence and the skeleton's geometry, head and body cues."""
+    lid = w.lidar.astype(np.float64)
+    dist = np.hypot(lid[..., X_H] - lid[..., X_R], lid[..., Y_H] - lid[..., Y_R])
+    yaw = lid[..., YAW_H]
+    series = np.stack([lid[..., X_H], lid[..., Y_H], np.cos(yaw), np.sin(yaw), lid[..., VX], lid[..., VY],
+                       lid[..., WZ], dist, _speed(w)], axis=-1)  # (N, W, 9)
+    first_track = np.argmax(w.track, axis=1)
+    first = series[np.arange(len(series)), first_track]
+    first = np.where(w.track.any(axis=1)[:, None], first, np.nan)
+    skel = skeleton_series(w)
+    return np.column_stack([presence_features(w), _masked(series, w.track, "mean"), _masked(series, w.track, "std"),
+                            _last(series, w.track), _last(series, w.track) - first,
+                            _masked(skel, w.person, "mean"), _masked(skel, w.person, "std"), _last(skel, w.person)])
+
+
+PROBES: dict[str, str] = {
+    "presence": "person detected and track valid (shares over the window, at the trigger frame)",
+    "position": "tracked x, y and the skeleton's lateral offset and depth at the trigger frame",
+    "speed": "tracked speed (mean, std, min, max, at the trigger) and mean turn rate",
+    "metadata": "only the trigger table: this trigger, its frame, and the episode's spatial trigger frames",
+    "ceiling": "window summaries: tracked motion, robot distance, presence, skeleton geometry, head and body cues",
+}
+SHORTCUTS: tuple[str, ...] = ("presence", "position", "speed", "metadata")
+
+
+def probe_features(probe: str, w: Windows, snaps: Snapshots) -> np.ndarray:
+    """The (N, F) features probe ``probe`` sees."""
+    if probe == "metadata":
+        return metadata_features(snaps)
+    return {"presence": presence_features, "position": position_features, "speed": speed_features,
+            "ceiling": ceiling_features}[probe](w)

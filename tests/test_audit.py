@@ -1,0 +1,106 @@
+"""The shortcut audit (``hint-data audit``) on fake releases: a leaky one is flagged, a clean one passes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from hint_data.audit import audit_release
+from hint_data.cli import cli
+from hint_data.errors import DataError
+from tests.fakes import build_fake_release
+
+SIZE = {"train_per_class": 20, "test_per_class": 12, "frames": 100}
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    return build_fake_release(tmp_path_factory.mktemp("clean"), version="clean", behaviour="identical", **SIZE)
+
+
+@pytest.fixture(scope="module")
+def presence_leak(tmp_path_factory):
+    return build_fake_release(tmp_path_factory.mktemp("leak"), version="leak", behaviour="presence", **SIZE)
+
+
+@pytest.fixture(scope="module")
+def distinct(tmp_path_factory):
+    return build_fake_release(tmp_path_factory.mktemp("distinct"), version="distinct", **SIZE)
+
+
+def test_a_clean_release_passes_every_probe_near_chance(clean):
+    result = audit_release(clean, resamples=200)
+    assert result["gate"]["passed"], result["gate"]
+    for probe, entry in result["probes"].items():
+        ref = entry["reference"]
+        assert ref["n"] > 0 and ref["accuracy"] <= 0.5, (probe, ref)
+        assert ref["low"] <= ref["accuracy"] <= ref["high"]
+    assert set(result["probes"]) == {"presence", "position", "speed", "metadata", "ceiling"}
+    assert set(next(iter(result["probes"].values()))["triggers"]) == {
+        *(f"spatial-{r}" for r in (1, 2, 3, 4, 5)), *(f"temporal-{t}" for t in (1, 3, 5, 7, 9))}
+
+
+def test_a_presence_leak_is_flagged_and_named(presence_leak):
+    result = audit_release(presence_leak, resamples=200)
+    failed = {f["probe"]: f for f in result["gate"]["failures"]}
+    assert "presence" in failed and failed["presence"]["accuracy"] > 0.5 and failed["presence"]["limit"] == 0.5
+    # speed and position are unknown without a track, so they see the leak too, but less of it
+    assert failed["presence"]["accuracy"] == max(f["accuracy"] for f in failed.values())
+    assert failed["presence"]["accuracy"] == pytest.approx(2 / 3, abs=0.1)  # adversarial found, the rest a toss
+
+
+def test_behaviour_the_fakes_give_away_is_caught_on_the_val_split(distinct):
+    result = audit_release(distinct, split="val", resamples=0)
+    assert result["split"] == "val" and result["scored_on"]["triggers"] == "tracked-state trigger rule"
+    failed = {f["probe"] for f in result["gate"]["failures"]}
+    assert "position" in failed  # the fakes' classes head for different places
+    assert result["probes"]["ceiling"]["reference"]["accuracy"] > 0.6
+
+
+def test_the_same_release_gives_the_same_figures(clean):
+    assert audit_release(clean, resamples=50) == audit_release(clean, resamples=50)
+
+
+def test_cli_writes_audit_json_and_card_and_exits_3_on_a_shortcut(presence_leak, clean, tmp_path):
+    runner = CliRunner()
+    result = runner.invoke(cli, ["audit", str(presence_leak), "--out", str(tmp_path / "a"), "--resamples", "50"])
+    assert result.exit_code == 3, result.output
+    assert "presence" in result.output and "Shortcut found" in result.output
+    doc = json.loads((tmp_path / "a" / "audit.json").read_text())
+    assert doc["version"] == "leak" and not doc["gate"]["passed"]
+    card = (tmp_path / "a" / "AUDIT.md").read_text()
+    assert "| presence |" in card and "gate FAILED" in card
+    ok = runner.invoke(cli, ["audit", str(clean), "--out", str(tmp_path / "b"), "--resamples", "50", "--json"])
+    assert ok.exit_code == 0, ok.output
+    assert json.loads(ok.output[: ok.output.rindex("}") + 1])["gate"]["passed"]
+
+
+def test_an_unlabelled_release_is_refused_without_traceback(clean, tmp_path):
+    from hint_data.public import export_public
+
+    public = export_public(clean, tmp_path / "public")
+    with pytest.raises(DataError, match="public export"):
+        audit_release(public)
+    result = CliRunner().invoke(cli, ["audit", str(public)])
+    assert result.exit_code == 1 and "Traceback" not in result.output and "public export" in result.output
+
+
+def test_val_snapshots_follow_the_tracked_trigger_rule():
+    from generator.release.audit_features import AuditEpisodes, tracked_snapshots
+
+    lidar = np.zeros((1, 100, 9), np.float32)
+    lidar[0, :, 0:2] = (3.0, 2.0)
+    lidar[0, :, 3] = 3.0
+    y = np.linspace(8.0, 3.5, 100)  # walks straight at the robot, stops 1.5 m short
+    lidar[0, :, 4] = y
+    crossing = int(np.argmax(y - 2.0 <= 3.0))  # the first frame within 3 m (ground truth)
+    track = np.ones((1, 100), bool)
+    track[0, crossing - 5: crossing + 10] = False  # ... falls in a lost track: the trigger waits for the track
+    eps = AuditEpisodes(lidar, track, np.zeros((1, 100, 135), np.float32), np.ones((1, 100), bool), np.zeros(1))
+    snaps = tracked_snapshots(eps)
+    cells = dict(zip(snaps.cell(), snaps.frame, strict=True))
+    assert cells["temporal-5"] == 50 and "temporal-9" in cells and "spatial-1" not in cells
+    assert cells["spatial-3"] == crossing + 10 and cells["spatial-5"] == int(np.argmax(y - 2.0 <= 5.0))
