@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from hint_data.atomic import write_bytes_atomically
 from hint_data.errors import DataError, LabelsHiddenError
 from hint_data.release import LAYOUT, Release, open_release
 from hint_data.windows import Episodes, load_split, load_test_inputs
+from schemas.kit.atomic import write_bytes_atomically
 
 AUDIT_SPLITS: tuple[str, ...] = ("test", "val")
 
