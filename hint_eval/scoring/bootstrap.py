@@ -11,6 +11,7 @@ resamples (paired: the accuracy drop's interval comes from the same episodes).
 
 from __future__ import annotations
 
+import warnings
 import zlib
 
 import numpy as np
@@ -38,21 +39,18 @@ def cluster_sums(cluster: np.ndarray, values: np.ndarray, n_clusters: int) -> np
 
 def percentile_interval(samples: np.ndarray, confidence: float = CONFIDENCE) -> tuple[np.ndarray, np.ndarray]:
     """Percentile interval over the first axis (numpy's linear interpolation), ignoring resamples where the
-    metric is undefined (NaN); NaN where no resample defines it."""
-    clean = np.where(np.isfinite(samples), samples, np.nan)
-    ordered = np.sort(clean, axis=0)  # NaN sorts last
-    count = np.isfinite(clean).sum(axis=0)
+    metric is undefined (NaN or infinite); NaN where no resample defines it."""
     alpha = (1.0 - confidence) / 2.0
-
-    def at(q: float) -> np.ndarray:
-        pos = q * np.maximum(count - 1, 0)
-        low = np.floor(pos).astype(np.int64)
-        high = np.minimum(low + 1, np.maximum(count - 1, 0))
-        a = np.take_along_axis(ordered, low[None, ...], axis=0)[0]
-        b = np.take_along_axis(ordered, high[None, ...], axis=0)[0]
-        return np.where(count > 0, a + (b - a) * (pos - low), np.nan)
-
     if samples.shape[0] == 0:
         nan = np.full(samples.shape[1:], np.nan)
         return nan, nan
-    return at(alpha), at(1.0 - alpha)
+    finite = np.isfinite(samples)
+    whole = finite.all(axis=0)  # columns without undefined resamples take numpy's vectorized quantile
+    bounds = np.full((2, *samples.shape[1:]), np.nan)
+    bounds[:, whole] = np.quantile(samples[:, whole], [alpha, 1.0 - alpha], axis=0)
+    if not whole.all():  # np.nanquantile loops over columns, so only the ones that need it
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # "All-NaN slice": no resample defines it -> NaN
+            bounds[:, ~whole] = np.nanquantile(np.where(finite, samples, np.nan)[:, ~whole], [alpha, 1.0 - alpha],
+                                               axis=0)
+    return bounds[0], bounds[1]
