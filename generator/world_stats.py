@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 
 WALL_CONTACT_M = 0.35
+# The bars of section 11: wall contact per class, and the largest difference between classes.
+WORLD_BARS = {"wall_contact": 0.03, "detected_in_camera_range": 0.15, "valid_track": 0.10}
 
 
 def wall_distance(xy: np.ndarray, config: dict[str, Any]) -> np.ndarray:
@@ -26,12 +28,12 @@ def wall_distance(xy: np.ndarray, config: dict[str, Any]) -> np.ndarray:
                               xy[..., 1], world["lab_length"] - xy[..., 1]])
 
 
-def class_shares(xy: np.ndarray, d_hr: np.ndarray, person: np.ndarray, valid: np.ndarray,
+def class_shares(walls: np.ndarray, d_hr: np.ndarray, person: np.ndarray, valid: np.ndarray,
                  config: dict[str, Any]) -> dict[str, float]:
     """Wall-contact, detected-in-camera-range and valid-track shares of ``E`` episodes of ``T`` frames.
 
     Args:
-        xy: (E, T, 2) ground-truth body centres.
+        walls: (E, T) distance of the ground-truth body centre to the nearest wall (:func:`wall_distance`).
         d_hr: (E, T) ground-truth distance to the robot centre.
         person: (E, T) bool, the skeleton frame holds a person.
         valid: (E, T) bool, the laser track is valid.
@@ -39,7 +41,7 @@ def class_shares(xy: np.ndarray, d_hr: np.ndarray, person: np.ndarray, valid: np
     """
     cam = config["sensors"]["camera"]
     in_range = (d_hr >= cam["depth_min"]) & (d_hr <= cam["depth_max"])
-    return {"wall_contact": float((wall_distance(xy, config) < WALL_CONTACT_M).mean()) if xy.size else float("nan"),
+    return {"wall_contact": float((walls < WALL_CONTACT_M).mean()) if walls.size else float("nan"),
             "detected_in_camera_range": float(person[in_range].mean()) if in_range.any() else float("nan"),
             "valid_track": float(valid.mean()) if valid.size else float("nan")}
 

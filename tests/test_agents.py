@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from generator.agents import load_policies
-from generator.agents.evaluate import bar_failures, evaluate_agents
+from generator.agents import load_policies, world_policy_dir
+from generator.agents.evaluate import bar_failures, evaluate_agents, world_bar_failures
 from generator.agents.scripted import scripted_policies
 from generator.agents.training import behaviour_digest, demo_count
 from generator.cli import cli
-from generator.config import load_config
+from generator.config import load_config, load_world
 from generator.episodes import INTENTS
 from generator.errors import PolicyError
 from generator.policy_io import FORMAT, load_policy, policy_paths, read_meta, sha256_file
@@ -168,11 +168,17 @@ def test_usage_errors_exit_2():
 
 
 @pytest.mark.slow
-def test_shipped_policies_meet_the_behaviour_bars():
-    """The policies in the repository, evaluated like `hint-gen agents eval --episodes 50`."""
-    result = evaluate_agents(episodes=50, seed=0, config=CONFIG, policies=load_policies())
+@pytest.mark.parametrize("world", ["default", "2.0"])
+def test_shipped_policies_meet_the_behaviour_bars(world):
+    """The policies in the repository, evaluated like `hint-gen agents eval --episodes 50 --world W`;
+    the 2.0 world's agents also meet section 11's world bars (wall contact, visibility)."""
+    config = load_world(world)
+    folder = world_policy_dir(world)
+    result = evaluate_agents(episodes=50, seed=0, config=config, policies=load_policies(directory=folder))
     assert bar_failures(result) == [], result
+    if world != "default":
+        assert world_bar_failures(result) == [], result
     for intent in INTENTS:
-        meta = read_meta(intent)
-        assert meta["behaviour_config_digest"] == behaviour_digest(CONFIG), f"{intent}: trained with another config"
-        assert policy_paths(intent)["zip"].stat().st_size < 1_000_000
+        meta = read_meta(intent, folder)
+        assert meta["behaviour_config_digest"] == behaviour_digest(config), f"{intent}: trained with another config"
+        assert policy_paths(intent, folder)["zip"].stat().st_size < 1_000_000

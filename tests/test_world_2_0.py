@@ -128,3 +128,29 @@ def test_2_0_episodes_obey_the_all_zero_rule_and_the_world_bars():
     result = evaluate_agents(episodes=6, seed=1, config=WORLD, policies=scripted_policies(WORLD, noise=0.15))
     assert world_bar_failures(result) == [], result
     assert set(result) == set(INTENTS)
+
+
+def test_a_2_0_release_card_reports_the_world_section_and_its_frames_obey_the_all_zero_rule(tmp_path, monkeypatch):
+    import dataclasses
+    import functools
+    import json
+
+    import pyarrow.parquet as pq
+
+    from generator.recorder import record_episodes
+    from generator.release import writer
+    from generator.release.versions import preset
+
+    small = dataclasses.replace(preset("mini", 2), config="2.0")
+    monkeypatch.setattr(writer, "preset", lambda *args, **kwargs: small)
+    recorder = functools.partial(record_episodes, policies=scripted_policies(WORLD, noise=0.15))
+    root = writer.build_release("mini", tmp_path, recorder=recorder, workers=1, progress=False)
+    card = (root / "DATACARD.md").read_text()
+    assert "## World and sensors per class (DESIGN.md section 11)" in card
+    manifest = json.loads((root / "manifest.json").read_text())
+    assert set(manifest["counts"]["world_shares"]) == set(INTENTS)
+    assert manifest["config_digest"] == config_digest(WORLD)
+    table = pq.read_table(root / "train" / "skeleton.parquet")
+    values = np.stack([table.column(f"k{i:03d}").to_numpy() for i in range(132)], axis=1).reshape(-1, 33, 4)
+    has_coords = np.abs(values[..., :3]).sum(axis=(1, 2)) > 0
+    assert has_coords.any() and not (has_coords & (values[..., 3].max(axis=1) == 0)).any()

@@ -23,6 +23,7 @@ import numpy as np
 
 from generator.config import load_config
 from generator.episodes import INTENTS
+from generator.world_stats import WORLD_BARS
 
 EVAL_SEED_BASE = 900_000_000
 REACH_WITHIN_S = 30.0
@@ -79,23 +80,21 @@ def evaluate_agents(episodes: int = 50, seed: int = 0, config: dict[str, Any] | 
 def _world_statistics(batch: Any, config: dict[str, Any]) -> Any:
     """A function of an episode mask giving the section 11 shares and speeds of those episodes."""
     from generator.sensors.pipeline import observe
-    from generator.world_stats import class_shares, person_in_frame
+    from generator.world_stats import class_shares, person_in_frame, wall_distance
 
     seen = observe(batch, config, (0.0,))[0]
     person = person_in_frame(seen.skeleton)
     d_hr = batch.distance_to_robot()
+    walls = wall_distance(batch.human_xy, config)
 
     def stats(m: np.ndarray) -> dict[str, Any]:
-        shares = class_shares(batch.human_xy[m], d_hr[m], person[m], seen.track_valid[m], config)
+        shares = class_shares(walls[m], d_hr[m], person[m], seen.track_valid[m], config)
         moving = batch.human_speed[m][batch.human_speed[m] > 0.2]
         return {**{k: round(v, 3) for k, v in shares.items()},
                 "speed_mean": round(float(moving.mean()), 2) if moving.size else None,
                 "speed_p90": round(float(np.quantile(moving, 0.9)), 2) if moving.size else None}
 
     return stats
-
-
-WORLD_BARS = {"wall_contact": 0.03, "detected_in_camera_range": 0.15, "valid_track": 0.10}
 
 
 def world_bar_failures(result: dict[str, dict[str, Any]]) -> list[str]:

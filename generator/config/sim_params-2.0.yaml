@@ -14,7 +14,7 @@ behaviours:
   collaborative:
     brake: true             # people slow down to stop in front of the robot instead of walking into it
   adversarial:
-    dropoffs: [[1.3, 2.6], [4.7, 2.6]]   # tables beside the robot, 1.8 m from its centre, in both sensors' view
+    dropoffs: [[1.4, 3.5], [4.6, 3.5]]   # tables to either side in front of the robot, 2.2 m from its centre
   neutral:
     waypoint_margin: 1.0
     waypoints_behind_robot: false

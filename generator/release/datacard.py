@@ -10,6 +10,7 @@ import numpy as np
 
 import generator
 import schemas
+from generator.release.datacard_world import render_world_section
 
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
@@ -256,6 +257,16 @@ def sensor_quality_section(card: Card) -> list[str]:
     return out
 
 
+
+def world_section(card: Card) -> list[str]:
+    """Section 11's per-class world and sensor shares (named worlds only: 1.0's card keeps its bytes)."""
+    if card.preset.config == "default":
+        return []
+    text, summary = render_world_section(card.inputs)
+    card.summary.update(summary)
+    return [text]
+
+
 def sensor_settings_section(card: Card) -> list[str]:
     """The LiDAR, tracker, odometry, camera and intent-cue settings of the config."""
     s = card.inputs["config"]["sensors"]
@@ -289,7 +300,7 @@ def modelling_section(card: Card) -> list[str]:
 #: section, write one function ``(card: Card) -> list[str]`` and insert it here.
 SECTIONS: tuple[Callable[[Card], list[str]], ...] = (
     header_section, frames_section, snapshots_section, behaviour_section, sensor_quality_section,
-    sensor_settings_section, modelling_section,
+    world_section, sensor_settings_section, modelling_section,
 )
 
 

@@ -24,6 +24,7 @@ from generator.episodes import EpisodeBatch
 from generator.release.triggers import find_triggers, snapshot_bytes
 from generator.release.versions import episode_seed, test_episode_id, train_episode_id
 from generator.sensors.pipeline import observe
+from generator.world_stats import wall_distance
 
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
@@ -152,6 +153,7 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any], w
         "human_xy": batch.human_xy.astype(np.float64), "human_yaw": batch.human_yaw.astype(np.float64),
         "human_speed": batch.human_speed.astype(np.float32), "phase": batch.phase.astype(np.int8),
         "d_hr": batch.distance_to_robot(),
+        "wall_distance": wall_distance(batch.human_xy, config).astype(np.float32),  # for the data card
         "actions": np.ascontiguousarray(batch.actions.astype(np.float32).transpose(2, 0, 1)),
         # column-major (C, E, T): the transposition for the Parquet columns happens here, in parallel
         "obs": [{"sigma": o.sigma, "lidar": np.ascontiguousarray(o.lidar.transpose(2, 0, 1)), "valid": o.track_valid,

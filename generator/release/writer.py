@@ -47,6 +47,7 @@ from generator.release.versions import (
     preset,
     split_of,
 )
+from generator.world_stats import person_in_frame
 from schemas.kit.atomic import write_bytes_atomically
 
 LAYOUT = schemas.layout()
@@ -192,8 +193,10 @@ def _kept(result: dict[str, Any]) -> dict[str, Any]:
     xy = result["human_xy"]
     return {"rate_hz": int(result["rate_hz"]), "robot_pose": np.array(result["robot_pose"]),
             "speed": np.array(result["human_speed"]), "d_hr": np.array(result["d_hr"]),
+            "wall_distance": np.array(result["wall_distance"]),
             "levels": [{"err": position_error(o["lidar"], xy), "valid": np.array(o["valid"]),
-                        "skeleton_counts": skeleton_counts(o["skeleton"])} for o in result["obs"]]}
+                        "skeleton_counts": skeleton_counts(o["skeleton"]),
+                        "person": person_in_frame(np.moveaxis(o["skeleton"], 0, -1))} for o in result["obs"]]}
 
 
 def _spilled(result: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -295,7 +298,8 @@ def _write_train(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], fir
         ids[g], scratch.gather("skeleton0", cw[g], pw[g], 1), rate, splits[g], labels[g]) for g in groups), meta)
     return {"labels": labels, "splits": splits, "speed": _joined(kept, "speed"), "d_hr": _joined(kept, "d_hr"),
             "err": _joined(kept, "err", 0), "valid": _joined(kept, "valid", 0),
-            "skeleton_counts": _joined(kept, "skeleton_counts", 0)}
+            "skeleton_counts": _joined(kept, "skeleton_counts", 0), "person": _joined(kept, "person", 0),
+            "wall_distance": _joined(kept, "wall_distance")}
 
 
 def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scratch: Scratch, log: FileLog,
@@ -326,8 +330,8 @@ def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scra
             scratch.gather(f"valid{level}", cw[g], pw[g], 0), rate) for g in groups), meta)
         log.write_row_groups(FILES["test_skeleton"].format(noise=sigma), (tables.skeleton_table(
             test_ids[g], scratch.gather(f"skeleton{level}", cw[g], pw[g], 1), rate) for g in groups), meta)
-        levels[sigma] = {key: _joined(kept, key, level)[order] for key in ("err", "valid", "skeleton_counts")}
+        levels[sigma] = {key: _joined(kept, key, level)[order] for key in ("err", "valid", "skeleton_counts", "person")}
     if sum(1 for f in log.entries if f.endswith(".pkl")) != len(triggers) * len(NOISE_LEVELS):
         raise ReleaseError("the snapshot files do not match the trigger table; this is a bug, please report it.")
     return {"labels": labels, "speed": _joined(kept, "speed")[order], "d_hr": d_hr, "levels": levels,
-            "triggers": triggers, "rate_hz": rate}
+            "wall_distance": _joined(kept, "wall_distance")[order], "triggers": triggers, "rate_hz": rate}
