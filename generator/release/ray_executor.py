@@ -1,6 +1,6 @@
 """Run a release's chunks as Ray tasks: on a local Ray instance, or on a cluster (``--address``).
 
-The seam is :func:`generator.release.simulate.run_chunks`: each task runs the same
+The seam is :func:`generator.release.executors.run_chunks`: each task runs the same
 :func:`~generator.release.simulate.run_chunk` as a local worker, and the parent process writes
 the results with the same writer, so a Ray build is byte-identical to a local one (same machine
 and package versions). Ray is an optional extra (``pip install 'hint-bench[scale]'``) and is

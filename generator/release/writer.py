@@ -25,17 +25,16 @@ from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
 from generator.release import tables
 from generator.release.datacard import position_error, render_datacard, skeleton_counts
+from generator.release.executors import EXECUTORS, run_chunks
 from generator.release.files import FileLog
 from generator.release.scratch import Scratch
 from generator.release.simulate import (
-    EXECUTORS,
     Chunk,
     Recorder,
     behaviour_source,
     check_shipped_policies,
     make_chunks,
     preload_policies,
-    run_chunks,
 )
 from generator.release.triggers import find_triggers, trigger_table
 from generator.release.versions import (

@@ -1,0 +1,71 @@
+"""Run a release's chunks: in this process, in local worker processes, or as Ray tasks.
+
+The chunk work itself is :func:`generator.release.simulate.run_chunk`; this module only decides
+where it runs, above both the local pool and :mod:`generator.release.ray_executor` (so neither of
+those imports the other).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any
+
+from generator.release.ray_executor import run_chunks_ray
+from generator.release.simulate import Chunk, Recorder, run_chunk, window_size
+
+EXECUTORS: tuple[str, ...] = ("local", "ray")
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def run_chunks(chunks: list[Chunk], recorder: Recorder | None, config: dict[str, Any], workers: int,
+               world: str = "default", executor: str = "local", address: str | None = None
+               ) -> Iterator[tuple[int, dict[str, Any]]]:
+    """Yield ``(index, result)`` for every chunk as it completes.
+
+    ``executor`` is ``"local"`` (worker processes on this machine; in-process when ``workers == 1``) or
+    ``"ray"`` (Ray tasks on a local Ray instance, or on the cluster at ``address``). Either way at most
+    :func:`window_size` chunks are in flight, so memory does not grow with the number of chunks, and the
+    results do not depend on the executor: each chunk is computed by :func:`run_chunk` alone.
+    """
+    if executor == "ray":
+        yield from run_chunks_ray(chunks, recorder, config, workers, address, world)
+        return
+    if executor != "local":
+        raise ValueError(f"unknown executor {executor!r}; expected one of {EXECUTORS}")
+    if workers <= 1 or len(chunks) <= 1:
+        for i, chunk in enumerate(chunks):
+            yield i, run_chunk(chunk, recorder, config, world)
+        return
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context, initializer=_init_worker)
+    todo = iter(enumerate(chunks))
+    pending: dict[Future[dict[str, Any]], int] = {}
+
+    def top_up() -> None:
+        for i, chunk in todo:
+            pending[pool.submit(run_chunk, chunk, recorder, config, world)] = i
+            if len(pending) >= window_size(workers):
+                return
+
+    try:
+        top_up()
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                i = pending.pop(future)
+                top_up()  # before handing the result over, so the workers keep going while the parent writes
+                yield i, future.result()
+    except BaseException:
+        # Ctrl-C or a failed chunk: stop the workers now rather than after their current chunk.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
