@@ -13,15 +13,14 @@ then ``tarfile``'s ``data`` filter extracts them (a second, independent lock).
 from __future__ import annotations
 
 import gzip
-import os
 import tarfile
-import tempfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from hint_data.errors import CorruptFileError, DataError, UnsafeFileError
 from hint_data.hashing import sha256_file
+from schemas.kit.atomic import write_atomically, write_bytes_atomically
 
 _FILE_MODE = 0o644
 _DIR_MODE = 0o755
@@ -64,10 +63,11 @@ def pack_folder(folder: Path, top: str, out_path: Path, *, compresslevel: int = 
         if path.is_symlink() or not (path.is_file() or path.is_dir()):
             raise UnsafeFileError(f"{path} is a link or special file; a release holds only regular files. "
                                   f"Remove it and run 'hint-data verify {folder}'.")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=".tmp", dir=out_path.parent)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as raw, gzip.GzipFile(
+    digest = ""
+
+    def write_tar(tmp: Path) -> None:
+        nonlocal digest
+        with open(tmp, "wb") as raw, gzip.GzipFile(
             filename="", mode="wb", fileobj=raw, mtime=0, compresslevel=compresslevel
         ) as gz, tarfile.open(fileobj=gz, mode="w", format=tarfile.PAX_FORMAT) as tar:
             tar.addfile(_tarinfo(top, folder))
@@ -80,14 +80,10 @@ def pack_folder(folder: Path, top: str, out_path: Path, *, compresslevel: int = 
                     with open(path, "rb") as handle:
                         tar.addfile(info, handle)
         digest = sha256_file(tmp)
-        tmp.replace(out_path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+
+    write_atomically(out_path, write_tar)
     sha_path = out_path.with_name(out_path.name + ".sha256")
-    sha_tmp = sha_path.with_name(f".{sha_path.name}.tmp")
-    sha_tmp.write_text(f"{digest}  {out_path.name}\n", encoding="utf-8")
-    sha_tmp.replace(sha_path)
+    write_bytes_atomically(sha_path, f"{digest}  {out_path.name}\n")
     return PackedArchive(out_path, sha_path, digest, out_path.stat().st_size)
 
 
