@@ -1,7 +1,7 @@
 """Wall time of training all six baselines on a release (target: under 15 minutes on a 2-core machine).
 
 Trains geo (threshold search), trans, lstm, stgcnn, simlpe and fusion (built from the lstm and
-stgcnn of the same run) one after another with ``hint_eval.train.train_models``, seeded, with
+stgcnn of the same run) one after another with ``hint_eval.models.train.train_models``, seeded, with
 ``--threads`` torch threads, and prints each model's time, epochs, stopping reason and
 validation accuracy. ``--out baselines/weights`` is how the shipped weights were made; the
 default writes to a temporary folder and leaves the shipped weights alone.

@@ -4,7 +4,7 @@ Each team's entry is its scored submission with the best public accuracy (the ea
 equals), as Kaggle picks one when a team selects none. During the challenge entries are ranked
 on the public half; after reveal on the private half, with both halves' scores in the JSON.
 Ranking and page are the leaderboard package's own (:func:`~hint_eval.leaderboard.rank_entries`,
-:func:`~hint_eval.html.render_page`): the same paired bootstrap, shared ranks and page.
+:func:`~hint_eval.leaderboard.html.render_page`): the same paired bootstrap, shared ranks and page.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ BOARD_HTML = "index.html"
 
 
 def load_results(results_dir: str | Path, half: str, label: str):
-    """The stored :class:`~hint_eval.results.Results` of one half, renamed to ``label``."""
+    """The stored :class:`~hint_eval.scoring.results.Results` of one half, renamed to ``label``."""
     import pandas as pd
 
     from hint_eval.scoring.results import Results

@@ -1,6 +1,6 @@
 """``hint-eval run``, ``hint-eval train`` and ``hint-eval check-model``: argument parsing only.
 
-The work is done by :func:`hint_eval.runner.run`, :func:`hint_eval.train.train_models` and
+The work is done by :func:`hint_eval.models.runner.run`, :func:`hint_eval.models.train.train_models` and
 :mod:`hint_eval.models.checks`, which tests call directly.
 """
 

@@ -276,7 +276,7 @@ Scorer = Callable[..., Any]
 def _default_scorer() -> Scorer:
     import hint_eval
 
-    return hint_eval.score  # the public scoring API (hint_eval.scoring.score)
+    return hint_eval.score  # the public scoring API (hint_eval.scoring.score.score)
 
 
 def score_entries(entries: Sequence[Entry], data: str | Path, bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0,

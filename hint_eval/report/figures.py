@@ -1,6 +1,6 @@
 """The report's figures (matplotlib, Agg backend, PNG bytes).
 
-Each function draws one figure from a :class:`~hint_eval.report_data.Summary` and returns PNG
+Each function draws one figure from a :class:`~hint_eval.report.data.Summary` and returns PNG
 bytes, so the report writes them to files and the leaderboard page inlines them as base64.
 Missing points are gaps in a curve, never zeros; intervals are shaded bands (or error bars on
 the noise axis).

@@ -16,7 +16,7 @@ from hint_eval.report.data import normalise_device
 from hint_eval.report.tables import ModelMeta
 
 RUNNER = MEASURED_BY
-"""``measured_by`` value the toolkit's runner writes (:data:`hint_eval.latency.MEASURED_BY`); anything else is
+"""``measured_by`` value the toolkit's runner writes (:data:`hint_eval.models.latency.MEASURED_BY`); anything else is
 self-reported."""
 
 

@@ -1,4 +1,4 @@
-"""The paper's Tables 1-3 built from a :class:`~hint_eval.report_data.Summary`, as Markdown and CSV.
+"""The paper's Tables 1-3 built from a :class:`~hint_eval.report.data.Summary`, as Markdown and CSV.
 
 Layout follows the paper: Table 1 (modality, architecture, trainable, CPU and GPU latency),
 Table 2 (accuracy, precision, recall, F1 at the reference condition; spatial MTCP at 1-5 m),
