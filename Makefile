@@ -8,7 +8,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-DATA ?= 1.0
+DATA ?= 2.0
 RESULTS ?= results
 
 .PHONY: venv reproduce test lint bench clean

@@ -14,6 +14,7 @@ import click
 
 from hint_data.errors import DataError, UnknownVersionError
 from hint_data.params import SOURCES
+from hint_data.registry import DEFAULT_VERSION
 from schemas.kit import clikit
 
 # Every command reports DataError as one paragraph and exit 1.
@@ -73,7 +74,7 @@ def _contents(manifest: dict[str, Any]) -> list[str]:
 
 
 @click.command("info")
-@click.argument("version")
+@click.argument("version", default=DEFAULT_VERSION)
 @click.option("--json", "as_json", is_flag=True, help="Print the information as JSON.")
 @reports_errors
 def info_command(version: str, as_json: bool) -> None:
@@ -124,7 +125,7 @@ def info_command(version: str, as_json: bool) -> None:
 
 
 @click.command("verify")
-@click.argument("version_or_dir")
+@click.argument("version_or_dir", default=DEFAULT_VERSION)
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @reports_errors
 def verify_command(version_or_dir: str, as_json: bool) -> None:
@@ -146,7 +147,7 @@ def verify_command(version_or_dir: str, as_json: bool) -> None:
 
 
 @click.command("get")
-@click.argument("version")
+@click.argument("version", default=DEFAULT_VERSION)
 @click.option("--source", type=click.Choice(SOURCES), default="auto", show_default=True,
               help="auto: verified cache, else download, else regenerate.")
 @click.option("--url", default=None, help="Download this archive (http, https or file URL) instead of the mirrors.")

@@ -15,21 +15,24 @@ from tests.test_data_support import install
 pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
-def test_registry_knows_the_two_releases():
+def test_registry_knows_the_three_releases():
     table = hint_data.versions()
-    assert list(table) == ["1.0", "mini"]
+    assert list(table) == ["1.0", "2.0", "mini"]
     paper = table["1.0"]
     assert paper.episodes_per_class == {"train": 100, "test": 100}
+    assert table["2.0"].episodes_per_class == paper.episodes_per_class and table["2.0"].seed != paper.seed
+    assert table["2.0"].config == table["mini"].config == "2.0" and paper.config == "default"
+    assert registry.DEFAULT_VERSION == "2.0"
     assert paper.archive_name == "hint-1.0.tar.gz"
     assert paper.mirrors == () and paper.archive_sha256 is None, "no public hosting yet"
 
 
-@pytest.mark.parametrize(("name", "suggestion"), [("mnii", "mini"), ("1", "1.0"), ("v1.0", "1.0")])
+@pytest.mark.parametrize(("name", "suggestion"), [("mnii", "mini"), ("1", "1.0"), ("v1.0", "1.0"), ("v2.0", "2.0")])
 def test_unknown_version_says_did_you_mean_and_lists_known(name, suggestion):
     with pytest.raises(UnknownVersionError) as err:
         registry.get_version(name)
     text = str(err.value)
-    assert f"Did you mean {suggestion!r}?" in text and "Known versions: 1.0, mini" in text
+    assert f"Did you mean {suggestion!r}?" in text and "Known versions: 1.0, 2.0, mini" in text
     assert isinstance(err.value, KeyError) and isinstance(err.value, DataError)
 
 

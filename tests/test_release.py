@@ -279,11 +279,14 @@ def test_cli_writes_a_release_and_prints_its_folder(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_release_from_the_shipped_policies(tmp_path):
-    """The default path: the recorder with the shipped SAC policies, loaded once before the workers fork."""
+    """The default path: the recorder with the shipped SAC policies, loaded once before the workers fork.
+
+    On 1.0's world (one episode per class): mini is a small 2.0, whose policies world trains last.
+    """
     import torch
 
     threads = torch.get_num_threads()
-    root = build_release("mini", tmp_path, episodes_per_class=1, workers=2, progress=False)
+    root = build_release("1.0", tmp_path, episodes_per_class=1, workers=2, progress=False)
     assert torch.get_num_threads() == threads
     manifest = open_release(root).manifest
     assert manifest["behaviour"]["recorder"] == "generator.recorder.record_episodes"

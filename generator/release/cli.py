@@ -6,9 +6,12 @@ from pathlib import Path
 
 import click
 
+import schemas
+
 
 @click.command("dataset")
-@click.option("--version", "version", required=True, help="Dataset version of schemas/versions.json: 1.0 or mini.")
+@click.option("--version", "version", default=schemas.default_version(), show_default=True,
+              help="Dataset version of schemas/versions.json (2.0, 1.0 or mini).")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Parent folder; the release is written to OUT/hint-<version>/.")
 @click.option("--episodes-per-class", type=click.IntRange(min=1), default=None,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import click
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import EvalError, ModelCheckError
 
 MODEL_HELP = "model names (registered plugins; aliases tran stg mlp fuse work too), space separated"
@@ -56,7 +57,7 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
               help="noise levels to predict (space separated)")
 @click.option("--devices", "devices", cls=_Many, default="cpu", show_default=True,
               help="devices to time: cpu and/or gpu (an absent one is reported)")
-@click.option("--data", default="1.0", show_default=True, help="dataset version or release folder")
+@click.option("--data", default=DEFAULT_VERSION, show_default=True, help="dataset version or release folder")
 @click.option("--out", default="results/summary.csv", show_default=True, type=click.Path(dir_okay=False),
               help="summary CSV of all models (a .json twin is written beside it)")
 @click.option("--submissions", default=None, type=click.Path(file_okay=False),
@@ -102,7 +103,7 @@ def _print_leaderboard(summary) -> None:
 
 @click.command("train")
 @click.option("--models", "models", cls=_Many, required=True, help=MODEL_HELP)
-@click.option("--data", default="1.0", show_default=True, help="dataset version or release folder")
+@click.option("--data", default=DEFAULT_VERSION, show_default=True, help="dataset version or release folder")
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--out", default=None, type=click.Path(file_okay=False),
               help="folder for <model>/ weights (default: each model's shipped weights folder)")

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import click
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_eval.cli.submission import reported
 
-_DATA = click.option("--data", default="1.0", show_default=True,
+_DATA = click.option("--data", default=DEFAULT_VERSION, show_default=True,
                      help="Dataset version the entries are scored against (looked up under $HINT_DATA_HOME) or a "
                           "release folder.")
 _BOOTSTRAP = click.option("--bootstrap", type=click.IntRange(min=1), default=1000, show_default=True,

@@ -6,10 +6,11 @@ from pathlib import Path
 
 import click
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import HANDLED_ERRORS
 from schemas.kit.clikit import reports_errors
 
-_DATA = click.option("--data", default="1.0", show_default=True,
+_DATA = click.option("--data", default=DEFAULT_VERSION, show_default=True,
                      help="Dataset version (looked up under $HINT_DATA_HOME) or a release folder.")
 _META = click.option("--meta", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
                      help="meta.json to use (default: meta.json beside SUBMISSION, if any).")

@@ -27,6 +27,7 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_data.release import open_release
 from hint_eval.errors import EvalError, ReportError
 from hint_eval.report.data import (
@@ -471,8 +472,8 @@ def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_B
     return Leaderboard(str(data), standings + unranked, rejected, bootstrap, seed, stamp, ranking)
 
 
-def build_leaderboard(submissions_dir: str | Path, data: str | Path = "1.0", bootstrap: int = DEFAULT_BOOTSTRAP,
-                      seed: int = 0, scorer: Scorer | None = None,
+def build_leaderboard(submissions_dir: str | Path, data: str | Path = DEFAULT_VERSION,
+                      bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0, scorer: Scorer | None = None,
                       progress: Callable[[str], None] | None = None) -> Leaderboard:
     """Discover, score and rank the entries of ``submissions_dir`` against dataset ``data``."""
     entries = discover_entries(submissions_dir)

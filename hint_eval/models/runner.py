@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_data.release import NOISE_LEVELS, open_release
 from hint_data.windows import Episodes, causal_windows, load_test_inputs
 from hint_eval.api import Model, batch_keys
@@ -161,7 +162,7 @@ def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any],
 
 
 def run(
-    models: Sequence[str], data: str | Path = "1.0", noise: Sequence[float] = NOISE_LEVELS,
+    models: Sequence[str], data: str | Path = DEFAULT_VERSION, noise: Sequence[float] = NOISE_LEVELS,
     devices: Sequence[str] = ("cpu",), out: str | Path | None = "results/summary.csv",
     submissions: str | Path | None = None, latency_runs: int = 10_000, latency_warmup: int = 500,
     batch_size: int = 2048, bootstrap: int = 1000, seed: int = 0, weights: dict[str, str | Path] | None = None,

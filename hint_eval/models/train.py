@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_data.release import open_release
 from hint_data.windows import load_split
 from hint_eval.api import Model
@@ -49,7 +50,7 @@ def _destination(cls: type[Model], out: str | Path | None, version: str) -> Path
 
 
 def train_models(
-    names: Sequence[str], data: str | Path = "1.0", seed: int = 0, out: str | Path | None = None,
+    names: Sequence[str], data: str | Path = DEFAULT_VERSION, seed: int = 0, out: str | Path | None = None,
     threads: int = 1, progress: bool = True, echo: Callable[[str], None] = print, quick: bool = False,
 ) -> dict[str, Model]:
     """Train ``names`` (aliases allowed) on release ``data``; save each; return the trained models by name.

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import ScoringError
 from hint_eval.scoring import metrics as M
 from hint_eval.scoring.bootstrap import cluster_sums, percentile_interval, resample_counts
@@ -43,7 +44,7 @@ EARLY_CELL = "early"
 
 def score(
     predictions: str | Path | pd.DataFrame | pa.Table,
-    data: str | Path = "1.0",
+    data: str | Path = DEFAULT_VERSION,
     meta: str | Path | dict | None = None,
     bootstrap: int = DEFAULT_BOOTSTRAP,
     seed: int = 0,

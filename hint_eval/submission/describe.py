@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hint_data.errors import DataError
+from hint_data.registry import DEFAULT_VERSION
 from hint_eval.submission.reading import row_schema, schema_version
 from hint_eval.submission.testset import TestSet, load_testset
 from hint_eval.submission.validation import expected_phrase
@@ -37,7 +38,7 @@ def row_counts(testset: TestSet) -> dict[str, int]:
     }
 
 
-def describe(data: str | Path | None = "1.0") -> str:
+def describe(data: str | Path | None = DEFAULT_VERSION) -> str:
     """The submission format as plain text, with row counts and a real example if ``data`` is installed."""
     schema = row_schema()
     names = list(schema["properties"])

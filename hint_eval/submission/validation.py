@@ -21,6 +21,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import Problem, SubmissionError
 from hint_eval.submission.reading import SubmissionTable, find_meta, read_meta, read_predictions, row_schema
 from hint_eval.submission.testset import TestSet, load_testset
@@ -72,7 +73,7 @@ class ValidationReport:
 
 def validate(
     predictions: str | Path | pd.DataFrame | pa.Table,
-    data: str | Path | TestSet = "1.0",
+    data: str | Path | TestSet = DEFAULT_VERSION,
     meta: str | Path | dict | None = None,
     cap: int = DEFAULT_CAP,
 ) -> ValidationReport:
