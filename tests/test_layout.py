@@ -55,6 +55,7 @@ def _imports(module: str) -> dict[str, tuple[int, bool]]:
 
 
 GRAPH = {m: _imports(m) for m in MODULES}
+PLUGIN_API = ("hint_eval", "hint_eval.api")
 
 
 def test_imports_point_one_way():
@@ -68,7 +69,7 @@ def test_imports_point_one_way():
               for t, (line, top) in targets.items() if t.startswith("generator") and top]
     wrong += [f"{m} imports {t} (line {line}); baselines use only the plugin API of hint_eval"
               for m, targets in GRAPH.items() if m.startswith("baselines")
-              for t, (line, _) in targets.items() if t.startswith("hint_eval") and t not in ("hint_eval", "hint_eval.api")]
+              for t, (line, _) in targets.items() if t.startswith("hint_eval") and t not in PLUGIN_API]
     assert not wrong, "\n".join(wrong)
 
 
@@ -104,8 +105,8 @@ def test_commands_live_only_in_cli_modules():
     hosts = []
     for module, path in MODULES.items():
         tree = ast.parse(path.read_text(encoding="utf-8"))
-        uses_click = any(isinstance(n, ast.Import) and any(a.name == "click" for a in n.names)
-                         or isinstance(n, ast.ImportFrom) and n.module == "click" for n in ast.walk(tree))
+        uses_click = any((isinstance(n, ast.Import) and any(a.name == "click" for a in n.names))
+                         or (isinstance(n, ast.ImportFrom) and n.module == "click") for n in ast.walk(tree))
         leaf = module.rsplit(".", 1)[-1]
         is_cli = leaf in ("cli", "commands", "clikit") or leaf.endswith("_cli") or ".cli" in module
         if uses_click and not is_cli:
