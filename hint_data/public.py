@@ -20,7 +20,8 @@ import pyarrow.parquet as pq
 from hint_data.archive import PackedArchive, pack_folder
 from hint_data.errors import DataError
 from hint_data.hashing import sha256_file
-from hint_data.integrity import MANIFEST, file_entries, verify_open_release, write_manifest
+from hint_data.integrity import MANIFEST, verify_open_release, write_manifest
+from hint_data.metadata import TOOL_FILES, write_tool_metadata
 from hint_data.registry import archive_name
 from hint_data.release import LAYOUT, Release, open_release
 from hint_data.snapshots import decode_snapshot
@@ -76,7 +77,7 @@ def _public_datacard(src: Path, dst: Path) -> None:
 def _export_into(release: Release, staging: Path) -> None:
     for entry in release.manifest["files"]:
         rel = entry["path"]
-        if rel in DROPPED_FILES:
+        if rel in DROPPED_FILES or rel in TOOL_FILES:  # the tool metadata is made anew for what is shipped
             continue
         src, dst = release.root / rel, staging / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
@@ -97,8 +98,8 @@ def _export_into(release: Release, staging: Path) -> None:
         source_manifest_sha256=sha256_file(release.root / MANIFEST),
         hidden={"files": list(DROPPED_FILES), "trigger_columns": list(DROPPED_TRIGGER_COLUMNS),
                 "snapshot_fields": list(DROPPED_SNAPSHOT_FIELDS)},
-        files=file_entries(staging),
     )
+    manifest["files"] = write_tool_metadata(staging, manifest)
     write_manifest(staging, manifest)
 
 

@@ -27,6 +27,7 @@ from generator.release import tables
 from generator.release.datacard import position_error, render_datacard, skeleton_counts
 from generator.release.executors import EXECUTORS, run_chunks
 from generator.release.files import FileLog
+from generator.release.metadata import write_metadata
 from generator.release.scratch import Scratch
 from generator.release.simulate import (
     Chunk,
@@ -258,8 +259,9 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
         "counts": {"snapshots": n_snapshots, "snapshot_files": n_snapshots * len(NOISE_LEVELS),
                    "rows": {e["path"]: e["rows"] for e in log.manifest_files() if e["rows"] is not None},
                    **summary},
-        "files": log.manifest_files(),
     })
+    write_metadata(log, manifest, card)  # README.md and croissant.json: listed by the manifest, written last
+    manifest["files"] = log.manifest_files()
     text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     write_bytes_atomically(root / FILES["manifest"], text)
 
