@@ -13,7 +13,10 @@ ENV_ID = "hint/Lab-v0"
 
 
 def _register_env() -> None:
-    import gymnasium
+    try:
+        import gymnasium
+    except ModuleNotFoundError:  # the core install has no 'sim' extra; hint-gen then says how to get it
+        return
 
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(id=ENV_ID, entry_point="generator.env:LabEnv", max_episode_steps=None)

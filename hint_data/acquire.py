@@ -136,6 +136,10 @@ def _download_one(
 
 
 def _regenerate(version: str, info: VersionInfo, notes: list[str], progress: bool, workers: int | None) -> VerifyReport:
+    from hint_data.extras import require_extra
+
+    require_extra("sim", "pymunk", "gymnasium", "stable_baselines3", "torch", "yaml",
+                  what=f"regenerating release {version!r}")
     try:
         from generator.errors import GeneratorError
         from generator.release import build_release

@@ -89,6 +89,14 @@ def summarise(device: str, seconds: np.ndarray) -> Latency:
     return Latency(device, True, len(ms), float(ms.mean()), float(np.percentile(ms, 50)), float(np.percentile(ms, 95)))
 
 
+def _torch_or_none() -> Any:
+    try:
+        import torch
+    except ModuleNotFoundError:
+        return None
+    return torch
+
+
 def one_window(batch: Batch, index: int = 0) -> Batch:
     """Batch size 1 view of window ``index`` of ``batch`` (contiguous copies)."""
     return {k: np.ascontiguousarray(v[index : index + 1]) for k, v in batch.items()}
@@ -97,8 +105,6 @@ def one_window(batch: Batch, index: int = 0) -> Batch:
 def measure(model: Model, batch: Batch, device: str = "cpu", runs: int = 10_000, warmup: int = 500,
             fn: Callable[[Batch], Any] | None = None) -> Latency:
     """Latency of ``model.predict_proba`` (or ``fn``) at batch size 1 on ``device``; absent devices are reported."""
-    import torch
-
     if device not in DEVICES:
         raise ValueError(f"device must be one of {', '.join(DEVICES)}, got {device!r}")
     one = one_window(batch)
@@ -109,14 +115,19 @@ def measure(model: Model, batch: Batch, device: str = "cpu", runs: int = 10_000,
             return Latency("gpu", False, reason=why)
         if "gpu" not in getattr(model, "devices", ("cpu",)):
             return Latency("gpu", False, reason=f"model {model.name!r} runs only on {', '.join(model.devices)}")
+        import torch
+
         model.to("gpu")
         sync = torch.cuda.synchronize
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
+    torch = _torch_or_none()  # the heuristic runs without torch (core install)
+    threads = torch.get_num_threads() if torch is not None else 1
+    if torch is not None:
+        torch.set_num_threads(1)
     try:
         seconds = time_calls(fn or model.predict_proba, one, runs, warmup, sync)
     finally:
-        torch.set_num_threads(threads)
+        if torch is not None:
+            torch.set_num_threads(threads)
         if device == "gpu":
             model.to("cpu")
     return summarise(device, seconds)

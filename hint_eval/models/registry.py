@@ -90,6 +90,14 @@ def _import(name: str, target: str) -> type:
         obj = module
         for part in attribute.split("."):
             obj = getattr(obj, part)
+    except ModuleNotFoundError as exc:
+        from hint_data.extras import explain_missing_module
+
+        missing = explain_missing_module(exc, what=f"model {name!r}")
+        if missing is None:
+            raise ModelLoadError(f"model {name!r} is registered as {target!r} but cannot be imported "
+                                 f"(ModuleNotFoundError: {exc}). Reinstall the package that provides it.") from None
+        raise ModelLoadError(str(missing)) from None
     except (ImportError, AttributeError) as exc:
         raise ModelLoadError(
             f"model {name!r} is registered as {target!r} but cannot be imported ({type(exc).__name__}: {exc}). "

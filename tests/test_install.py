@@ -1,0 +1,86 @@
+"""The core install: a fresh venv with ``pip install -c constraints.txt .`` (no extras).
+
+It must describe, validate and score a submission on a small release without torch, pymunk,
+stable-baselines3 or ONNX Runtime, and a command that needs an extra must say which one.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+import pytest
+
+from tests.test_submission_utils import predictions, release_facts
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("torch", "pymunk", "stable_baselines3", "gymnasium", "onnxruntime", "onnx", "sklearn", "yaml")
+
+
+@pytest.fixture(scope="module")
+def core_venv(tmp_path_factory) -> Path:
+    """A virtual environment with the core install only; returns its bin folder."""
+    tmp = tmp_path_factory.mktemp("core-venv")
+    # build the wheel with this interpreter's setuptools (skips an isolated build environment)
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation",
+                            "-w", str(tmp / "wheel"), str(ROOT)], capture_output=True, text=True, timeout=600)
+    assert built.returncode == 0, built.stdout[-3000:] + built.stderr[-3000:]
+    wheel = next((tmp / "wheel").glob("hint_bench-*.whl"))
+    venv.create(tmp / "venv", with_pip=True)
+    bin_dir = tmp / "venv" / "bin"
+    done = subprocess.run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "-c",
+                           str(ROOT / "constraints.txt"), str(wheel)], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return bin_dir
+
+
+def _cli(bin_dir: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["HINT_DATA_HOME"] = str(cwd / "home")
+    return subprocess.run([str(bin_dir / args[0]), *args[1:]], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.slow
+def test_core_install_has_no_heavy_packages(core_venv):
+    code = ("import importlib.util, json; print(json.dumps({m: importlib.util.find_spec(m) is not None "
+            f"for m in {HEAVY!r}}}))")
+    found = subprocess.run([str(core_venv / "python"), "-c", code], capture_output=True, text=True, check=True,
+                           cwd="/").stdout
+    assert "true" not in found, found
+
+
+@pytest.mark.slow
+def test_core_install_describes_validates_and_scores(core_venv, fake_release, tmp_path):
+    sub = tmp_path / "sub.csv"
+    predictions(release_facts(fake_release), "random").to_csv(sub, index=False)
+    for args in (("hint-eval", "describe", "--data", str(fake_release)),
+                 ("hint-eval", "validate", str(sub), "--data", str(fake_release)),
+                 ("hint-eval", "score", str(sub), "--data", str(fake_release), "--bootstrap", "20", "--out",
+                  str(tmp_path / "scores" / "summary.csv"))):
+        done = _cli(core_venv, *args, cwd=tmp_path)
+        assert done.returncode == 0, f"{args}: {done.stdout[-2000:]}{done.stderr[-2000:]}"
+    assert (tmp_path / "scores" / "summary.csv").is_file() and (tmp_path / "scores" / "summary.json").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("args", "extra"), [
+    (("hint-eval", "run", "--models", "stgcnn", "--data", "DATA"), "baselines"),
+    (("hint-eval", "train", "--models", "lstm", "--data", "DATA"), "baselines"),
+    (("hint-gen", "agents", "train", "--intent", "neutral"), "sim"),
+    (("hint-data", "get", "mini", "--source", "regenerate"), "sim"),
+])
+def test_a_command_that_needs_an_extra_names_it(core_venv, fake_release, tmp_path, args, extra):
+    args = tuple(str(fake_release) if a == "DATA" else a for a in args)
+    done = _cli(core_venv, *args, cwd=tmp_path)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert f"pip install 'hint-bench[{extra}]'" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_the_license_ships():
+    text = (ROOT / "LICENSE").read_text(encoding="utf-8")
+    assert text.startswith("MIT License") and "2026 HINT-Bench developers" in text
