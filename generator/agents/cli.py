@@ -36,6 +36,8 @@ def _policy_dir(policy_dir: str | None, world: str) -> Path:
     return Path(policy_dir) if policy_dir is not None else world_policy_dir(world)
 
 
+TRAINED_POLICIES = Path("results") / "policies"  # where 'agents train' writes without --out
+
 world_option = click.option(
     "--world", default="default", show_default=True,
     help="Named world: 'default' (release 1.0) or e.g. '2.0' (generator/config/sim_params-2.0.yaml, "
@@ -53,7 +55,8 @@ def agents() -> None:
 @click.option("--seed", type=int, default=0, show_default=True, help="Training seed.")
 @click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="sim_params YAML.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Folder for the policies (default: the world's shipped folder under generator/agents/policies).")
+              help="Folder for the policies [default: results/policies/<world>; the shipped "
+                   "generator/agents/policies/ only if named here].")
 @click.option("--init-from", "init_from", type=click.Path(file_okay=False, exists=True), default=None,
               help="Start from the policies in this folder (fine-tuning) instead of random weights.")
 @world_option
@@ -65,11 +68,13 @@ def train_cmd(intent: str | None, steps: int | None, seed: int, config_path: str
 
     names = intent_option(intent)
     config = _config(config_path, world)
+    out_dir = out_dir if out_dir is not None else str(TRAINED_POLICIES / world)  # never the shipped ones unless named
     for name in names:
-        meta = train_agent(name, steps=steps, seed=seed, config=config, out_dir=_policy_dir(out_dir, world),
-                           progress=True, init_from=init_from)
+        meta = train_agent(name, steps=steps, seed=seed, config=config, out_dir=out_dir, progress=True,
+                           init_from=init_from)
         click.echo(f"{name}: {meta['steps']} steps ({meta['demonstrations']} demonstration transitions) "
-                   f"in {meta['training_s']:.0f} s")
+                   f"in {meta['training_s']:.0f} s -> {out_dir}")
+    click.echo(f"evaluate them with: hint-gen agents eval --policies {out_dir}")
 
 
 @agents.command("eval")

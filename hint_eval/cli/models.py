@@ -61,7 +61,8 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
 @click.option("--out", default="results/summary.csv", show_default=True, type=click.Path(dir_okay=False),
               help="summary CSV of all models (a .json twin is written beside it)")
 @click.option("--submissions", default=None, type=click.Path(file_okay=False),
-              help="folder receiving <model>/predictions.parquet + meta.json [default: submissions/<version>]")
+              help="folder receiving <model>/predictions.parquet + meta.json [default: results/submissions/<version>; "
+                   "the shipped submissions/ only if named here]")
 @click.option("--latency-runs", default=10_000, show_default=True, type=click.IntRange(1),
               help="timed forward passes per model and device (batch 1)")
 @click.option("--latency-warmup", default=500, show_default=True, type=click.IntRange(0))
@@ -73,20 +74,27 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
 def run_command(models, noise, devices, data, out, submissions, latency_runs, latency_warmup, bootstrap, seed,
                 weights, threads) -> None:
     """Predict every test frame with each model, time it, write its submission, score all, write one summary."""
-    import torch
-
     from hint_eval.models.runner import run
 
     try:
         levels = [float(v) for v in _split((noise,))]
     except ValueError:
         raise click.BadParameter(f"expected numbers, got {noise!r}", param_hint="--noise") from None
-    torch.set_num_threads(threads)
+    _set_threads(threads)
     result = run(_split((models,)), data=data, noise=levels, devices=_split((devices,)), out=out,
                  submissions=submissions, latency_runs=latency_runs, latency_warmup=latency_warmup,
                  bootstrap=bootstrap, seed=seed, weights=_weights(weights), echo=click.echo)
     if result.summary is not None:
         _print_leaderboard(result.summary)
+
+
+def _set_threads(threads: int) -> None:
+    """Use ``threads`` torch threads when torch is installed (the core install runs the heuristic without it)."""
+    try:
+        import torch
+    except ModuleNotFoundError:
+        return
+    torch.set_num_threads(threads)
 
 
 def _print_leaderboard(summary) -> None:
@@ -105,8 +113,8 @@ def _print_leaderboard(summary) -> None:
 @click.option("--models", "models", cls=_Many, required=True, help=MODEL_HELP)
 @click.option("--data", default=DEFAULT_VERSION, show_default=True, help="dataset version or release folder")
 @click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--out", default=None, type=click.Path(file_okay=False),
-              help="folder for <model>/ weights (default: each model's shipped weights folder)")
+@click.option("--out", default="results/weights", show_default=True, type=click.Path(file_okay=False),
+              help="folder for <model>/ weights (the shipped baselines/weights is replaced only if named here)")
 @click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="torch threads")
 @click.option("--quick", is_flag=True, help="a seconds-long training budget (tests and demos, not for results)")
 def train_command(models, data, seed, out, threads, quick) -> None:

@@ -2,7 +2,8 @@
 
 For each model: predict every frame of every test episode at each noise level from causal
 windows (batched, :func:`hint_data.windows.causal_windows`), measure per-frame latency on each
-requested device, write ``submissions/<version>/<model>/predictions.parquet`` + ``meta.json`` through
+requested device, write ``<submissions>/<model>/predictions.parquet`` + ``meta.json`` (default
+``results/submissions/<version>/``) through
 :func:`hint_eval.write_submission`, score it with :func:`hint_eval.score`, and finally write one
 summary CSV (+ JSON) for all models. A requested device that is absent is reported on the
 console and as a row with an empty value and the reason in the JSON notes, never dropped.
@@ -31,6 +32,7 @@ from schemas.kit.atomic import write_bytes_atomically
 
 PROBA_DECIMALS = 4  # rows still sum to 1 within 2e-4; keeps each submission a few MB
 PREDICTIONS_FILE = "predictions.parquet"
+DEFAULT_SUBMISSIONS = Path("results") / "submissions"  # never the shipped submissions/ unless named
 
 
 @dataclass
@@ -149,15 +151,15 @@ def _measured_rows(name: str, latencies: Sequence[lat.Latency]) -> pd.DataFrame:
 
 def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any],
                   stamps: dict[str, dict[str, Any]] | None = None) -> Path:
-    """Write the combined summary CSV (each model's rows stamped from ``stamps``) and its JSON twin (temporary
-    names renamed into place)."""
+    """Write the combined summary CSV (each model's rows stamped from ``stamps``) and its JSON twin, as a set:
+    both, or neither."""
     from hint_eval.scoring.results import stamped_by_model
 
     csv = stamped_by_model(summary, stamps or {})
     csv["trigger_value"] = pd.to_numeric(csv["trigger_value"], errors="coerce").round().astype("Int64")
-    write_bytes_atomically(out, csv.to_csv(index=False, na_rep="").encode("utf-8"))
     records = json.loads(summary.to_json(orient="records"))
-    write_bytes_atomically(out.with_suffix(".json"), json.dumps({**extra, "results": records}, indent=2) + "\n")
+    text = json.dumps({**extra, "results": records}, indent=2) + "\n"
+    write_files_atomically({out: csv.to_csv(index=False, na_rep=""), out.with_suffix(".json"): text})
     return out
 
 
@@ -170,14 +172,15 @@ def run(
 ) -> RunResult:
     """Predict, time, write and score each of ``models`` on release ``data``; write one summary to ``out``.
 
-    Submissions go to ``submissions/<model>/`` (default ``submissions/<dataset version>/``); each
+    Submissions go to ``submissions/<model>/`` (default ``results/submissions/<dataset version>/``; the
+    shipped ``submissions/<version>/`` only when named); each
     model uses its shipped weights for the release's version unless ``weights`` names a folder.
     """
     import hint_eval
 
     release = open_release(data)
     if submissions is None:
-        submissions = Path("submissions") / release.version
+        submissions = DEFAULT_SUBMISSIONS / release.version
     names = list(dict.fromkeys(canonical_name(m) for m in models))  # aliases resolved, duplicates dropped
     levels = [float(s) for s in noise]
     for s in levels:
@@ -205,7 +208,7 @@ def run(
                 from tqdm import tqdm
 
                 bar = tqdm(total=int(episodes.present.sum()) * len(levels), desc=f"predict {name}", unit="frame",
-                           unit_scale=True, leave=False)
+                           unit_scale=True, leave=False, disable=None)
             reused = _combined(model, name, level, cache, weights or {})
             if reused is not None:
                 e, f, p = reused

@@ -1,7 +1,8 @@
 """Train registered models on a release's training split with early stopping on its val split (``hint-eval train``).
 
-Weights go to ``out/<name>/`` or, without ``out``, to the model's ``default_weights_path()``
-(the baselines' shipped ``baselines/weights/<version>/<name>/``). Each model records its training
+Weights go to ``out/<name>/`` (default ``results/weights/<version>/<name>/``); the shipped
+weights (``baselines/weights/<version>/<name>/``, a model's ``default_weights_path()``) are
+replaced only when the user names that folder as ``out``. Each model records its training
 config, the dataset version and digest, and its validation scores in ``training.json``. A
 model built from others (``components``, e.g. ``fusion``) reuses the components trained in
 the same call, or trains them first.
@@ -45,8 +46,14 @@ def validation_accuracy(model: Model, val: Any, stride: int = 5) -> float:
     return round(hits / max(total, 1), 5)
 
 
+DEFAULT_OUT = Path("results") / "weights"  # never the shipped weights unless named
+
+
 def _destination(cls: type[Model], out: str | Path | None, version: str) -> Path | None:
-    return Path(out) / cls.name if out is not None else call_with_version(cls.default_weights_path, version)
+    if out is not None:
+        return Path(out) / cls.name
+    shipped = call_with_version(cls.default_weights_path, version)
+    return DEFAULT_OUT / version / cls.name if shipped is not None else None
 
 
 def train_models(
@@ -57,6 +64,9 @@ def train_models(
 
     ``quick`` trains ``cls.for_checks()`` (a seconds-long budget) instead of ``cls()``, for tests and demos.
     """
+    from hint_data.extras import require_extra
+
+    require_extra("baselines", "torch", what="hint-eval train")
     import torch
 
     release = open_release(data)
