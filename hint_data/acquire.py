@@ -136,7 +136,7 @@ def _download_one(
 
 
 def _regenerate(version: str, info: VersionInfo, notes: list[str], progress: bool, workers: int | None) -> VerifyReport:
-    from hint_data.extras import require_extra
+    from schemas.kit.extras import require_extra
 
     require_extra("sim", "pymunk", "gymnasium", "stable_baselines3", "torch", "yaml",
                   what=f"regenerating release {version!r}")

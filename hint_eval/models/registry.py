@@ -91,7 +91,7 @@ def _import(name: str, target: str) -> type:
         for part in attribute.split("."):
             obj = getattr(obj, part)
     except ModuleNotFoundError as exc:
-        from hint_data.extras import explain_missing_module
+        from schemas.kit.extras import explain_missing_module
 
         missing = explain_missing_module(exc, what=f"model {name!r}")
         if missing is None:

@@ -64,7 +64,7 @@ def train_models(
 
     ``quick`` trains ``cls.for_checks()`` (a seconds-long budget) instead of ``cls()``, for tests and demos.
     """
-    from hint_data.extras import require_extra
+    from schemas.kit.extras import require_extra
 
     require_extra("baselines", "torch", what="hint-eval train")
     import torch

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from hint_eval.submission.testset import LABELS, REFERENCE_NOISE
-from schemas.kit.atomic import write_bytes_atomically
+from schemas.kit.atomic import write_files_atomically
 from schemas.kit.version import package_version
 
 SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
@@ -116,14 +116,12 @@ class Results:
         return sel & np.isclose(s["noise"].to_numpy(float), noise)
 
     def write(self, out_csv: str | Path) -> Path:
-        """Write the summary CSV and its JSON twin (same stem, .json), each to a temporary name renamed into place."""
+        """Write the summary CSV and its JSON twin (same stem, .json) as a set: both, or neither."""
         out_csv = Path(out_csv)
-        out_csv.parent.mkdir(parents=True, exist_ok=True)
         csv = stamped(self.summary, self.stamp)
         csv["trigger_value"] = csv["trigger_value"].round().astype("Int64")
-        write_bytes_atomically(out_csv, csv.to_csv(index=False, na_rep="").encode("utf-8"))
-        text = json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
-        write_bytes_atomically(out_csv.with_suffix(".json"), text.encode("utf-8"))
+        text = json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"  # both payloads before any write
+        write_files_atomically({out_csv: csv.to_csv(index=False, na_rep=""), out_csv.with_suffix(".json"): text})
         return out_csv
 
     def table(self) -> str:

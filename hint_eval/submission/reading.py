@@ -90,6 +90,12 @@ def read_predictions(predictions: str | Path | pd.DataFrame | pa.Table) -> Submi
     source = str(path)
     suffix = suffix_of(path)
     if not path.is_file():
+        if path.is_dir():
+            raise _file_problem(source, "a predictions file", "a folder",
+                                "name the predictions file inside it (e.g. predictions.parquet)")
+        if path.exists():
+            raise _file_problem(source, "a regular predictions file", "a device or other special file, not a "
+                                "regular file", "save the predictions to a .csv or .parquet file and name that")
         raise _file_problem(source, "a predictions file", "no such file", "check the path")
     if not suffix:
         raise _file_problem(

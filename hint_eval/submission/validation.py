@@ -378,6 +378,14 @@ def _check_column(
 
     if pa.types.is_integer(atype) or pa.types.is_floating(atype):
         numbers = column.cast(pa.float64()).fill_null(0.0).to_numpy()
+    elif (pa.types.is_string(atype) or pa.types.is_large_string(atype)) and problems.kind == "parquet":
+        # Parquet stores types: numbers written as text are a writer bug, refused as the schema says
+        cast = "float" if kind == "number" else "int"
+        problems.add_fixed(Problem(None, name, f"a column of numbers ({expected})", f"a column of type {atype} "
+                                   f"(numbers stored as text)", f"store {name!r} as numbers, e.g. "
+                                   f"df[{name!r}] = df[{name!r}].astype({cast}) before writing the Parquet file, or "
+                                   f"write it with hint_eval.write_submission", f"properties.{name}.type"))
+        return np.zeros(n), np.zeros(n, bool)
     elif pa.types.is_string(atype) or pa.types.is_large_string(atype):
         text = column.fill_null("0").to_numpy(zero_copy_only=False)
         numbers = pd.to_numeric(pd.Series(text), errors="coerce").to_numpy(np.float64)

@@ -2,8 +2,9 @@
 
 Each CLI is a :class:`LazyGroup`: subcommands are named as ``"module:attribute"`` strings and
 imported only when invoked (so ``--help`` stays fast and heavy libraries such as torch load
-only for the commands that need them). :func:`run_cli` turns the project's error classes into
-a one-paragraph message and exit code 1 (click's usage errors keep exit 2), never a traceback.
+only for the commands that need them). :func:`run_cli` turns the project's error classes,
+OSError and a missing optional extra into a one-paragraph message and exit code 1 (click's
+usage errors keep exit 2), never a traceback.
 """
 
 from __future__ import annotations
@@ -17,6 +18,44 @@ from typing import Any
 import click
 
 from schemas.kit.suggest import did_you_mean
+from schemas.kit.extras import MissingExtraError, explain_missing_module
+
+# errno name -> what to do about it (the rest get the generic advice)
+_OS_FIXES: dict[str, str] = {
+    "ENOENT": "the file or its folder does not exist: create the folder or pass another path",
+    "ENOTDIR": "a part of the path is a file, not a folder: pass another path",
+    "EISDIR": "the path is a folder where a file was expected: pass a file path",
+    "EACCES": "you may not write or read there: choose a folder you own or fix its permissions",
+    "EPERM": "you may not write or read there: choose a folder you own or fix its permissions",
+    "EROFS": "that file system is read-only: write somewhere else (for example with --out)",
+    "ENOSPC": "the disk is full: free some space or write to another disk (for example with --out)",
+    "EDQUOT": "your disk quota is used up: free some space or write to another disk (for example with --out)",
+}
+
+
+def os_error_message(exc: OSError) -> str:
+    """One paragraph for an OSError: the path, what the system said, and what to do."""
+    import errno
+
+    name = errno.errorcode.get(exc.errno or 0, "")
+    path = exc.filename if exc.filename is not None else "a file"
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    fix = _OS_FIXES.get(name, "check that the path exists, is writable and that the disk has room, or pass "
+                              "another path with --out")
+    code = f" ({name})" if name else ""
+    return f"cannot read or write {path}: {reason}{code}. {fix[0].upper()}{fix[1:]}."
+
+
+def describe_failure(exc: BaseException, handled: tuple[type[BaseException], ...]) -> str | None:
+    """The one-paragraph message for an error the CLIs report without a traceback, or None to re-raise."""
+    if isinstance(exc, (*handled, MissingExtraError)):
+        return str(exc)
+    if isinstance(exc, ModuleNotFoundError):
+        explained = explain_missing_module(exc)
+        return None if explained is None else str(explained)
+    if isinstance(exc, OSError):
+        return os_error_message(exc)
+    return None
 
 
 class LazyGroup(click.Group):
@@ -61,8 +100,11 @@ def run_cli(group: click.Group, handled: tuple[type[BaseException], ...]) -> Cal
         except KeyboardInterrupt:
             click.echo("Interrupted: nothing was left half-written (temporary files are removed).", err=True)
             sys.exit(130)
-        except handled as exc:
-            click.echo(f"Error: {exc}", err=True)
+        except (*handled, OSError, ImportError) as exc:
+            message = describe_failure(exc, handled)
+            if message is None:
+                raise
+            click.echo(f"Error: {message}", err=True)
             sys.exit(1)
 
     return main
@@ -70,6 +112,9 @@ def run_cli(group: click.Group, handled: tuple[type[BaseException], ...]) -> Cal
 
 def reports_errors(*handled: type[BaseException]) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Decorate a command so ``handled`` errors become click's ``Error: ...`` with exit 1.
+
+    OSError (a missing or unwritable folder, a full disk) and a missing optional extra are
+    reported the same way (:func:`describe_failure`).
 
     Unlike :func:`run_cli`, this also applies under ``click.testing.CliRunner``, so tests see
     the same message and exit code as a user; never a traceback.
@@ -80,8 +125,11 @@ def reports_errors(*handled: type[BaseException]) -> Callable[[Callable[..., Any
         def wrapper(*args: Any, **kwargs: Any) -> Any:
             try:
                 return command(*args, **kwargs)
-            except handled as exc:
-                raise click.ClickException(str(exc)) from None
+            except (*handled, OSError, ImportError) as exc:
+                message = describe_failure(exc, handled)
+                if message is None:
+                    raise
+                raise click.ClickException(message) from None
 
         return wrapper
 

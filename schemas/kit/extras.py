@@ -6,25 +6,29 @@ and reports, and gets, verifies and loads releases. Heavier jobs need an extra
 the behaviour agents, ``baselines`` to run and train the learned models, ``board`` for the
 hidden-label service, ``scale`` for the Ray executor. Modules that need one import it inside
 the function that uses it, after :func:`require_extra`, so core commands never import it.
+It lives in ``schemas.kit`` (which imports nothing of the project) so that every package,
+the generator included, can use it.
 """
 
 from __future__ import annotations
 
 import importlib.util
 
-from hint_data.errors import DataError
 
 # top-level module -> the extra that installs it (used to explain a ModuleNotFoundError)
 EXTRA_OF_MODULE: dict[str, str] = {
     "pymunk": "sim", "gymnasium": "sim", "stable_baselines3": "sim", "yaml": "sim",
     "torch": "baselines", "onnx": "baselines", "onnxruntime": "baselines",
-    "fastapi": "board", "uvicorn": "board", "psycopg": "board", "httpx": "board",
-    "ray": "scale",
+    "fastapi": "board", "uvicorn": "board", "sqlalchemy": "board", "multipart": "board", "psycopg": "board",
+    "ray": "scale", "mlcroissant": "metadata", "datasets": "metadata",
 }
 
 
-class MissingExtraError(DataError, ImportError):
-    """A command needs an optional dependency that is not installed; the message names the extra."""
+class MissingExtraError(ImportError):
+    """A command needs an optional dependency that is not installed; the message names the extra.
+
+    The CLI kit (:mod:`schemas.kit.clikit`) prints it as one paragraph with exit code 1.
+    """
 
 
 def install_hint(extra: str) -> str:
