@@ -104,7 +104,7 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=settings["max_epochs"], desc=f"train {model.name}", unit="epoch", leave=True)
+        bar = tqdm(total=settings["max_epochs"], desc=f"train {model.name}", unit="epoch", leave=True, disable=None)
     stopped = "max_epochs"
     for epoch in range(settings["max_epochs"]):
         model.net.train()

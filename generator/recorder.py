@@ -93,7 +93,7 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
     if progress:
         from tqdm import tqdm
 
-        steps = tqdm(steps, desc=f"simulating {e} episodes", unit="frame")
+        steps = tqdm(steps, desc=f"simulating {e} episodes", unit="frame", disable=None)
     state = batch.state
     assert state is not None
     for f in steps:

@@ -102,7 +102,7 @@ class _Progress:
             from tqdm import tqdm
 
             self.bar = tqdm(total=total, initial=initial, unit="B", unit_scale=True, unit_divisor=1024,
-                            desc=name, file=sys.stderr, leave=False)
+                            desc=name, file=sys.stderr, leave=False, disable=None)
 
     def update(self, n: int) -> None:
         if self.bar is not None:

@@ -100,7 +100,7 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
             if progress:
                 from tqdm import tqdm
 
-                self.bar = tqdm(total=steps, desc=f"training {intent}", unit="step")
+                self.bar = tqdm(total=steps, desc=f"training {intent}", unit="step", disable=None)
 
         def _on_step(self) -> bool:
             for info in self.locals.get("infos", []):

@@ -229,7 +229,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
     test_card: dict[str, Any] | None = None
     scratch = Scratch(root / SCRATCH)
     with tqdm(total=3 * (p.train_per_class + p.test_per_class), desc=f"hint-{p.version}: episodes", unit="ep",
-              disable=not progress, file=sys.stderr) as bar:
+              disable=None if progress else True, file=sys.stderr) as bar:
         for i, result in run_chunks(chunks, recorder, config, workers, p.config, executor, address):
             # the snapshot files were cut in the workers; here they are only written
             for path, data, sha in result["snapshots"]:
