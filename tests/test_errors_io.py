@@ -12,12 +12,12 @@ import click
 import pandas as pd
 import pytest
 from click.testing import CliRunner
+from hint_eval.submission.validation import validate
 
 from schemas.kit.atomic import write_files_atomically
 from schemas.kit.clikit import reports_errors, run_cli
 from hint_eval.cli import cli
 from hint_eval.errors import SubmissionError
-from hint_eval.validation import validate
 from tests.test_submission_utils import PROBA, predictions, release_facts
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,7 +35,7 @@ def test_score_into_a_folder_that_cannot_exist_is_one_paragraph(fake_release, go
                                       "--out", "/proc/no-such-dir/summary.csv"])
     assert result.exit_code == 1, result.output
     assert "cannot read or write /proc/no-such-dir" in result.output and "ENOENT" in result.output
-    assert "Traceback" not in result.output and result.exception is None or isinstance(result.exception, SystemExit)
+    assert ("Traceback" not in result.output and result.exception is None) or isinstance(result.exception, SystemExit)
 
 
 def test_every_cli_reports_os_errors_without_a_traceback():

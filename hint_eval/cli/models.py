@@ -113,8 +113,9 @@ def _print_leaderboard(summary) -> None:
 @click.option("--models", "models", cls=_Many, required=True, help=MODEL_HELP)
 @click.option("--data", default=DEFAULT_VERSION, show_default=True, help="dataset version or release folder")
 @click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--out", default="results/weights", show_default=True, type=click.Path(file_okay=False),
-              help="folder for <model>/ weights (the shipped baselines/weights is replaced only if named here)")
+@click.option("--out", default=None, type=click.Path(file_okay=False),
+              help="folder for <model>/ weights [default: results/weights/<version>; the shipped baselines/weights/ "
+                   "only if named here]")
 @click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="torch threads")
 @click.option("--quick", is_flag=True, help="a seconds-long training budget (tests and demos, not for results)")
 def train_command(models, data, seed, out, threads, quick) -> None:
