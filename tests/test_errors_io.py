@@ -12,12 +12,12 @@ import click
 import pandas as pd
 import pytest
 from click.testing import CliRunner
-from hint_eval.submission.validation import validate
 
-from schemas.kit.atomic import write_files_atomically
-from schemas.kit.clikit import reports_errors, run_cli
 from hint_eval.cli import cli
 from hint_eval.errors import SubmissionError
+from hint_eval.submission.validation import validate
+from schemas.kit.atomic import write_files_atomically
+from schemas.kit.clikit import reports_errors, run_cli
 from tests.test_submission_utils import PROBA, predictions, release_facts
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -28,7 +28,7 @@ from hint_eval.api import Model, batch_keys
 from hint_eval.errors import EvalError, ModelLoadError
 from hint_eval.models import latency as lat
 from hint_eval.models.registry import canonical_name, create
-from schemas.kit.atomic import write_bytes_atomically
+from schemas.kit.atomic import write_files_atomically
 
 PROBA_DECIMALS = 4  # rows still sum to 1 within 2e-4; keeps each submission a few MB
 PREDICTIONS_FILE = "predictions.parquet"

@@ -17,8 +17,8 @@ from typing import Any
 
 import click
 
-from schemas.kit.suggest import did_you_mean
 from schemas.kit.extras import MissingExtraError, explain_missing_module
+from schemas.kit.suggest import did_you_mean
 
 # errno name -> what to do about it (the rest get the generic advice)
 _OS_FIXES: dict[str, str] = {

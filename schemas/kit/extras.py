@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import importlib.util
 
-
 # top-level module -> the extra that installs it (used to explain a ModuleNotFoundError)
 EXTRA_OF_MODULE: dict[str, str] = {
     "pymunk": "sim", "gymnasium": "sim", "stable_baselines3": "sim", "yaml": "sim",
