@@ -28,7 +28,7 @@ TRAIN_DEFAULTS: dict[str, Any] = {
 
 def augment(batch: dict[str, torch.Tensor], max_sigma: float, velocity_factor: float,
             generator: torch.Generator) -> dict[str, torch.Tensor]:
-    """Sensor-noise augmentation after DESIGN.md section 4: per window a sigma ~ U(0, ``max_sigma``) m.
+    """Sensor-noise augmentation after docs/design.md section 4: per window a sigma ~ U(0, ``max_sigma``) m.
 
     Gaussian noise of that std goes on the human and robot positions, ``velocity_factor`` times
     it on the human velocities (the tracker differentiates noisy detections) and the same std

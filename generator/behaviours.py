@@ -4,7 +4,7 @@ Everything here is vectorized over the ``E`` episodes of a batch (see :mod:`gene
 and each episode draws its random choices (first drop-off, neutral waypoints) from its own
 generator, so an episode never depends on which others share its batch.
 
-Rules (DESIGN.md section 3; the numbers live in ``sim_params.yaml``):
+Rules (docs/design.md section 3; the numbers live in ``sim_params.yaml``):
 
 * **collaborative** walks to the approach point ``approach_offset`` in front of the robot
   (phase ``approach``). On arrival (within ``arrival_radius``) it is ``engaged``: in continuing

@@ -28,7 +28,7 @@ Action: ``(a1, a2)`` in [-1, 1]^2, mapped to ``v = (a1 + 1) / 2 * 1.4`` m/s and
 ``omega = 1.1 * a2`` rad/s, reached with bounded acceleration (``human.accel_max``,
 ``human.alpha_max``).
 
-Reward (DESIGN.md section 3): ``5 * progress - 2 * |omega| * dt`` per step, neutral also
+Reward (docs/design.md section 3): ``5 * progress - 2 * |omega| * dt`` per step, neutral also
 ``- 2 * |v| * dt``; +100 per goal reached, -100 for a failed adversarial delivery (within 1.0 m of
 the robot) and for leaving the lab. See :mod:`generator.behaviours` for phases and re-targeting.
 

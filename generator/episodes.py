@@ -15,7 +15,7 @@ import numpy as np
 from generator.errors import GeneratorError
 from schemas.kit.suggest import did_you_mean
 
-INTENTS: tuple[str, ...] = ("adversarial", "collaborative", "neutral")  # label order, DESIGN.md section 2
+INTENTS: tuple[str, ...] = ("adversarial", "collaborative", "neutral")  # label order, docs/design.md section 2
 
 # Behaviour phases recorded per frame (ground truth only, in test/truth.parquet).
 PHASES: tuple[str, ...] = ("approach", "engaged", "deliver", "explore", "failed")

@@ -1,4 +1,4 @@
-"""Per-class world statistics of DESIGN.md section 11: wall contact and what the sensors see.
+"""Per-class world statistics of docs/design.md section 11: wall contact and what the sensors see.
 
 Shared by ``hint-gen agents eval`` and the data card, so both report the same definitions:
 

@@ -1,4 +1,4 @@
-"""The model plugin interface (DESIGN.md section 8): what every HINT-Bench model implements.
+"""The model plugin interface (docs/design.md section 8): what every HINT-Bench model implements.
 
 A model is a class with three class attributes and five methods::
 
@@ -22,7 +22,7 @@ runner passes the keys of the model's ``modality``; ``both`` gets both), and ``v
 bool, False on front padding (frames before the episode started, whose values are zeros).
 ``W`` may differ from ``window`` (snapshots hold 30 frames): use :func:`last_frames`.
 
-The probability columns are in the label order of DESIGN.md section 2:
+The probability columns are in the label order of docs/design.md section 2:
 0 adversarial, 1 collaborative, 2 neutral.
 """
 

@@ -3,7 +3,7 @@
 The subpackage :mod:`schemas.kit` holds the few code helpers every package shares (see its docstring).
 
 This is a data package (it ships inside the wheel). Any package may read it: it imports
-nothing of the project, so it does not bend the dependency direction of DESIGN.md section 1.
+nothing of the project, so it does not bend the dependency direction of docs/design.md section 1.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A tiny synthetic release in the exact DESIGN.md section 5 layout, for fast unit tests.
+"""A tiny synthetic release in the exact docs/design.md section 5 layout, for fast unit tests.
 
 It is *not* the simulator: humans move on simple kinematic paths (collaborative toward the
 robot, adversarial toward a drop-off corner keeping clear of the robot, neutral wandering),

@@ -1,6 +1,6 @@
 """The hidden-label board: real ``hint-eval serve`` processes on 127.0.0.1 against SQLite and PostgreSQL.
 
-Covers the contract of DESIGN.md section 12 and issue 12: tokens (401), other teams' submissions
+Covers the contract of docs/design.md section 12 and issue 12: tokens (401), other teams' submissions
 (404), the upload limit refused while streaming (413), the daily limit (429), malformed and
 foreign files (invalid with the validator's problems, or 4xx; never 500), server-chosen file
 names, eight teams at once, SIGKILL mid-scoring and restart, reveal, and that labels, truth

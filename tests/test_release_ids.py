@@ -1,4 +1,4 @@
-"""Test episode ids from an id key (DESIGN.md section 11), on a tiny scripted ``mini``."""
+"""Test episode ids from an id key (docs/design.md section 11), on a tiny scripted ``mini``."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A synthetic long-form summary (DESIGN.md section 7) for report tests, and checks of it.
+"""A synthetic long-form summary (docs/design.md section 7) for report tests, and checks of it.
 
 ``synthetic_summary`` writes rows in the exact format of ``hint-eval score``: reference rows
 with an empty trigger_value, latency rows with trigger_type ``all`` and a device. Some cells

@@ -108,7 +108,7 @@ def eval_cmd(episodes: int, seed: int, intent: str | None, as_json: bool, determ
     bars = ", ".join(f"{i} {k} >= {b}" for (i, k), b in BARS.items())
     click.echo(f"bars ({bars}, no out-of-bounds): " + ("all met" if not misses else "MISSED: " + "; ".join(misses)))
     world = world_bar_failures(result)
-    click.echo("world (DESIGN.md section 11: wall contact <= 3 %, detected-in-camera-range spread <= 15 points, "
+    click.echo("world (docs/design.md section 11: wall contact <= 3 %, detected-in-camera-range spread <= 15 points, "
                "valid-track spread <= 10): " + ("all met" if not world else "MISSED: " + "; ".join(world)))
 
 

@@ -1,6 +1,6 @@
 """Behaviour bars of the agents: seeded 60 s episodes per intent, sampled like data generation.
 
-Definitions (issue 2 / DESIGN.md section 3): *reach* = the collaborator came within its arrival
+Definitions (issue 2 / docs/design.md section 3): *reach* = the collaborator came within its arrival
 radius of the approach point within 30 s; *delivery* = at least one adversarial drop-off
 completed without breaking the clearance on that leg; *clearance* = the adversary was never
 closer than ``behaviours.adversarial.clearance`` (1.0 m, centre to centre) to the robot in the
@@ -8,7 +8,7 @@ whole episode; *waypoint3* = the neutral walker visited at least 3 waypoints; *o
 episodes whose person left the lab. Episode ``k`` of an evaluation with seed ``S`` is seeded
 ``EVAL_SEED_BASE + 1000 * S + k`` (the same seeds for every intent).
 
-Every intent also gets the world statistics of DESIGN.md section 11 (:mod:`generator.world_stats`),
+Every intent also gets the world statistics of docs/design.md section 11 (:mod:`generator.world_stats`),
 from the sensors run on the same episodes at sigma 0: ``wall_contact`` (share of frames within
 0.35 m of a wall), ``detected_in_camera_range`` (share of frames inside the camera's depth range
 with a person in the skeleton stream), ``valid_track`` (share of frames with a valid laser track)

@@ -1,4 +1,4 @@
-# World of release 2.0 (DESIGN.md section 11): overrides on top of sim_params.yaml, validated by the
+# World of release 2.0 (docs/design.md section 11): overrides on top of sim_params.yaml, validated by the
 # same loader. Selected by "config": "2.0" in schemas/versions.json; its behaviour policies live in
 # generator/agents/policies/2.0/. docs/dataset.md explains every choice.
 

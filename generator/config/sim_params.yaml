@@ -1,4 +1,4 @@
-# HINT-Bench simulation parameters (DESIGN.md section 3 and 4 defaults).
+# HINT-Bench simulation parameters (docs/design.md section 3 and 4 defaults).
 # Every key here is known to generator.config; a key not listed here, a wrong type or a value
 # outside its declared range is refused with a message naming the key. Ranges live in
 # generator/config/ranges.yaml beside this file.
@@ -72,7 +72,7 @@ behaviours:
 seeds:
   base: 0
 
-# Sensors (DESIGN.md section 4), owned by the sensors/release part; see docs/dataset.md.
+# Sensors (docs/design.md section 4), owned by the sensors/release part; see docs/dataset.md.
 sensors:
   lidar:
     fov_deg: 270.0            # centred on the robot heading

@@ -1,4 +1,4 @@
-"""Arrow tables of a release, one builder per file (column names and dtypes of DESIGN.md section 5)."""
+"""Arrow tables of a release, one builder per file (column names and dtypes of docs/design.md section 5)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Trigger frames (DESIGN.md section 5) and the snapshot files cut at them.
+"""Trigger frames (docs/design.md section 5) and the snapshot files cut at them.
 
 Spatial trigger at ``r`` m: the first frame whose ground-truth ``d_HR <= r`` (none if the episode
 never comes that close). Temporal trigger at ``tau`` s: frame ``rate_hz * tau``. Trigger frames

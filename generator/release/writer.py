@@ -1,4 +1,4 @@
-"""Write a versioned dataset release ``hint-<version>/`` (DESIGN.md section 5).
+"""Write a versioned dataset release ``hint-<version>/`` (docs/design.md section 5).
 
 The release is built in a temporary sibling folder ``.hint-<version>.partial-<pid>``; every file
 is written through a temporary name and recorded with its size and sha256; ``manifest.json`` is

@@ -1,4 +1,4 @@
-"""Per-episode random streams and the noise levels of DESIGN.md section 4.
+"""Per-episode random streams and the noise levels of docs/design.md section 4.
 
 Every random draw of the sensors comes from ``numpy.random.default_rng([episode_seed, stream])``,
 one stream per purpose, so an episode's sensor data depend only on its own seed: not on which

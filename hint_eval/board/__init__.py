@@ -1,4 +1,4 @@
-"""The hidden-label board: ``hint-eval serve``, ``team``, ``submit`` and ``board reveal`` (DESIGN.md section 12).
+"""The hidden-label board: ``hint-eval serve``, ``team``, ``submit`` and ``board reveal`` (docs/design.md section 12).
 
 Modules, one job each:
 

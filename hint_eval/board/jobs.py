@@ -1,7 +1,7 @@
 """Validate and score one board submission; this runs in a worker process, never in the API's.
 
 The submission is checked by the toolkit's validator against the host's full release, then
-against the board's coverage rule (DESIGN.md section 11: every frame of every test episode at
+against the board's coverage rule (docs/design.md section 11: every frame of every test episode at
 each submitted noise level), then scored by the toolkit's scorer twice: on the public half of
 the test episodes and on the private half. Both results are written under the submission's
 ``results/`` folder; the returned dict is what the database keeps.

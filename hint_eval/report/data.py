@@ -1,4 +1,4 @@
-"""Read the long-form summary CSV (DESIGN.md section 7) and look numbers up in it.
+"""Read the long-form summary CSV (docs/design.md section 7) and look numbers up in it.
 
 The report, the leaderboard and the paper side-by-side all read scores through
 :class:`Summary`, so the CSV's columns and conventions are interpreted in one place:
@@ -77,7 +77,7 @@ def normalise_device(device: object) -> str:
 
 def _bad(path: Path, what: str, fix: str) -> ReportError:
     return ReportError(
-        f"{path}: {what}. Expected the long-form summary CSV of DESIGN.md section 7 with columns "
+        f"{path}: {what}. Expected the long-form summary CSV of docs/design.md section 7 with columns "
         f"{', '.join(SUMMARY_COLUMNS)} (as written by 'hint-eval score' or 'hint-eval run'). {fix}"
     )
 

@@ -29,7 +29,7 @@ MODALITY_NAMES = {"lidar": "LiDAR", "skeleton": "Skeleton", "both": "Both"}
 NOTES: dict[str, str] = {
     "latency": "not measured on this device: the summary has no latency row for it.",
     "mtcp": "MTCP missing: no snapshot at this trigger for this model, or the submission lacks the frames from "
-    "the trigger to the episode end that MTCP needs (DESIGN.md section 6). Reported as missing, never as 0.",
+    "the trigger to the episode end that MTCP needs (docs/design.md section 6). Reported as missing, never as 0.",
     "metric": "not in the summary: the submission leaves out this noise level, or the cell has no snapshots.",
     "self": "self-reported in the submission's meta.json, not measured by the runner.",
     "commit": "commitment metrics missing: the submission lacks some frame of the first 10 s of a test episode "

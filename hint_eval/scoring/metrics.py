@@ -1,4 +1,4 @@
-"""The metrics of DESIGN.md section 7 as vectorized numpy functions.
+"""The metrics of docs/design.md section 7 as vectorized numpy functions.
 
 Classification metrics are computed from confusion matrices with any leading batch shape
 (``(..., 3, 3)``, rows true, columns predicted), so the same code gives the point estimate
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-STABLE_RUN = 5  # consecutive correct frames that make a prediction "stable" (DESIGN.md section 7)
+STABLE_RUN = 5  # consecutive correct frames that make a prediction "stable" (docs/design.md section 7)
 
 
 def argmax_prediction(proba: np.ndarray) -> np.ndarray:
@@ -142,7 +142,7 @@ def log_loss(proba: np.ndarray, label: np.ndarray, eps: float = 1e-15) -> np.nda
     return -np.log(np.clip(p_true, eps, 1.0))
 
 
-# ---- early-recognition metrics (DESIGN.md section 7, "Early-recognition metrics") ----------------------------------
+# ---- early-recognition metrics (docs/design.md section 7, "Early-recognition metrics") -------------------------------
 ECE_BINS = 15  # equal-width bins of the top probability over [0, 1]
 COMMIT_HORIZON_S = 10.0  # a model that has not committed by then commits at frame 10 s x rate
 COMMIT_RUN = 5  # the commit frame's prediction equals those of the 4 frames before it
@@ -191,7 +191,7 @@ def accuracy_auc(values: np.ndarray, accuracy: np.ndarray) -> np.ndarray:
     """Normalized trapezoidal area under accuracy against trigger value, over the last axis.
 
     ``values`` (n,) ascending; ``accuracy`` (..., n) with NaN where a value has no snapshot
-    (that value is left out, as DESIGN.md says: only values with at least one snapshot). The
+    (that value is left out, as docs/design.md says: only values with at least one snapshot). The
     area sum_i (v_(i+1) - v_i) (a_i + a_(i+1)) / 2 over the kept values is divided by
     (v_last - v_first); NaN where fewer than two values are kept (no span to normalise by).
     """

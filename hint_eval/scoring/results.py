@@ -1,4 +1,4 @@
-"""The result of scoring: the long-form summary of DESIGN.md section 7, its JSON twin and a terminal table."""
+"""The result of scoring: the long-form summary of docs/design.md section 7, its JSON twin and a terminal table."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from schemas.kit.version import package_version
 
 SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low",
                    "ci_high", "n"]
-"""The columns of the summary CSV, in order (DESIGN.md section 7)."""
+"""The columns of the summary CSV, in order (docs/design.md section 7)."""
 STAMP_COLUMNS = ["dataset_version", "manifest_sha256", "toolkit_version", "bootstrap", "seed"]
 """Provenance columns appended to every row of a written summary CSV (the same on every row of one scoring)."""
 
@@ -33,7 +33,7 @@ class Results:
 
     ``details`` is the summary plus two columns: ``source`` (computed | self-reported) and
     ``note`` (why a value is missing, or where a self-reported figure came from). ``summary``
-    has exactly the DESIGN.md columns.
+    has exactly the docs/design.md columns.
     """
 
     details: pd.DataFrame

@@ -1,4 +1,4 @@
-"""Score a validated submission: the metrics of DESIGN.md section 7 with clustered bootstrap intervals.
+"""Score a validated submission: the metrics of docs/design.md section 7 with clustered bootstrap intervals.
 
 For every trigger cell (each trigger type and value), the reference condition (the snapshots of
 ``schemas/layout.json`` ``reference_condition`` pooled) and every submitted noise level, the

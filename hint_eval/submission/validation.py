@@ -38,7 +38,7 @@ class Columns:
     code: np.ndarray  # int64 episode index into TestSet.episodes
     frame: np.ndarray  # int64
     noise: np.ndarray  # int64 index into TestSet.noise_levels
-    proba: np.ndarray  # float64 (N, 3), class order of DESIGN.md section 2
+    proba: np.ndarray  # float64 (N, 3), class order of docs/design.md section 2
 
 
 @dataclass
