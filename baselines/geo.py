@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from baselines.shipped import shipped_weights
+from baselines.shipped import CODE_URL, shipped_weights
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 
 GRID_R = np.round(np.linspace(0.2, 0.95, 16), 3)
@@ -67,7 +67,7 @@ class GeoModel(Model):
     modality: ClassVar[str] = "lidar"
     window: ClassVar[int] = 10
     trainable: ClassVar[bool] = False
-    code_url: ClassVar[str] = "https://github.com/valerio-bo/HINT-Bench"
+    code_url: ClassVar[str] = CODE_URL
 
     def __init__(self, r_min: float = 0.6, c_high: float = 0.8, c_low: float = 0.3, min_speed: float = 0.1,
                  confidence: float = 0.8) -> None:

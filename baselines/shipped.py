@@ -13,6 +13,10 @@ from pathlib import Path
 
 WEIGHTS_ROOT = Path(__file__).resolve().parent / "weights"
 
+# The baselines ship inside this package only, at no URL of their own: the paper's repository
+# (github.com/valerio-bo/HINT-Bench) is not where this code lives, so their meta.json has no code_url.
+CODE_URL = ""
+
 
 def weights_version(data_version: str | None = None, root: Path | None = None) -> str:
     """The version folder under ``root`` (default :data:`WEIGHTS_ROOT`) that holds weights for ``data_version``."""

@@ -21,14 +21,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from baselines.shipped import shipped_weights
+from baselines.shipped import CODE_URL, shipped_weights
 from baselines.training import TRAIN_DEFAULTS
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
 from schemas.kit.version import package_version
 
 FORMAT_VERSION = 1
-CODE_URL = "https://github.com/valerio-bo/HINT-Bench"
 BACKENDS = ("onnx", "jit", "eager")
 
 

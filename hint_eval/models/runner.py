@@ -99,9 +99,12 @@ def build_meta(model: Model, version: str, latencies: Sequence[lat.Latency], see
         "latency": [x.meta_entry() for x in latencies if x.available], "toolkit_version": toolkit_version(),
         "description": description,
     }
+    notes = []
     if getattr(model, "code_url", ""):
         meta["code_url"] = model.code_url
-    notes = []
+    else:  # say where the code is rather than give a URL that is not it
+        notes.append(f"no code URL: the code is module {type(model).__module__} of the installed package "
+                     f"(toolkit {meta['toolkit_version']})")
     if absent:
         notes.append("latency not measured on " + "; ".join(absent))
     if info.get("data_version"):
