@@ -1,4 +1,4 @@
-"""``hint-data audit``: the shortcut audit of a release (DESIGN.md section 11).
+"""``hint-data audit``: the shortcut audit of a release (docs/design.md section 11).
 
 This module only reads the release (the training tables, and the test inputs at sigma 0 with
 the labels and trigger table, or the validation split) into arrays; the probes, the bootstrap

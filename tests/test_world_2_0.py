@@ -146,7 +146,7 @@ def test_a_2_0_release_card_reports_the_world_section_and_its_frames_obey_the_al
     recorder = functools.partial(record_episodes, policies=scripted_policies(WORLD, noise=0.15))
     root = writer.build_release("mini", tmp_path, recorder=recorder, workers=1, progress=False)
     card = (root / "DATACARD.md").read_text()
-    assert "## World and sensors per class (DESIGN.md section 11)" in card
+    assert "## World and sensors per class (docs/design.md section 11)" in card
     manifest = json.loads((root / "manifest.json").read_text())
     assert set(manifest["counts"]["world_shares"]) == set(INTENTS)
     assert manifest["config_digest"] == config_digest(WORLD)

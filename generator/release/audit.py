@@ -1,4 +1,4 @@
-"""The shortcut audit (DESIGN.md section 11): small probes fit on the training split, scored on snapshots.
+"""The shortcut audit (docs/design.md section 11): small probes fit on the training split, scored on snapshots.
 
 Each probe of :mod:`generator.release.audit_features` is a small gradient-boosted classifier
 (scikit-learn's ``HistGradientBoostingClassifier``, fixed settings, no early stopping, so the
@@ -10,7 +10,7 @@ probe reports its accuracy per trigger and at the reference condition (spatial 3
 
 The core lives here, in the generator, because the release build runs it as a gate before it
 writes the manifest, and the generator may import none of the other packages; ``hint-data
-audit`` loads a release's tables and calls the same functions (DESIGN.md section 1's one lazy
+audit`` loads a release's tables and calls the same functions (docs/design.md section 1's one lazy
 ``hint_data -> generator`` path, like regeneration). It needs only numpy and scikit-learn.
 """
 

@@ -57,7 +57,7 @@ class Snapshots:
 
 
 def tracked_snapshots(episodes: AuditEpisodes) -> Snapshots:
-    """The trigger rules of DESIGN.md section 5 applied to the episodes' own tracked state.
+    """The trigger rules of docs/design.md section 5 applied to the episodes' own tracked state.
 
     The training tables carry no ground-truth distance, so a spatial trigger at ``r`` is the
     first frame with a valid track whose tracked distance to the (odometry) robot is <= ``r``;

@@ -1,4 +1,4 @@
-"""The data card's "World and sensors per class" section (DESIGN.md section 11), for named worlds.
+"""The data card's "World and sensors per class" section (docs/design.md section 11), for named worlds.
 
 Per class, over the training corpus and the test set at sigma 0: the share of frames within
 0.35 m of a wall, the share of frames with a person in the skeleton stream among those inside the
@@ -74,7 +74,7 @@ def render_world_section(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     cam = inputs["config"]["sensors"]["camera"]
     misses = world_bar_misses(shares)
     text = "\n".join([
-        "\n\n## World and sensors per class (DESIGN.md section 11)\n",
+        "\n\n## World and sensors per class (docs/design.md section 11)\n",
         f"Training corpus and test set at sigma 0. *Wall contact*: body centre within {WALL_CONTACT_M} m of a wall. "
         f"*Detected in camera range*: among the frames whose distance to the robot is within the camera's "
         f"{cam['depth_min']:g}-{cam['depth_max']:g} m depth range, the share with a person in the skeleton stream. "

@@ -35,7 +35,7 @@ NOTES: dict[str, str] = {
     "commit": "commitment metrics missing: the submission lacks some frame of the first 10 s of a test episode "
     "(frames 0-100), which they need (docs/evaluation.md). Reported as missing, never as 0.",
     "tail": "missing: the submission lacks the frames from the trigger to the episode end that MTCP and the "
-    "stable-wrong rate need (DESIGN.md section 6). Reported as missing, never as 0.",
+    "stable-wrong rate need (docs/design.md section 6). Reported as missing, never as 0.",
     "auc": "missing: fewer than two trigger values of this type have snapshots, or the noise level was not "
     "submitted.",
     "meta": "Blank modality, architecture or trainable: no metadata was found for that model. Pass --submissions "
