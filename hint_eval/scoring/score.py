@@ -77,8 +77,13 @@ def score_report(
     name = model or report.meta.get("model") or _stem(predictions) or "submission"
     snapshots, episodes = _snapshot_outcomes(columns, testset, report.noise_levels)
     rows: list[dict[str, Any]] = []
-    for cell, trigger_type, trigger_value, mask in _cells(testset.triggers):
-        rows.extend(_score_cell(snapshots, mask, cell, trigger_type, trigger_value, report, bootstrap, seed))
+    if not snapshots.empty:
+        # per-snapshot statistics once for every cell and level; cells slice these arrays
+        stats, full = _stats(snapshots), snapshots["_full"].to_numpy()
+        codes = testset.triggers["code"].to_numpy()
+        for cell, trigger_type, trigger_value, mask in _cells(testset.triggers):
+            rows.extend(_score_cell(stats, full, codes, mask, cell, trigger_type, trigger_value, report, bootstrap,
+                                    seed))
     rows.extend(_early_rows(snapshots, testset, report, bootstrap, seed))
     rows.extend(_commit_rows(episodes, testset, report, bootstrap, seed))
     rows.extend(_latency_rows(report.meta))
@@ -263,25 +268,25 @@ def _metrics(sums: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def _score_cell(
-    snapshots: pd.DataFrame, mask: np.ndarray, cell: str, trigger_type: str, trigger_value: float,
-    report: ValidationReport, bootstrap: int, seed: int,
+    stats: np.ndarray, full: np.ndarray, codes: np.ndarray, mask: np.ndarray, cell: str, trigger_type: str,
+    trigger_value: float, report: ValidationReport, bootstrap: int, seed: int,
 ) -> list[dict[str, Any]]:
+    """Rows of one cell at every noise level. ``stats`` (:func:`_stats`) and ``full`` hold every snapshot, level
+    after level, in the order of the trigger table; ``codes`` and ``mask`` are per trigger-table row."""
     n_snap = int(mask.sum())
-    if n_snap == 0 or snapshots.empty:
+    if n_snap == 0:
         return []
-    n_levels = len(report.noise_levels)
-    per_level = len(snapshots) // n_levels
-    codes = snapshots["_code"].to_numpy()[:per_level][mask]
-    episodes, cluster = np.unique(codes, return_inverse=True)
+    per_level = codes.size
+    episodes, cluster = np.unique(codes[mask], return_inverse=True)
     counts = resample_counts(episodes.size, bootstrap, seed, cell)
     rows: list[dict[str, Any]] = []
     accuracy_at: dict[float, tuple[float, np.ndarray]] = {}
     for k, level in enumerate(report.noise_levels):
-        snap = snapshots.iloc[k * per_level: (k + 1) * per_level][mask]
-        sums = cluster_sums(cluster, _stats(snap), episodes.size)
+        part = slice(k * per_level, (k + 1) * per_level)
+        sums = cluster_sums(cluster, stats[part][mask], episodes.size)
         point = _metrics(sums.sum(axis=0))
         boot = _metrics(counts @ sums) if bootstrap else {}
-        tail_missing = int((~snap["_full"].to_numpy()).sum())
+        tail_missing = int((~full[part][mask]).sum())
         notes = {}
         if tail_missing:
             note = (f"missing: {tail_missing} of {n_snap} snapshots lack predictions for some frame between the "
