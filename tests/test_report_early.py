@@ -73,3 +73,10 @@ def test_accuracy_curves_carry_the_auc_in_the_legend(scored):
     assert auc_label(summary, "oracle", "spatial") == "oracle (AUC 100.0 [100.0, 100.0])"
     assert auc_label(summary, "sparse", "temporal").startswith("sparse (AUC ")
     assert auc_label(summary, "sparse", "temporal", noise=0.1) == "sparse (AUC n/a)"
+
+
+def test_report_page_names_what_each_model_was_scored_with(scored, tmp_path):
+    _, _, both, _ = scored
+    text = (build_report(both, tmp_path / "rep").out_dir / "report.md").read_text()
+    assert "Scored with dataset version fake, manifest sha256 " in text and "bootstrap 50, seed 0" in text
+    assert "(oracle, sparse)" in text  # one stamp shared by both models

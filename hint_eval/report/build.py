@@ -66,6 +66,24 @@ def as_summary(summary: str | Path | pd.DataFrame | Summary) -> Summary:
     return Summary.from_csv(summary)
 
 
+def provenance_lines(summary: Summary) -> list[str]:
+    """"Scored with" lines from the summary's stamp columns (one per distinct stamp), or none without them."""
+    from hint_eval.scoring.results import STAMP_COLUMNS
+
+    df = summary.df
+    if not set(STAMP_COLUMNS) <= set(df.columns):
+        return []
+    stamps = df[["model", *STAMP_COLUMNS]].astype(str).drop_duplicates(STAMP_COLUMNS)
+    lines = []
+    for row in stamps.itertuples(index=False):
+        models = sorted(set(df.loc[(df[STAMP_COLUMNS].astype(str) == list(row[1:])).all(axis=1), "model"]))
+        described = ", ".join(f"{c.replace('_', ' ')} {v}" for c, v in zip(STAMP_COLUMNS, row[1:], strict=True)
+                              if v not in ("", "nan"))
+        if described:
+            lines.append(f"Scored with {described} ({', '.join(models)}).")
+    return [*lines, ""] if lines else []
+
+
 def report_markdown(summary: Summary, tables: list[Table], figures: Mapping[str, bytes], notes: list[str],
                     source: str) -> str:
     """The one-page report: tables, figure links, side-by-side with the paper, notes."""
@@ -73,6 +91,7 @@ def report_markdown(summary: Summary, tables: list[Table], figures: Mapping[str,
              f"Source: `{source}`. Models: {', '.join(summary.models())}. Every number is followed by its 95 % "
              "bootstrap interval over episodes where the summary has one; `n/a` marks a missing number (the "
              "footnote says why), never a zero.", ""]
+    parts += provenance_lines(summary)
     for table in tables:
         parts += [table.to_markdown(), ""]
     parts += ["## Figures", ""]
