@@ -154,3 +154,19 @@ def test_a_2_0_release_card_reports_the_world_section_and_its_frames_obey_the_al
     values = np.stack([table.column(f"k{i:03d}").to_numpy() for i in range(132)], axis=1).reshape(-1, 33, 4)
     has_coords = np.abs(values[..., :3]).sum(axis=(1, 2)) > 0
     assert has_coords.any() and not (has_coords & (values[..., 3].max(axis=1) == 0)).any()
+
+
+@pytest.mark.slow
+def test_mini_is_a_small_2_0_built_from_the_2_0_policies(tmp_path):
+    import json
+
+    from generator.agents import world_policy_dir
+    from generator.policy_io import policy_paths, sha256_file
+    from generator.release.writer import build_release
+
+    root = build_release("mini", tmp_path, episodes_per_class=1, workers=1, progress=False)
+    manifest = json.loads((root / "manifest.json").read_text())
+    folder = world_policy_dir("2.0")
+    assert manifest["behaviour"]["policies"] == {i: sha256_file(policy_paths(i, folder)["zip"]) for i in INTENTS}
+    assert manifest["config_digest"] == config_digest(WORLD)
+    assert "World and sensors per class" in (root / "DATACARD.md").read_text()
