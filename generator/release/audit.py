@@ -50,8 +50,9 @@ def _classifier(seed: int) -> Any:
     return HistGradientBoostingClassifier(random_state=seed, **PROBE_SETTINGS)
 
 
-def _fit_predict(x_train: np.ndarray, y_train: np.ndarray, x_eval: np.ndarray, seed: int) -> np.ndarray:
-    """Fit one probe and predict the evaluation rows, on one OpenMP thread.
+def _fit_predict(x_train: np.ndarray, y_train: np.ndarray, x_eval: dict[str, np.ndarray], seed: int
+                 ) -> dict[str, np.ndarray]:
+    """Fit one probe and predict each evaluation split's rows, on one OpenMP thread.
 
     One thread keeps the figures identical whatever the machine (the data card holds them, and a
     release regenerates byte for byte) and is also the fastest here: on a shared 2-core machine two
@@ -59,13 +60,16 @@ def _fit_predict(x_train: np.ndarray, y_train: np.ndarray, x_eval: np.ndarray, s
     """
     from threadpoolctl import threadpool_limits
 
-    x_train, x_eval = np.where(np.isfinite(x_train), x_train, np.nan), np.where(np.isfinite(x_eval), x_eval, np.nan)
-    empty = np.isnan(x_train).all(axis=0)  # a cue never seen in training (a landmark always hidden) says nothing
-    x_train[:, empty], x_eval[:, empty] = 0.0, 0.0
+    def clean(x: np.ndarray) -> np.ndarray:
+        x = np.where(np.isfinite(x), x, np.nan)
+        x[:, empty] = 0.0
+        return x
+
+    empty = ~np.isfinite(x_train).any(axis=0)  # a cue never seen in training (a landmark always hidden) says nothing
     model = _classifier(seed)
     with threadpool_limits(limits=1, user_api="openmp"):
-        model.fit(x_train, y_train)
-        return model.predict(x_eval) if len(x_eval) else np.zeros(0, y_train.dtype)
+        model.fit(clean(x_train), y_train)
+        return {split: model.predict(clean(x)) if len(x) else np.zeros(0, y_train.dtype) for split, x in x_eval.items()}
 
 
 def _interval(hits: np.ndarray, episode: np.ndarray, resamples: int, seed: int, cell: str) -> tuple[float, float]:
@@ -98,42 +102,60 @@ def _score(hits: np.ndarray, episode: np.ndarray, resamples: int, seed: int, cel
             "n": int(hits.size)}
 
 
-def _cells(snaps: Snapshots) -> list[str]:
+def _cells() -> list[str]:
     return [f"{kind}-{value}" for kind in ("spatial", "temporal") for value in LAYOUT["triggers"][kind]]
 
 
-def run_audit(train: AuditEpisodes, train_snaps: Snapshots, evaluation: AuditEpisodes, eval_snaps: Snapshots, *,
-              split: str, resamples: int = RESAMPLES, seed: int = 0) -> dict[str, Any]:
-    """Fit every probe on ``train_snaps`` of ``train`` and score it on ``eval_snaps`` of ``evaluation``.
+def run_audits(train: AuditEpisodes, train_snaps: Snapshots,
+               evaluations: dict[str, tuple[AuditEpisodes, Snapshots]], *, resamples: int = RESAMPLES,
+               seed: int = 0) -> dict[str, dict[str, Any]]:
+    """Fit every probe once on ``train_snaps`` of ``train``; score it on each evaluation split.
 
-    Returns the ``audit.json`` document of one evaluation split (``"test"`` or ``"val"``).
+    ``evaluations`` maps a split name (``"val"``, ``"test"``) to its episodes and snapshots.
+    Returns the ``audit.json`` document of each split.
     """
     if len(train_snaps) == 0 or len(np.unique(train.label[train_snaps.episode])) < 2:
         raise ReleaseError("the shortcut audit needs training snapshots of at least two classes; this release has "
                            f"{len(train_snaps)}. Build a release with more training episodes per class.")
-    train_w, eval_w = cut_windows(train, train_snaps), cut_windows(evaluation, eval_snaps)
+    train_w = cut_windows(train, train_snaps)
     y_train = train.label[train_snaps.episode]
-    y_eval = evaluation.label[eval_snaps.episode]
-    cells = eval_snaps.cell()
-    reference = np.isin(cells, REFERENCE)
-    probes: dict[str, Any] = {}
+    cut = {split: (cut_windows(eps, snaps), snaps, eps.label[snaps.episode]) for split, (eps, snaps)
+           in evaluations.items()}
+    probes: dict[str, dict[str, Any]] = {split: {} for split in evaluations}
     for probe, what in PROBES.items():
-        hits = _fit_predict(probe_features(probe, train_w, train_snaps), y_train,
-                            probe_features(probe, eval_w, eval_snaps), seed) == y_eval
-        probes[probe] = {
-            "kind": "shortcut" if probe in SHORTCUTS else "ceiling",
-            "features": what,
-            "reference": _score(hits[reference], eval_snaps.episode[reference], resamples, seed, f"{probe}:reference"),
-            "triggers": {c: _score(hits[cells == c], eval_snaps.episode[cells == c], resamples, seed, f"{probe}:{c}")
-                         for c in _cells(eval_snaps)},
-        }
+        x_eval = {split: probe_features(probe, w, snaps) for split, (w, snaps, _) in cut.items()}
+        predicted = _fit_predict(probe_features(probe, train_w, train_snaps), y_train, x_eval, seed)
+        for split, (_, snaps, y_eval) in cut.items():
+            hits = predicted[split] == y_eval
+            cells = snaps.cell()
+            reference = np.isin(cells, REFERENCE)
+            probes[split][probe] = {
+                "kind": "shortcut" if probe in SHORTCUTS else "ceiling",
+                "features": what,
+                "reference": _score(hits[reference], snaps.episode[reference], resamples, seed,
+                                    f"{probe}:reference"),
+                "triggers": {c: _score(hits[cells == c], snaps.episode[cells == c], resamples, seed, f"{probe}:{c}")
+                             for c in _cells()},
+            }
+    return {split: _document(split, train_snaps, snaps, probes[split], resamples, seed)
+            for split, (_, snaps) in evaluations.items()}
+
+
+def run_audit(train: AuditEpisodes, train_snaps: Snapshots, evaluation: AuditEpisodes, eval_snaps: Snapshots, *,
+              split: str, resamples: int = RESAMPLES, seed: int = 0) -> dict[str, Any]:
+    """The ``audit.json`` document of one evaluation split (see :func:`run_audits`)."""
+    return run_audits(train, train_snaps, {split: (evaluation, eval_snaps)}, resamples=resamples, seed=seed)[split]
+
+
+def _document(split: str, train_snaps: Snapshots, snaps: Snapshots, probes: dict[str, Any], resamples: int,
+              seed: int) -> dict[str, Any]:
     result = {
         "split": split,
         "fit_on": {"split": "train", "snapshots": len(train_snaps),
                    "episodes": len(np.unique(train_snaps.episode)),
                    "triggers": "tracked-state trigger rule"},
-        "scored_on": {"split": split, "snapshots": len(eval_snaps),
-                      "episodes": len(np.unique(eval_snaps.episode)),
+        "scored_on": {"split": split, "snapshots": len(snaps),
+                      "episodes": len(np.unique(snaps.episode)),
                       "triggers": "test/triggers.parquet (ground truth)" if split == "test"
                       else "tracked-state trigger rule"},
         "reference_condition": list(REFERENCE),
@@ -163,7 +185,8 @@ def gate_message(result: dict[str, Any]) -> str:
     """One paragraph naming every failing probe and its figure (for the build's refusal)."""
     shown = "; ".join(f"{f['probe']} probe {100 * f['accuracy']:.1f} % > {100 * f['limit']:.0f} %"
                       for f in result["gate"]["failures"])
-    return (f"the release failed its shortcut audit on the {result['split']} split's trigger snapshots at the "
+    split = "validation split" if result["split"] == "val" else f"{result['split']} split"
+    return (f"the release failed its shortcut audit on the {split}'s trigger snapshots at the "
             f"reference condition ({shown}): the data let a model score without recognising intention. No manifest "
             f"was written. Change the world config (scene, sensors, behaviours) until every shortcut probe is at "
             f"most {100 * LIMITS['shortcut']:.0f} % and the ceiling at most {100 * LIMITS['ceiling']:.0f} %; "

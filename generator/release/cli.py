@@ -28,12 +28,16 @@ import schemas
 @click.option("--address", default=None, metavar="ADDR",
               help="With --executor ray: the Ray cluster (host:port of 'ray start --head', or 'auto'). "
                    "Default: a local Ray instance with --workers CPUs.")
+@click.option("--gate/--no-gate", "gate", default=None,
+              help="Enforce the shortcut gate, or skip it (a world under development; the data card says so). "
+                   "Default: as the version declares (2.0 yes; 1.0 and mini no).")
 @click.option("--quiet", is_flag=True, help="No progress bars.")
 def dataset(version: str, out_dir: Path, episodes_per_class: int | None, workers: int | None, seed: int | None,
-            id_key: Path | None, executor: str, address: str | None, quiet: bool) -> None:
+            id_key: Path | None, executor: str, address: str | None, gate: bool | None, quiet: bool) -> None:
     """Generate dataset release VERSION (train, test, triggers at three noise levels, data card, manifest)."""
     from generator.release.writer import build_release
 
     path = build_release(version, out_dir, episodes_per_class=episodes_per_class, seed=seed, workers=workers,
-                         progress=not quiet, id_key_file=id_key, executor=executor, address=address)
+                         progress=not quiet, id_key_file=id_key, executor=executor, address=address,
+                         gate=gate)
     click.echo(str(path))

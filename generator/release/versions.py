@@ -52,6 +52,7 @@ class Preset:
     config: str
     description: str
     ids: str = "keyed"
+    gate: bool = False  # audited for shortcuts while it is built (generator/release/gate.py)
 
 
 def known_versions() -> list[str]:
@@ -85,7 +86,8 @@ def preset(version: str, episodes_per_class: int | None = None, seed: int | None
         raise ReleaseError(f"version {version!r} has ids {ids!r}; expected one of {', '.join(ID_RULES)}. Fix "
                            f"schemas/versions.json.")
     return Preset(version=version, train_per_class=train, test_per_class=test, seed=base,
-                  config=str(entry.get("config", "default")), description=str(entry.get("description", "")), ids=ids)
+                  config=str(entry.get("config", "default")), description=str(entry.get("description", "")), ids=ids,
+                  gate=bool(entry.get("gate", False)))
 
 
 def episode_seed(base: int, split: str, label: int, k: int) -> int:

@@ -27,6 +27,8 @@ from generator.release import tables
 from generator.release.datacard import position_error, render_datacard, skeleton_counts
 from generator.release.executors import EXECUTORS, run_chunks
 from generator.release.files import FileLog
+from generator.release.gate import GatePlan, audit_build
+from generator.release.gate import plan as plan_gate
 from generator.release.metadata import write_metadata
 from generator.release.scratch import Scratch
 from generator.release.simulate import (
@@ -103,8 +105,8 @@ def _remove_stale_partials(out_dir: Path, version: str) -> None:
 
 def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None = None, seed: int | None = None,
                   workers: int | None = None, progress: bool = True, recorder: Recorder | None = None,
-                  id_key_file: str | Path | None = None, executor: str = "local", address: str | None = None
-                  ) -> Path:
+                  id_key_file: str | Path | None = None, executor: str = "local", address: str | None = None,
+                  gate: bool | None = None) -> Path:
     """Generate release ``version`` into ``out_dir/hint-<version>/`` and return that folder.
 
     Args:
@@ -122,6 +124,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
             Both give the same bytes.
         address: with ``executor="ray"``, the Ray cluster to run on (``host:port`` or ``"auto"``);
             default: a local Ray instance with ``workers`` CPUs.
+        gate: the shortcut gate (:mod:`generator.release.gate`): None follows the version's
+            declaration, True enforces it, False skips it (the audit still goes into the data card).
 
     If the folder already holds this exact release (same version, generator, config digest, seeds
     and counts) it is returned untouched; if it holds anything else, :class:`ReleaseError`.
@@ -135,7 +139,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
     if recorder is None:
         check_shipped_policies(p.config)
     id_key = id_key_for(p, id_key_file)
-    identity = _identity(p, digest, recorder, id_rule(p, id_key_file, id_key))
+    gate_plan = plan_gate(p, gate)
+    identity = {**_identity(p, digest, recorder, id_rule(p, id_key_file, id_key)), **gate_plan.identity()}
     out_dir = Path(out_dir).expanduser()
     final = out_dir / f"hint-{version}"
     if _check_existing(final, identity):
@@ -162,7 +167,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         partial.mkdir()
         threads = preload_policies(p.config) if recorder is None else None
         try:
-            _write(p, config, digest, identity, partial, n_workers, progress, recorder, id_key, executor, address)
+            _write(p, config, digest, identity, partial, n_workers, progress, recorder, id_key, executor, address,
+                   gate_plan)
         finally:
             if threads is not None:
                 sys.modules["torch"].set_num_threads(threads)  # leave the caller's torch as it was
@@ -212,8 +218,8 @@ def _spilled(result: dict[str, Any]) -> dict[str, np.ndarray]:
 
 
 def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, Any], root: Path, workers: int,
-           progress: bool, recorder: Recorder | None, id_key: bytes | None, executor: str, address: str | None
-           ) -> None:
+           progress: bool, recorder: Recorder | None, id_key: bytes | None, executor: str, address: str | None,
+           gate_plan: GatePlan) -> None:
     from tqdm import tqdm
 
     test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS, id_key)
@@ -249,6 +255,10 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
                    "behaviour": identity["behaviour"],
                    "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
     card, summary = render_datacard(card_inputs)
+    audit_section, audit_entry, refusal = audit_build(root, gate_plan, progress)
+    if refusal:
+        raise ReleaseError(refusal)  # before the manifest: build_release removes the partial folder
+    card += "\n" + audit_section if audit_section else ""
     log.write_bytes(FILES["datacard"], card.encode("utf-8"))
 
     n_snapshots = len(test_card["triggers"])
@@ -259,6 +269,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
         "counts": {"snapshots": n_snapshots, "snapshot_files": n_snapshots * len(NOISE_LEVELS),
                    "rows": {e["path"]: e["rows"] for e in log.manifest_files() if e["rows"] is not None},
                    **summary},
+        **({"audit": audit_entry} if audit_entry else {}),
     })
     write_metadata(log, manifest, card)  # README.md and croissant.json: listed by the manifest, written last
     manifest["files"] = log.manifest_files()

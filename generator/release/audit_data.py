@@ -1,0 +1,120 @@
+"""Read a release folder's tables into the audit's arrays, and audit it.
+
+One reader for both users of the audit: the release build calls :func:`audit_folder` on the
+folder it is writing (before the manifest exists), ``hint-data audit`` on a finished release, so
+the gate's figures and ``hint-data audit --split val`` are the same computation on the same bytes.
+It reads the Parquet files directly with pyarrow (the generator may not import ``hint_data``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+import schemas
+from generator.errors import ReleaseError
+from generator.release.audit import RESAMPLES, run_audits
+from generator.release.audit_features import AuditEpisodes, Snapshots, snapshots_from_rows, tracked_snapshots
+
+LAYOUT = schemas.layout()
+FILES = LAYOUT["files"]
+STATE = list(LAYOUT["lidar_state_columns"])
+SKELETON = [LAYOUT["skeleton_column_format"].format(i) for i in range(132)]  # the 3 padding zeros say nothing
+SPLITS = ("test", "val")
+
+
+def _read(path: Path, columns: list[str], filters: list[tuple] | None = None) -> pa.Table:
+    if not path.is_file():
+        raise ReleaseError(f"{path} is missing; the audit needs the training tables and the test inputs, labels "
+                           f"and trigger table of a complete private release.")
+    try:
+        return pq.read_table(path, columns=columns, filters=filters)
+    except (pa.ArrowException, OSError) as exc:
+        raise ReleaseError(f"{path} is not a readable release table ({exc}). Regenerate the release.") from None
+
+
+def _dense(table: pa.Table, columns: list[str], ids: np.ndarray, rows: np.ndarray, frames: np.ndarray,
+           n_frames: int) -> np.ndarray:
+    out = np.zeros((len(ids), n_frames, len(columns)), np.float32)
+    values = np.column_stack([table.column(c).to_numpy(zero_copy_only=False) for c in columns]).astype(np.float32)
+    out[rows, frames] = np.nan_to_num(values, nan=0.0, posinf=0.0, neginf=0.0)
+    return out
+
+
+def _episodes(lidar: pa.Table, skeleton: pa.Table, labels: dict[str, int] | None = None
+              ) -> tuple[np.ndarray, AuditEpisodes]:
+    """Episode ids (first-appearance order) and their dense arrays; labels from the table or ``labels``."""
+    eids = np.asarray(lidar.column("episode_id").to_pylist(), dtype=object)
+    ids, first, rows = np.unique(eids, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    ids, rows = ids[order], rank[rows]
+    frames = lidar.column("frame").to_numpy().astype(np.int64)
+    n_frames = int(frames.max()) + 1 if len(frames) else 0
+    present = np.zeros((len(ids), n_frames), bool)
+    present[rows, frames] = True
+    track = np.zeros((len(ids), n_frames), bool)
+    track[rows, frames] = lidar.column("track_valid").to_numpy(zero_copy_only=False)
+    position = {e: i for i, e in enumerate(ids)}
+    s_rows = np.fromiter((position.get(e, -1) for e in skeleton.column("episode_id").to_pylist()), np.int64)
+    if (s_rows < 0).any():
+        raise ReleaseError("the skeleton table holds episodes that the lidar table lacks; regenerate the release.")
+    s_frames = skeleton.column("frame").to_numpy().astype(np.int64)
+    if labels is None:
+        y = np.zeros(len(ids), np.int64)
+        y[rows] = lidar.column("label").to_numpy().astype(np.int64)
+    else:
+        try:
+            y = np.array([labels[str(e)] for e in ids], np.int64)
+        except KeyError as exc:
+            raise ReleaseError(f"test episode {exc.args[0]!r} has no label in test/labels.parquet; regenerate the "
+                               f"release.") from None
+    data = AuditEpisodes(lidar=_dense(lidar, STATE, ids, rows, frames, n_frames), track_valid=track,
+                         skeleton=_dense(skeleton, SKELETON, ids, s_rows, s_frames, n_frames), present=present,
+                         label=y)
+    return ids, data
+
+
+def read_split(root: Path, split: str) -> tuple[AuditEpisodes, Snapshots]:
+    """The ``split`` episodes of ``train/`` and their snapshots by the tracked-state trigger rule."""
+    where = [("split", "==", split)]
+    lidar = _read(root / FILES["train_lidar"], ["episode_id", "frame", "label", *STATE, "track_valid"], where)
+    skeleton = _read(root / FILES["train_skeleton"], ["episode_id", "frame", *SKELETON], where)
+    if lidar.num_rows == 0:
+        raise ReleaseError(f"{root / FILES['train_lidar']} has no {split!r} episodes; the audit needs the training "
+                           f"split to fit its probes and the validation or test snapshots to score them.")
+    _, data = _episodes(lidar, skeleton)
+    return data, tracked_snapshots(data)
+
+
+def read_test(root: Path) -> tuple[AuditEpisodes, Snapshots]:
+    """The test inputs at the reference noise with their labels, and the snapshots of the trigger table."""
+    noise = float(LAYOUT["reference_noise"])
+    lidar = _read(root / FILES["test_lidar"].format(noise=noise), ["episode_id", "frame", *STATE, "track_valid"])
+    skeleton = _read(root / FILES["test_skeleton"].format(noise=noise), ["episode_id", "frame", *SKELETON])
+    table = _read(root / FILES["test_labels"], ["episode_id", "label"])
+    labels = dict(zip(table.column("episode_id").to_pylist(), table.column("label").to_pylist(), strict=True))
+    ids, data = _episodes(lidar, skeleton, labels)
+    triggers = _read(root / FILES["test_triggers"], ["episode_id", "trigger_type", "trigger_value", "frame"])
+    row = {e: i for i, e in enumerate(ids)}
+    rows = [(row[e], kind, int(value), int(frame)) for e, kind, value, frame in zip(
+        *(triggers.column(c).to_pylist() for c in ("episode_id", "trigger_type", "trigger_value", "frame")),
+        strict=True) if e in row]
+    return data, snapshots_from_rows(rows)
+
+
+def audit_folder(root: str | Path, splits: tuple[str, ...] = ("test",), resamples: int = RESAMPLES,
+                 seed: int = 0) -> dict[str, dict[str, Any]]:
+    """Audit the release folder ``root``: probes fit on its training split, scored on each of ``splits``."""
+    root = Path(root)
+    unknown = [s for s in splits if s not in SPLITS]
+    if unknown:
+        raise ReleaseError(f"unknown audit split(s) {', '.join(unknown)}; expected test and/or val.")
+    train, train_snaps = read_split(root, "train")
+    evaluations = {s: read_test(root) if s == "test" else read_split(root, "val") for s in splits}
+    return run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed)

@@ -1,0 +1,78 @@
+"""The release build's shortcut gate: it refuses a leaky build and writes no manifest (scripted ``mini``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+
+import pytest
+
+from generator.errors import ReleaseError
+from generator.release import build_release
+from generator.release import writer as writer_mod
+from generator.release.gate import MIN_VAL_PER_CLASS, plan
+from generator.release.scripted import scripted_episodes
+from generator.release.versions import preset
+
+PER_CLASS = 10  # 2 validation episodes per class: enough for the scripted classes to give themselves away
+
+
+def test_the_gate_refuses_a_leaky_build_and_writes_no_manifest(tmp_path):
+    with pytest.raises(ReleaseError) as err:
+        build_release("mini", tmp_path, recorder=scripted_episodes, progress=False, workers=1,
+                      episodes_per_class=PER_CLASS, gate=True)
+    text = str(err.value)
+    assert "shortcut audit" in text and "validation split" in text and "No manifest was written" in text
+    named = re.findall(r"(presence|position|speed|metadata|ceiling) probe (\d+\.\d) % > (50|92) %", text)
+    assert named and all(float(acc) > float(limit) for _, acc, limit in named)
+    assert list(tmp_path.iterdir()) == []  # neither the release nor its partial folder
+
+
+def test_the_cli_reports_the_refusal_in_one_paragraph(tmp_path, monkeypatch, capsys):
+    import functools
+    import sys
+
+    from generator.cli import main
+
+    monkeypatch.setattr(writer_mod, "build_release",
+                        functools.partial(writer_mod.build_release, recorder=scripted_episodes))
+    monkeypatch.setattr(sys, "argv", ["hint-gen", "dataset", "--version", "mini", "--out", str(tmp_path),
+                                      "--episodes-per-class", str(PER_CLASS), "--workers", "1", "--gate", "--quiet"])
+    with pytest.raises(SystemExit) as done:
+        main()
+    err = capsys.readouterr().err
+    assert done.value.code == 1 and "Traceback" not in err
+    assert err.startswith("Error: the release failed its shortcut audit") and err.count("\n") == 1
+    assert not list(tmp_path.glob("*/manifest.json"))
+
+
+def test_an_ungated_build_carries_the_audit_and_hint_data_audit_reproduces_it(tmp_path, monkeypatch):
+    """--no-gate on a version that declares the gate: built, and its card and manifest say what the audit found."""
+    from hint_data.audit import audit_release
+
+    gated = dataclasses.replace(preset("mini", PER_CLASS), gate=True)
+    monkeypatch.setattr(writer_mod, "preset", lambda *a, **k: gated)
+    root = build_release("mini", tmp_path, recorder=scripted_episodes, progress=False, workers=1,
+                         episodes_per_class=PER_CLASS, gate=False)
+    manifest = json.loads((root / "manifest.json").read_text())
+    assert manifest["audit_gate"] == manifest["audit"]["gate"] == "skipped (--no-gate)"
+    assert manifest["audit"]["passed"] is False  # the scripted classes are a shortcut, said, not hidden
+    card = (root / "DATACARD.md").read_text()
+    assert "## Shortcut audit" in card and "### Validation snapshots" in card and "### Test snapshots" in card
+    val = audit_release(root, split="val")
+    assert {p: e["reference"]["accuracy"] for p, e in val["probes"].items()} == manifest["audit"]["val"]
+    test = audit_release(root)
+    assert {p: e["reference"]["accuracy"] for p, e in test["probes"].items()} == manifest["audit"]["test"]
+
+
+def test_which_builds_are_gated():
+    assert plan(preset("2.0"), None).enforce and plan(preset("2.0"), None).identity() == {"audit_gate": "enforced"}
+    assert not plan(preset("1.0"), None).audit and plan(preset("1.0"), None).identity() == {}  # 1.0 keeps its bytes
+    assert not plan(preset("mini"), None).audit  # too small to mean anything, and not declared
+    small = plan(preset("2.0", episodes_per_class=5 * MIN_VAL_PER_CLASS - 5), None)
+    assert not small.audit and small.state.startswith("skipped (too small")
+    assert plan(preset("2.0", episodes_per_class=5 * MIN_VAL_PER_CLASS), None).enforce
+    skipped = plan(preset("2.0"), False)
+    assert skipped.audit and not skipped.enforce and skipped.state == "skipped (--no-gate)"
+    assert plan(preset("mini"), True).enforce
