@@ -13,10 +13,24 @@ from __future__ import annotations
 
 import warnings
 import zlib
+from contextlib import AbstractContextManager
 
 import numpy as np
 
 CONFIDENCE = 0.95
+
+
+def one_blas_thread() -> AbstractContextManager:
+    """A context in which BLAS runs on one thread (threadpoolctl), restored on exit.
+
+    The bootstrap's products are (1000 x at most a few hundred) @ (a few hundred x ~35): far too
+    small for BLAS threads, which only spin and compete with the rest of the machine. On the
+    shared 2-core box one thread halved the scorer's CPU time and cut its wall time 2-4x
+    (docs/benchmarks.md).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def resample_counts(n_clusters: int, resamples: int, seed: int, cell: str) -> np.ndarray:

@@ -21,7 +21,7 @@ import pyarrow as pa
 from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import ScoringError
 from hint_eval.scoring import metrics as M
-from hint_eval.scoring.bootstrap import cluster_sums, percentile_interval, resample_counts
+from hint_eval.scoring.bootstrap import cluster_sums, one_blas_thread, percentile_interval, resample_counts
 from hint_eval.scoring.results import Results, toolkit_version
 from hint_eval.submission.reading import meta_schema, schema_version
 from hint_eval.submission.testset import LABELS, RATE_HZ, REFERENCE_CONDITION, REFERENCE_NOISE, TestSet
@@ -67,6 +67,12 @@ def score_report(
     predictions: Any = None,
 ) -> Results:
     """Score an already validated submission (what :func:`score` does after validating)."""
+    with one_blas_thread():
+        return _score_report(report, bootstrap, seed, model, predictions)
+
+
+def _score_report(report: ValidationReport, bootstrap: int, seed: int, model: str | None,
+                  predictions: Any) -> Results:
     testset, columns = report.testset, report.columns
     assert testset is not None and columns is not None
     if (testset.triggers["label"] < 0).any():
