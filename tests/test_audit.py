@@ -38,7 +38,7 @@ def test_a_clean_release_passes_every_probe_near_chance(clean):
         ref = entry["reference"]
         assert ref["n"] > 0 and ref["accuracy"] <= 0.5, (probe, ref)
         assert ref["low"] <= ref["accuracy"] <= ref["high"]
-    assert set(result["probes"]) == {"presence", "position", "speed", "metadata", "ceiling"}
+    assert set(result["probes"]) == {"presence", "position", "speed", "metadata", "trigger_table", "ceiling"}
     assert set(next(iter(result["probes"].values()))["triggers"]) == {
         *(f"spatial-{r}" for r in (1, 2, 3, 4, 5)), *(f"temporal-{t}" for t in (1, 3, 5, 7, 9))}
 
@@ -104,3 +104,15 @@ def test_val_snapshots_follow_the_tracked_trigger_rule():
     cells = dict(zip(snaps.cell(), snaps.frame, strict=True))
     assert cells["temporal-5"] == 50 and "temporal-9" in cells and "spatial-1" not in cells
     assert cells["spatial-3"] == crossing + 10 and cells["spatial-5"] == int(np.argmax(y - 2.0 <= 5.0))
+
+
+def test_the_trigger_table_probe_is_reported_but_never_gated():
+    """It reads future triggers, which only the private bundle holds (public exports withhold the table)."""
+    from generator.release.audit import gate_failures
+
+    def entry(kind, acc):
+        return {"kind": kind, "reference": {"accuracy": acc}}
+
+    result = {"probes": {"trigger_table": entry("withheld", 0.99), "metadata": entry("shortcut", 0.51),
+                         "ceiling": entry("ceiling", 0.92)}}
+    assert gate_failures(result) == [{"probe": "metadata", "accuracy": 0.51, "limit": 0.5}]

@@ -26,6 +26,7 @@ from generator.errors import ReleaseError
 from generator.release.audit_features import (
     PROBES,
     SHORTCUTS,
+    WITHHELD,
     AuditEpisodes,
     Snapshots,
     cut_windows,
@@ -130,7 +131,7 @@ def run_audits(train: AuditEpisodes, train_snaps: Snapshots,
             cells = snaps.cell()
             reference = np.isin(cells, REFERENCE)
             probes[split][probe] = {
-                "kind": "shortcut" if probe in SHORTCUTS else "ceiling",
+                "kind": "shortcut" if probe in SHORTCUTS else ("withheld" if probe in WITHHELD else "ceiling"),
                 "features": what,
                 "reference": _score(hits[reference], snaps.episode[reference], resamples, seed,
                                     f"{probe}:reference"),
@@ -174,6 +175,8 @@ def gate_failures(result: dict[str, Any]) -> list[dict[str, Any]]:
     """Every probe above its limit at the reference condition (shortcuts 50 %, the ceiling 92 %)."""
     out = []
     for probe, entry in result["probes"].items():
+        if entry["kind"] not in LIMITS:
+            continue  # the trigger table: only the private bundle holds it
         limit = LIMITS[entry["kind"]]
         acc = entry["reference"]["accuracy"]
         if acc is not None and acc > limit:
@@ -207,7 +210,8 @@ def audit_markdown(results: dict[str, dict[str, Any]], heading: str = "##") -> s
              "ends at the trigger frame, so a high score names a shortcut. Accuracy in % with 95 % clustered "
              "bootstrap intervals over episodes; chance is 33.3 %. Limits: every shortcut probe at most "
              f"{100 * LIMITS['shortcut']:.0f} % and the ceiling at most {100 * LIMITS['ceiling']:.0f} % at the "
-             "reference condition (spatial 3 m + temporal 5 s, sigma 0).", ""]
+             "reference condition (spatial 3 m + temporal 5 s, sigma 0). `trigger_table` is reported, not gated: "
+             "it reads future triggers, and public exports withhold the trigger table.", ""]
     for probe, what in PROBES.items():
         lines.append(f"- `{probe}`: {what}")
     for split, result in results.items():

@@ -4,8 +4,10 @@ Every probe sees the 30-frame window that ends at a snapshot's trigger frame (th
 model gets), or only the trigger table. A probe's features are deliberately narrow, so a high
 accuracy names the shortcut: ``presence`` (is a person detected, is the track valid),
 ``position`` (where the person is at the trigger frame), ``speed`` (how fast they move),
-``metadata`` (only the trigger table: which spatial triggers the episode has and when) and the
-``ceiling`` (summaries of everything in the window). Missing values are NaN, which the
+``metadata`` (only the snapshot's own trigger and when it fired), ``trigger_table`` (the
+episode's whole trigger table, future triggers included: what 1.0's labels leaked through; the
+public export withholds it, so it is reported but not gated) and the ``ceiling`` (summaries of
+everything in the window). Missing values are NaN, which the
 gradient-boosted probes handle natively.
 """
 
@@ -170,15 +172,21 @@ def speed_features(w: Windows) -> np.ndarray:
 
 
 def metadata_features(snaps: Snapshots) -> np.ndarray:
-    """Only the trigger table: this snapshot's trigger and frame, and every spatial trigger frame of its episode."""
+    """Only the snapshot's own trigger: its type, value and frame (when a spatial trigger fires)."""
+    return np.column_stack([(snaps.trigger_type == "temporal").astype(np.float64),
+                            snaps.trigger_value.astype(np.float64), snaps.frame.astype(np.float64)])
+
+
+def trigger_table_features(snaps: Snapshots) -> np.ndarray:
+    """The whole trigger table of the snapshot's episode: every spatial trigger frame, the future ones too."""
     n_eps = int(snaps.episode.max()) + 1 if len(snaps) else 0
     spatial_frames = np.full((n_eps, len(SPATIAL)), np.nan)
     for e, kind, value, frame in zip(snaps.episode, snaps.trigger_type, snaps.trigger_value, snaps.frame, strict=True):
         if kind == "spatial":
             spatial_frames[e, SPATIAL.index(int(value))] = frame
-    return np.column_stack([(snaps.trigger_type == "temporal").astype(np.float64),
-                            snaps.trigger_value.astype(np.float64), snaps.frame.astype(np.float64),
-                            spatial_frames[snaps.episode]]) if len(snaps) else np.zeros((0, 3 + len(SPATIAL)))
+    if not len(snaps):
+        return np.zeros((0, 3 + len(SPATIAL)))
+    return np.column_stack([metadata_features(snaps), spatial_frames[snaps.episode]])
 
 
 def _landmark(w: Windows, i: int, axis: int) -> np.ndarray:
@@ -223,15 +231,20 @@ PROBES: dict[str, str] = {
     "presence": "person detected and track valid (shares over the window, at the trigger frame)",
     "position": "tracked x, y and the skeleton's lateral offset and depth at the trigger frame",
     "speed": "tracked speed (mean, std, min, max, at the trigger) and mean turn rate",
-    "metadata": "only the trigger table: this trigger, its frame, and the episode's spatial trigger frames",
+    "metadata": "only the snapshot's own trigger: its type, value and frame (when it fired)",
+    "trigger_table": "the episode's whole trigger table (every spatial trigger frame, future ones too); "
+                     "withheld from public exports, so reported, not gated",
     "ceiling": "window summaries: tracked motion, robot distance, presence, skeleton geometry, head and body cues",
 }
 SHORTCUTS: tuple[str, ...] = ("presence", "position", "speed", "metadata")
+WITHHELD: tuple[str, ...] = ("trigger_table",)  # what only the private bundle holds: reported, never gated
 
 
 def probe_features(probe: str, w: Windows, snaps: Snapshots) -> np.ndarray:
     """The (N, F) features probe ``probe`` sees."""
     if probe == "metadata":
         return metadata_features(snaps)
+    if probe == "trigger_table":
+        return trigger_table_features(snaps)
     return {"presence": presence_features, "position": position_features, "speed": speed_features,
             "ceiling": ceiling_features}[probe](w)
