@@ -33,11 +33,31 @@ def local_mini(tmp_path_factory) -> Path:
     return build(tmp_path_factory.mktemp("local"))
 
 
+@pytest.fixture(scope="module")
+def ray_session():
+    """One local Ray instance for the module's Ray builds (each start costs 7-25 s here)."""
+    import ray
+
+    ray.init(num_cpus=2, include_dashboard=False, configure_logging=False)
+    yield ray
+    ray.shutdown()
+
+
 @pytest.mark.slow
-def test_a_ray_build_equals_the_local_build_file_for_file(local_mini, tmp_path):
-    ray_root = build(tmp_path, executor="ray", workers=2)
+def test_a_ray_build_equals_the_local_build_file_for_file(local_mini, tmp_path, ray_session):
+    ray_root = build(tmp_path / "a", executor="ray", workers=2)
     local, remote = digests(local_mini), digests(ray_root)
     assert len(local) > 100 and remote == local
+    assert ray_session.is_initialized()  # the caller's own Ray session is left running
+
+
+@pytest.mark.slow
+def test_a_failed_ray_task_is_one_paragraph_and_leaves_nothing(tmp_path, ray_session):
+    import numpy as np
+
+    with pytest.raises(ReleaseError, match=r"a Ray task failed on a chunk of the (test|train) split \(TypeError: "):
+        build_release("mini", tmp_path, recorder=np.zeros, progress=False, workers=2, executor="ray")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_large_releases_stream_in_row_groups_with_the_same_content(local_mini, tmp_path, monkeypatch):

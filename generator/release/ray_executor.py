@@ -14,7 +14,7 @@ import socket
 from collections.abc import Iterator
 from typing import Any
 
-from generator.errors import ReleaseError
+from generator.errors import GeneratorError, ReleaseError
 from generator.release.simulate import Chunk, Recorder, run_chunk, window_size
 
 INSTALL_HINT = "pip install 'hint-bench[scale]'"
@@ -49,6 +49,8 @@ def _check_reachable(address: str) -> None:
 
 def _start(ray: Any, workers: int, address: str | None) -> bool:
     """Connect to Ray; return True when this call started it (and so must shut it down)."""
+    if address is not None:
+        _check_reachable(address)
     if ray.is_initialized():
         return False  # the caller's own Ray session: use it as it is
     kwargs: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING,
@@ -56,7 +58,6 @@ def _start(ray: Any, workers: int, address: str | None) -> bool:
     if address is None:
         kwargs["num_cpus"] = workers
     else:
-        _check_reachable(address)
         kwargs["address"] = address
     try:
         ray.init(**kwargs)
@@ -74,6 +75,23 @@ def _slots(ray: Any, workers: int, address: str | None) -> int:
     if address is None:
         return workers
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+def _get(ray: Any, ref: Any, chunk: Chunk) -> dict[str, Any]:
+    """The result of a task; a task that failed for another reason than a project error (a worker that
+    died, an import that failed on a node) becomes one paragraph instead of Ray's traceback."""
+    try:
+        return ray.get(ref)
+    except GeneratorError:
+        raise  # Ray re-raises the task's own exception type: the message is already the project's
+    except ray.exceptions.RayError as exc:
+        cause = getattr(exc, "cause", None) or exc  # a RayTaskError carries the task's own exception
+        text = next((line for line in str(cause).splitlines() if line.strip()), "").strip()[:300]
+        raise ReleaseError(f"a Ray task failed on a chunk of the {chunk.split} split ({type(cause).__name__}: "
+                           f"{text}). The partial release was removed. Check that every node has "
+                           f"hint-bench installed with the same versions (pip install -c constraints.txt "
+                           f"'hint-bench[scale]') and enough memory; Ray's logs are in /tmp/ray/session_latest/logs."
+                           ) from None
 
 
 def run_chunks_ray(chunks: list[Chunk], recorder: Recorder | None, config: dict[str, Any], workers: int,
@@ -105,7 +123,7 @@ def run_chunks_ray(chunks: list[Chunk], recorder: Recorder | None, config: dict[
                 done, _ = ray.wait(list(pending), num_returns=1)
                 ref = done[0]
                 i = pending.pop(ref)
-                result = ray.get(ref)
+                result = _get(ray, ref, chunks[i])
                 del ref, done
                 top_up()
                 yield i, result
