@@ -169,3 +169,17 @@ def test_prefix_complete():
     code = np.array([0, 0, 0, 1, 1, 1])
     frame = np.array([0, 1, 2, 0, 2, 3])
     np.testing.assert_array_equal(M.prefix_complete(code, frame, np.array([5, 5]), np.array([2, 2])), [True, False])
+
+
+def test_one_blas_thread_limits_blas_inside_and_restores_it():
+    from threadpoolctl import threadpool_info
+
+    from hint_eval.scoring.bootstrap import one_blas_thread
+
+    def blas_threads():
+        return [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+
+    before = blas_threads()
+    with one_blas_thread():
+        assert blas_threads() and set(blas_threads()) == {1}
+    assert blas_threads() == before
