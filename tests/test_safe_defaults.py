@@ -59,10 +59,10 @@ def test_the_copy_imports_its_own_code(clone, tmp_path):
 def test_run_train_and_agents_train_leave_shipped_files_alone(clone, fake_release, tmp_path):
     home = tmp_path / "home"
     assert _git(clone, "status", "--porcelain") == ""
-    steps = [
-        ("hint_eval.cli", "run", "--models", "geo", "--data", str(fake_release), "--latency-runs", "5",
-         "--latency-warmup", "0", "--bootstrap", "5", "--noise", "0.0"),
+    steps = [  # the fake release has no shipped weights: train them (to results/), then run with them
         ("hint_eval.cli", "train", "--models", "geo", "--data", str(fake_release), "--quick"),
+        ("hint_eval.cli", "run", "--models", "geo", "--data", str(fake_release), "--latency-runs", "5",
+         "--latency-warmup", "0", "--bootstrap", "5", "--noise", "0.0", "--weights", "geo=results/weights/fake/geo"),
         ("generator.cli", "agents", "train", "--intent", "neutral", "--steps", "20"),
     ]
     for script, *args in steps:
@@ -78,9 +78,14 @@ def test_run_train_and_agents_train_leave_shipped_files_alone(clone, fake_releas
 @pytest.mark.slow
 def test_out_names_the_shipped_folder_on_purpose(clone, fake_release, tmp_path):
     """Naming a shipped folder with --submissions still writes there (the user asked for it)."""
+    home = tmp_path / "home"
+    trained = _run(clone, "hint_eval.cli", "train", "--models", "geo", "--data", str(fake_release), "--quick",
+                   "--out", str(tmp_path / "weights"), home=home)
+    assert trained.returncode == 0, trained.stdout + trained.stderr
     done = _run(clone, "hint_eval.cli", "run", "--models", "geo", "--data", str(fake_release), "--latency-runs", "5",
                 "--latency-warmup", "0", "--bootstrap", "5", "--noise", "0.0", "--submissions",
-                str(clone / "submissions"), "--out", str(tmp_path / "s.csv"), home=tmp_path / "home")
+                str(clone / "submissions"), "--out", str(tmp_path / "s.csv"), "--weights",
+                f"geo={tmp_path / 'weights' / 'geo'}", home=home)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "submissions/geo" in _git(clone, "status", "--porcelain", "--untracked-files=all")
     _git(clone, "checkout", "--quiet", "--", ".")

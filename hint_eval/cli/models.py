@@ -74,16 +74,17 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
 def run_command(models, noise, devices, data, out, submissions, latency_runs, latency_warmup, bootstrap, seed,
                 weights, threads) -> None:
     """Predict every test frame with each model, time it, write its submission, score all, write one summary."""
-    from hint_eval.models.runner import run
+    from hint_eval.models.runner import RunOptions, run
 
     try:
         levels = [float(v) for v in _split((noise,))]
     except ValueError:
         raise click.BadParameter(f"expected numbers, got {noise!r}", param_hint="--noise") from None
     _set_threads(threads)
-    result = run(_split((models,)), data=data, noise=levels, devices=_split((devices,)), out=out,
-                 submissions=submissions, latency_runs=latency_runs, latency_warmup=latency_warmup,
-                 bootstrap=bootstrap, seed=seed, weights=_weights(weights), echo=click.echo)
+    options = RunOptions(data=data, noise=levels, devices=_split((devices,)), out=out, submissions=submissions,
+                         latency_runs=latency_runs, latency_warmup=latency_warmup, bootstrap=bootstrap, seed=seed,
+                         weights=_weights(weights), echo=click.echo)
+    result = run(_split((models,)), options)
     if result.summary is not None:
         _print_leaderboard(result.summary)
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -166,105 +166,181 @@ def write_summary(summary: pd.DataFrame, out: Path, extra: dict[str, Any],
     return out
 
 
-def run(
-    models: Sequence[str], data: str | Path = DEFAULT_VERSION, noise: Sequence[float] = NOISE_LEVELS,
-    devices: Sequence[str] = ("cpu",), out: str | Path | None = "results/summary.csv",
-    submissions: str | Path | None = None, latency_runs: int = 10_000, latency_warmup: int = 500,
-    batch_size: int = 2048, bootstrap: int = 1000, seed: int = 0, weights: dict[str, str | Path] | None = None,
-    echo: Callable[[str], None] = print, progress: bool = True, score: bool = True,
-) -> RunResult:
-    """Predict, time, write and score each of ``models`` on release ``data``; write one summary to ``out``.
+@dataclass
+class RunOptions:
+    """What ``hint-eval run`` does besides choosing the models: data, noise levels, devices, outputs, budgets.
 
-    Submissions go to ``submissions/<model>/`` (default ``results/submissions/<dataset version>/``; the
-    shipped ``submissions/<version>/`` only when named); each
-    model uses its shipped weights for the release's version unless ``weights`` names a folder.
+    ``submissions`` None means ``results/submissions/<dataset version>/``; ``weights`` maps a model
+    name to a weights folder (others use their shipped weights for the release's version).
     """
+
+    data: str | Path = DEFAULT_VERSION
+    noise: Sequence[float] = NOISE_LEVELS
+    devices: Sequence[str] = ("cpu",)
+    out: str | Path | None = "results/summary.csv"
+    submissions: str | Path | None = None
+    latency_runs: int = 10_000
+    latency_warmup: int = 500
+    batch_size: int = 2048
+    bootstrap: int = 1000
+    seed: int = 0
+    weights: dict[str, str | Path] | None = None
+    echo: Callable[[str], None] = print
+    progress: bool = True
+    score: bool = True
+
+    def checked(self) -> RunOptions:
+        """A copy with the noise levels as floats and ``weights`` a dict; unknown levels or devices refused."""
+        levels = [float(s) for s in self.noise]
+        for s in levels:
+            if not any(abs(s - n) < 1e-9 for n in NOISE_LEVELS):
+                raise EvalError(f"noise level {s!r} is not released; expected some of "
+                                f"{', '.join(map(str, NOISE_LEVELS))}.")
+        bad = [d for d in self.devices if d not in lat.DEVICES]
+        if bad:
+            raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
+        return replace(self, noise=levels, devices=list(self.devices), weights=dict(self.weights or {}))
+
+
+Cache = dict[tuple[str, float], tuple[np.ndarray, np.ndarray, np.ndarray]]  # (model, noise) -> shipped-weight output
+
+
+def run(models: Sequence[str], options: RunOptions | None = None, **overrides: Any) -> RunResult:
+    """Predict, time, write and score each of ``models``; write one summary to ``options.out``.
+
+    ``overrides`` are :class:`RunOptions` fields (``run(["geo"], data="mini", bootstrap=0)``).
+    Each model goes through the named steps :func:`load_model`, :func:`predict_levels`,
+    :func:`measure_latencies`, :func:`write_model_submission` and :func:`score_submission`;
+    :func:`write_run_summary` writes the combined summary at the end.
+    """
+    opts = replace(options or RunOptions(), **overrides).checked()
+    release = open_release(opts.data)
+    submissions = Path(opts.submissions) if opts.submissions is not None else DEFAULT_SUBMISSIONS / release.version
+    names = list(dict.fromkeys(canonical_name(m) for m in models))  # aliases resolved, duplicates dropped
+    result = RunResult()
+    scored: list[ScoredModel] = []
+    cache: Cache = {}
+    for name in names:
+        model = load_model(name, release.version, opts)
+        predictions, probe, seconds = predict_levels(model, name, release, opts, cache)
+        latencies = measure_latencies(model, name, probe, opts)
+        path = write_model_submission(model, predictions, latencies, release.version, submissions / name, opts)
+        opts.echo(f"{name}: {len(predictions)} predictions in {seconds:.1f} s -> {path}")
+        run_ = ModelRun(name, path, latencies, predict_seconds=seconds, rows=len(predictions))
+        if opts.score:
+            one = score_submission(name, path, latencies, release.root, opts)
+            run_.results = one.results
+            scored.append(one)
+        result.runs.append(run_)
+    if scored:
+        result.summary = pd.concat([one.summary for one in scored], ignore_index=True)
+        if opts.out is not None:
+            result.out = write_run_summary(result, scored, names, release.version, opts)
+    return result
+
+
+def load_model(name: str, version: str, opts: RunOptions) -> Model:
+    """Model ``name`` with the weights of ``opts.weights`` or its shipped ones for dataset ``version``."""
+    model = create(name, weights=opts.weights.get(name), data_version=version)
+    if getattr(model, "trainable", True) and getattr(model, "fitted", True) is False:
+        raise ModelLoadError(f"model {name!r} has no trained weights. Train it with 'hint-eval train --models "
+                             f"{name}' or pass --weights {name}=FOLDER.")
+    return model
+
+
+def predict_levels(model: Model, name: str, release: Any, opts: RunOptions, cache: Cache,
+                   ) -> tuple[pd.DataFrame, dict[str, np.ndarray], float]:
+    """Predictions of every present test frame at each noise level, a latency probe window, and the seconds taken.
+
+    A fused model reuses its components' predictions from ``cache`` when they ran with shipped weights.
+    """
+    keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
+    frames, started, bar, probe = [], time.perf_counter(), None, {}
+    for level in opts.noise:
+        episodes = load_test_inputs(release, level, keys)
+        if opts.progress and bar is None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=int(episodes.present.sum()) * len(opts.noise), desc=f"predict {name}", unit="frame",
+                       unit_scale=True, leave=False, disable=None)  # disable=None: quiet unless a terminal
+        reused = _combined(model, name, level, cache, opts.weights)
+        if reused is not None:
+            e, f, p = reused
+            if bar is not None:
+                bar.update(len(e))
+        else:
+            e, f, p = predict_episodes(model, episodes, opts.batch_size, bar.update if bar is not None else None)
+        if name not in opts.weights:
+            cache[(name, level)] = (e, f, p)
+        p = round_probabilities(p)
+        frames.append(pd.DataFrame({
+            "episode_id": episodes.episode_id[e], "frame": f.astype(np.int32), "noise": np.float64(level),
+            "p_adversarial": p[:, 0], "p_collaborative": p[:, 1], "p_neutral": p[:, 2],
+        }))
+        window_batch = next(causal_windows(episodes, model.window, keys, batch_size=64))[2]
+        probe = {k: v[-1:] for k, v in window_batch.items()}  # a full window (frame 63), not front padding
+    if bar is not None:
+        bar.close()
+    return pd.concat(frames, ignore_index=True), probe, time.perf_counter() - started
+
+
+def measure_latencies(model: Model, name: str, probe: dict[str, np.ndarray], opts: RunOptions) -> list[lat.Latency]:
+    """Batch-1 latency of ``model`` on each of ``opts.devices`` (an absent device is reported, not dropped)."""
+    latencies = []
+    for device in opts.devices:
+        x = lat.measure(model, probe, device, runs=opts.latency_runs, warmup=opts.latency_warmup)
+        latencies.append(x)
+        if x.available:
+            opts.echo(f"{name}: {device} latency mean {x.mean_ms:.4f} ms, p50 {x.p50_ms:.4f}, p95 {x.p95_ms:.4f} "
+                      f"({x.runs} calls, batch 1)")
+        else:
+            opts.echo(f"{name}: {device} absent ({x.reason}); no {device} latency measured")
+    return latencies
+
+
+def write_model_submission(model: Model, predictions: pd.DataFrame, latencies: Sequence[lat.Latency], version: str,
+                           folder: Path, opts: RunOptions) -> Path:
+    """``folder/predictions.parquet`` + ``meta.json`` of one model (through :func:`hint_eval.write_submission`)."""
     import hint_eval
 
-    release = open_release(data)
-    if submissions is None:
-        submissions = DEFAULT_SUBMISSIONS / release.version
-    names = list(dict.fromkeys(canonical_name(m) for m in models))  # aliases resolved, duplicates dropped
-    levels = [float(s) for s in noise]
-    for s in levels:
-        if not any(abs(s - n) < 1e-9 for n in NOISE_LEVELS):
-            raise EvalError(f"noise level {s!r} is not released; expected some of {', '.join(map(str, NOISE_LEVELS))}.")
-    bad = [d for d in devices if d not in lat.DEVICES]
-    if bad:
-        raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
-    result = RunResult()
-    summaries = []
-    stamps: dict[str, dict[str, Any]] = {}  # per model: what its rows were scored with
-    reliability: dict[str, dict[str, Any]] = {}
-    cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # shipped-weight predictions
-    for name in names:
-        model = create(name, weights=(weights or {}).get(name), data_version=release.version)
-        if getattr(model, "trainable", True) and getattr(model, "fitted", True) is False:
-            raise ModelLoadError(f"model {name!r} has no trained weights. Train it with 'hint-eval train --models "
-                                 f"{name}' or pass --weights {name}=FOLDER.")
-        keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
-        frames, started = [], time.perf_counter()
-        bar = None
-        for level in levels:
-            episodes = load_test_inputs(release, level, keys)
-            if progress and bar is None:
-                from tqdm import tqdm
+    path = folder / PREDICTIONS_FILE
+    hint_eval.write_submission(predictions, path, meta=build_meta(model, version, latencies, [opts.seed]))
+    return path
 
-                bar = tqdm(total=int(episodes.present.sum()) * len(levels), desc=f"predict {name}", unit="frame",
-                           unit_scale=True, leave=False, disable=None)
-            reused = _combined(model, name, level, cache, weights or {})
-            if reused is not None:
-                e, f, p = reused
-                if bar is not None:
-                    bar.update(len(e))
-            else:
-                e, f, p = predict_episodes(model, episodes, batch_size, bar.update if bar is not None else None)
-            if name not in (weights or {}):
-                cache[(name, level)] = (e, f, p)
-            p = round_probabilities(p)
-            frames.append(pd.DataFrame({
-                "episode_id": episodes.episode_id[e], "frame": f.astype(np.int32), "noise": np.float64(level),
-                "p_adversarial": p[:, 0], "p_collaborative": p[:, 1], "p_neutral": p[:, 2],
-            }))
-            window_batch = next(causal_windows(episodes, model.window, keys, batch_size=64))[2]
-            probe = {k: v[-1:] for k, v in window_batch.items()}  # a full window (frame 63), not front padding
-        if bar is not None:
-            bar.close()
-        predictions = pd.concat(frames, ignore_index=True)
-        predict_seconds = time.perf_counter() - started
-        latencies = []
-        for device in devices:
-            x = lat.measure(model, probe, device, runs=latency_runs, warmup=latency_warmup)
-            latencies.append(x)
-            if x.available:
-                echo(f"{name}: {device} latency mean {x.mean_ms:.4f} ms, p50 {x.p50_ms:.4f}, p95 {x.p95_ms:.4f} "
-                     f"({x.runs} calls, batch 1)")
-            else:
-                echo(f"{name}: {device} absent ({x.reason}); no {device} latency measured")
-        meta = build_meta(model, release.version, latencies, [seed])
-        path = Path(submissions) / name / PREDICTIONS_FILE
-        hint_eval.write_submission(predictions, path, meta=meta)
-        echo(f"{name}: {len(predictions)} predictions in {predict_seconds:.1f} s -> {path}")
-        run_ = ModelRun(name, path, latencies, predict_seconds=predict_seconds, rows=len(predictions))
-        if score:
-            results = hint_eval.score(path, data=release.root, meta=path.parent / "meta.json", bootstrap=bootstrap,
-                                      seed=seed, model=name)
-            run_.results = results
-            stamps[name] = results.stamp
-            reliability[name] = results.reliability_by_noise()
-            summary = results.summary
-            has_latency = summary["metric"].str.startswith("latency_").any()
-            parts = [summary] if has_latency else [summary, _measured_rows(name, latencies)]
-            parts.append(_absent_rows(name, latencies))
-            summaries.append(pd.concat([p for p in parts if len(p)], ignore_index=True))
-        result.runs.append(run_)
-    if summaries:
-        result.summary = pd.concat(summaries, ignore_index=True)
-        if out is not None:
-            absent = {f"{r.name}/{x.device}": x.reason for r in result.runs for x in r.latency if not x.available}
-            extra = {"dataset_version": release.version, "models": names, "noise": levels,
-                     "devices": list(devices), "absent_devices": absent, "latency_runs": latency_runs,
-                     "reliability": reliability}
-            result.out = write_summary(result.summary, Path(out), extra, stamps)
-            echo(f"summary of {len(names)} model(s) -> {result.out}")
-    return result
+
+@dataclass
+class ScoredModel:
+    """One model's scores: its summary rows (latency rows included), stamp and reliability bins."""
+
+    name: str
+    results: Any
+    summary: pd.DataFrame
+    stamp: dict[str, Any]
+    reliability: dict[str, Any]
+
+
+def score_submission(name: str, path: Path, latencies: Sequence[lat.Latency], data_root: Path,
+                     opts: RunOptions) -> ScoredModel:
+    """Score the submission at ``path`` and add the runner's latency rows (measured and absent devices)."""
+    import hint_eval
+
+    results = hint_eval.score(path, data=data_root, meta=path.parent / "meta.json", bootstrap=opts.bootstrap,
+                              seed=opts.seed, model=name)
+    summary = results.summary
+    has_latency = summary["metric"].str.startswith("latency_").any()
+    parts = [summary] if has_latency else [summary, _measured_rows(name, latencies)]
+    parts.append(_absent_rows(name, latencies))
+    summary = pd.concat([p for p in parts if len(p)], ignore_index=True)
+    return ScoredModel(name, results, summary, results.stamp, results.reliability_by_noise())
+
+
+def write_run_summary(result: RunResult, scored: Sequence[ScoredModel], names: Sequence[str], version: str,
+                      opts: RunOptions) -> Path:
+    """The combined summary CSV and its JSON twin (run facts, absent devices, reliability bins) at ``opts.out``."""
+    absent = {f"{r.name}/{x.device}": x.reason for r in result.runs for x in r.latency if not x.available}
+    extra = {"dataset_version": version, "models": list(names), "noise": list(opts.noise),
+             "devices": list(opts.devices), "absent_devices": absent, "latency_runs": opts.latency_runs,
+             "reliability": {one.name: one.reliability for one in scored}}
+    out = write_summary(result.summary, Path(opts.out), extra, {one.name: one.stamp for one in scored})
+    opts.echo(f"summary of {len(names)} model(s) -> {out}")
+    return out
