@@ -68,6 +68,7 @@ def test_run_train_and_agents_train_leave_shipped_files_alone(clone, fake_releas
     for script, *args in steps:
         done = _run(clone, script, *args, home=home)
         assert done.returncode == 0, done.stdout + done.stderr
+        assert "\r" not in done.stderr, "a progress bar wrote carriage returns to a pipe"
     assert _git(clone, "status", "--porcelain", "--untracked-files=all") == ""  # nothing shipped changed or added
     assert (clone / "results" / "submissions" / "fake" / "geo" / "predictions.parquet").is_file()
     assert (clone / "results" / "summary.csv").is_file()
