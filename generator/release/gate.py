@@ -1,4 +1,4 @@
-"""The release build's shortcut gate (DESIGN.md section 11).
+"""The release build's shortcut gate (docs/design.md section 11).
 
 A version that declares ``"gate": true`` in ``schemas/versions.json`` (2.0, and every custom
 build of it) is audited while it is built, after its tables are written and before its
