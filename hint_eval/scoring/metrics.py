@@ -4,7 +4,9 @@ Classification metrics are computed from confusion matrices with any leading bat
 (``(..., 3, 3)``, rows true, columns predicted), so the same code gives the point estimate
 and every bootstrap resample at once. Macro averages run over the classes that occur in the
 ground truth (scikit-learn's ``labels=`` those classes, ``zero_division=0``). MTCP works on a
-dense ``(episodes, frames)`` matrix of correct predictions.
+dense ``(episodes, frames)`` matrix of correct predictions; the stable-wrong lock and the
+commitment work on the dense matrix of predicted classes (-1 where a frame has no row), and ECE
+is a sum of per-bin gaps, so every metric here is a function of per-episode sums.
 """
 
 from __future__ import annotations

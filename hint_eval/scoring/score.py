@@ -4,6 +4,9 @@ For every trigger cell (each trigger type and value), the reference condition (t
 ``schemas/layout.json`` ``reference_condition`` pooled) and every submitted noise level, the
 per-snapshot outcomes are summed per episode; point estimates use the totals and the bootstrap
 multiplies a ``(B, episodes)`` count matrix into the same sums (see :mod:`hint_eval.scoring.bootstrap`).
+The early-recognition rows are made the same way: ``accuracy_auc`` per trigger type from
+per-episode (correct, n) at every trigger value, resampled jointly over all test episodes; the
+commitment metrics (``trigger_type`` ``episode``) from one commit per test episode.
 """
 
 from __future__ import annotations
