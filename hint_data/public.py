@@ -1,35 +1,36 @@
 """Public exports (labels hidden) and packing releases into hostable archives.
 
-A public export is a copy of a verified release without ``test/labels.parquet`` and
-``test/truth.parquet``, with the ``label`` column dropped from ``test/triggers.parquet`` and
-``label`` / ``label_name`` dropped from every snapshot, and its own manifest marked
-``"public": true`` (which also records the sha256 of the source manifest). It is what a
-leaderboard with hidden labels hosts.
+A public export (DESIGN.md section 11) holds the test inputs
+(``test/noise-*/{lidar,skeleton}.parquet``), the data card and its own manifest marked
+``"public": true`` (which records the sha256 of the source manifest and withholds the seeds),
+plus the tool metadata made for what it ships. Everything else stays with the host as the
+private scoring bundle: the labels, the ground truth, the trigger table and the snapshots (the
+trigger table and snapshot names give away timing and future triggers, and 1.0's trigger table
+alone predicted 89.7 % of the labels), and the training tables (published by the release
+itself). A submission to a hidden-label board covers every frame of every test episode at each
+submitted noise level. It is what a leaderboard with hidden labels hosts.
 """
 
 from __future__ import annotations
 
-import pickle
 import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
 
-import pyarrow.parquet as pq
-
 from hint_data.archive import PackedArchive, pack_folder
 from hint_data.errors import DataError
 from hint_data.hashing import sha256_file
 from hint_data.integrity import MANIFEST, verify_open_release, write_manifest
-from hint_data.metadata import TOOL_FILES, write_tool_metadata
+from hint_data.metadata import write_tool_metadata
 from hint_data.registry import archive_name
 from hint_data.release import LAYOUT, Release, open_release
-from hint_data.snapshots import decode_snapshot
 
 FILES = LAYOUT["files"]
-DROPPED_FILES: tuple[str, ...] = (FILES["test_labels"], FILES["test_truth"])
-DROPPED_SNAPSHOT_FIELDS: tuple[str, ...] = ("label", "label_name")
-DROPPED_TRIGGER_COLUMNS: tuple[str, ...] = ("label",)
+KEPT_INPUTS: tuple[str, ...] = tuple(FILES[k].format(noise=s) for s in LAYOUT["noise_levels"]
+                                     for k in ("test_lidar", "test_skeleton"))
+WITHHELD: tuple[str, ...] = (FILES["test_labels"], FILES["test_truth"], FILES["test_triggers"],
+                             "test/noise-*/triggers/ (the snapshots)", FILES["train_lidar"], FILES["train_skeleton"])
 
 
 def _verified(version_or_dir: str | Path) -> Release:
@@ -46,30 +47,16 @@ def _fresh_target(out: Path) -> None:
                         f"delete it first.")
 
 
-def _write_triggers(src: Path, dst: Path) -> None:
-    table = pq.read_table(src)
-    keep = [c for c in table.column_names if c not in DROPPED_TRIGGER_COLUMNS]
-    table = table.select(keep)
-    metadata = dict(table.schema.metadata or {})
-    metadata.pop(b"pandas", None)  # its column list would still name the dropped column
-    pq.write_table(table.replace_schema_metadata(metadata), dst)
-
-
-def _write_snapshot(src: Path, dst: Path) -> None:
-    snap = decode_snapshot(src.read_bytes(), str(src))  # restricted unpickler; digest checked by verify
-    for key in DROPPED_SNAPSHOT_FIELDS:
-        snap.pop(key, None)
-    dst.write_bytes(pickle.dumps(snap, protocol=5))
-
-
 def _public_datacard(src: Path, dst: Path) -> None:
     text = src.read_text(encoding="utf-8")
     dst.write_text(
-        text.rstrip("\n") + "\n\n## Public export\n\nThis copy hides the test labels for a leaderboard: "
-        f"{', '.join(DROPPED_FILES)} are left out, test/triggers.parquet has no 'label' column and the "
-        "snapshots have no 'label' or 'label_name', and the manifest withholds the seeds. Counts per class above "
-        "describe the full release. Labels stay hidden only if the release was generated with a private "
-        "seed: a registered version's seeds are public in schemas/versions.json.\n",
+        text.rstrip("\n") + "\n\n## Public export\n\nThis copy is for a leaderboard with hidden labels. It holds "
+        "the test inputs (test/noise-*/lidar.parquet and skeleton.parquet), this data card and a manifest that "
+        f"withholds the seeds; the host keeps the private scoring bundle: {', '.join(WITHHELD)}. A submission "
+        "covers every frame of every test episode at each noise level it submits (there is no trigger table to "
+        "pick frames from). Counts per class above describe the full release. Labels stay hidden only if the "
+        "release was generated with a private seed and id key (hint-gen dataset --seed ... --id-key FILE): a "
+        "registered version's seeds are public in schemas/versions.json.\n",
         encoding="utf-8",
     )
 
@@ -77,15 +64,11 @@ def _public_datacard(src: Path, dst: Path) -> None:
 def _export_into(release: Release, staging: Path) -> None:
     for entry in release.manifest["files"]:
         rel = entry["path"]
-        if rel in DROPPED_FILES or rel in TOOL_FILES:  # the tool metadata is made anew for what is shipped
+        if rel not in KEPT_INPUTS and rel != FILES["datacard"]:  # the tool metadata is made anew below
             continue
         src, dst = release.root / rel, staging / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
-        if rel == FILES["test_triggers"]:
-            _write_triggers(src, dst)
-        elif rel.endswith(".pkl") and "/triggers/" in rel:
-            _write_snapshot(src, dst)
-        elif rel == FILES["datacard"]:
+        if rel == FILES["datacard"]:
             _public_datacard(src, dst)
         else:
             shutil.copyfile(src, dst)
@@ -96,8 +79,8 @@ def _export_into(release: Release, staging: Path) -> None:
         seeds={},
         seeds_withheld=True,
         source_manifest_sha256=sha256_file(release.root / MANIFEST),
-        hidden={"files": list(DROPPED_FILES), "trigger_columns": list(DROPPED_TRIGGER_COLUMNS),
-                "snapshot_fields": list(DROPPED_SNAPSHOT_FIELDS)},
+        hidden={"files": list(WITHHELD), "kept": [*KEPT_INPUTS, FILES["datacard"]],
+                "submission": "every frame of every test episode at each submitted noise level"},
     )
     manifest["files"] = write_tool_metadata(staging, manifest)
     write_manifest(staging, manifest)

@@ -7,6 +7,7 @@ import json
 import tarfile
 
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 
@@ -96,33 +97,26 @@ def test_pack_refuses_a_damaged_release(mini_source, tmp_path):
     assert not (tmp_path / "dist" / "hint-mini.tar.gz").exists()
 
 
-def test_export_public_hides_labels_and_verifies(mini_source, tmp_path):
+def test_export_public_holds_only_the_test_inputs_the_card_and_the_manifest(mini_source, tmp_path):
+    """DESIGN.md section 11: no labels, truth, trigger table, snapshots (nor the training tables)."""
     out = export_public(mini_source, tmp_path / "public")
-    assert not (out / "test/labels.parquet").exists() and not (out / "test/truth.parquet").exists()
+    shipped = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
+    inputs = {f"test/noise-{s:.2f}/{m}.parquet" for s in (0.0, 0.05, 0.1) for m in ("lidar", "skeleton")}
+    assert shipped - {"README.md", "croissant.json"} == inputs | {"DATACARD.md", "manifest.json"}
+    for rel in inputs:  # the inputs themselves are the release's, byte for byte, and carry no label column
+        assert (out / rel).read_bytes() == (mini_source / rel).read_bytes()
+        assert "label" not in pq.read_schema(out / rel).names
     report = verify_release(out)
     assert report.ok and report.public
-    triggers = hint_data.load_triggers(out)
-    assert "label" not in triggers.columns and len(triggers) > 0
-    snaps = list(hint_data.iter_snapshots(out, noise=0.05))
-    assert len(snaps) == len(triggers)
-    assert all("label" not in s and "label_name" not in s for s in snaps)
     assert "Public export" in (out / "DATACARD.md").read_text()
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["seeds"] == {} and manifest["seeds_withheld"] is True  # seeds regenerate the labels
-    train = hint_data.load_train(out)  # training labels stay public
-    assert "label" in train.columns
+    assert {e["path"] for e in manifest["files"]} == shipped - {"manifest.json"}
+    assert "test/triggers.parquet" in manifest["hidden"]["files"]
     with pytest.raises(LabelsHiddenError, match="public export"):
         hint_data.load_test_labels(out)
     with pytest.raises(LabelsHiddenError):
         hint_data.load_truth(out)
-
-
-def test_public_snapshot_files_contain_no_label_bytes(mini_source, tmp_path):
-    out = export_public(mini_source, tmp_path / "public")
-    for path in list((out / "test").rglob("*.pkl"))[:20]:
-        data = path.read_bytes()
-        assert b"label" not in data
-        assert hint_data.load_snapshot(path)["lidar"].shape == (30, 9)
 
 
 def test_export_public_refuses_a_non_empty_target(mini_source, tmp_path):
@@ -139,7 +133,7 @@ def test_pack_public_archive(mini_source, tmp_path):
     with tarfile.open(packed.path) as tar:
         names = set(tar.getnames())
     assert "hint-mini/test/labels.parquet" not in names and "hint-mini/test/truth.parquet" not in names
-    assert "hint-mini/train/lidar.parquet" in names
+    assert "hint-mini/test/triggers.parquet" not in names and "hint-mini/test/noise-0.00/lidar.parquet" in names
     assert pack(mini_source, tmp_path / "again", public=True).sha256 == packed.sha256
 
 
@@ -150,6 +144,7 @@ def test_cli_pack_and_export_public(mini_source, tmp_path):
     assert "hint-mini.tar.gz" in result.output and "sha256 " in result.output
     result = runner.invoke(cli, ["export-public", str(mini_source), str(tmp_path / "pub")])
     assert result.exit_code == 0, result.output
-    assert pd.read_parquet(tmp_path / "pub" / "test/triggers.parquet").columns.tolist()[-1] != "label"
+    assert not (tmp_path / "pub" / "test/triggers.parquet").exists()
+    assert "label" not in pd.read_parquet(tmp_path / "pub" / "test/noise-0.00/lidar.parquet").columns
     result = runner.invoke(cli, ["export-public", str(mini_source), str(tmp_path / "pub")])
     assert result.exit_code == 1 and "not empty" in result.output

@@ -27,7 +27,7 @@ from hint_eval.scoring import metrics as M
 from hint_eval.scoring.bootstrap import cluster_sums, one_blas_thread, percentile_interval, resample_counts
 from hint_eval.scoring.results import Results, toolkit_version
 from hint_eval.submission.reading import meta_schema, schema_version
-from hint_eval.submission.testset import LABELS, RATE_HZ, REFERENCE_CONDITION, REFERENCE_NOISE, TestSet
+from hint_eval.submission.testset import LABELS, RATE_HZ, REFERENCE_CONDITION, REFERENCE_NOISE, TestSet, load_testset
 from hint_eval.submission.validation import Columns, ValidationReport, validate
 
 DEFAULT_BOOTSTRAP = 1000
@@ -43,6 +43,12 @@ COMMIT_METRICS = ("commit_accuracy", "commit_earliness", "commit_hm")
 AUC_TYPES = ("spatial", "temporal")
 EARLY_CELL = "early"
 """Cell name that seeds the joint episode resamples of accuracy_auc and early_recognition_score."""
+
+
+_PUBLIC = ("release {root} is a public export: it holds the test inputs but no labels, ground truth, trigger "
+           "table or snapshots, so it can validate submissions but not score them. Scoring needs the private bundle "
+           "(the full release, which the leaderboard host keeps): score against it with --data <full release>, or "
+           "submit the file to the hidden-label board (hint-eval submit).")
 
 
 def score(
@@ -61,7 +67,10 @@ def score(
     if isinstance(bootstrap, bool) or not isinstance(bootstrap, numbers.Integral) or bootstrap < 0:
         raise ScoringError(f"bootstrap must be a whole number >= 0 (resamples), got {bootstrap!r}; use 1000.")
     bootstrap = int(bootstrap)
-    report = validate(predictions, data=data, meta=meta)
+    testset = data if isinstance(data, TestSet) else load_testset(data)
+    if testset.every_frame or testset.labels is None:
+        raise ScoringError(_PUBLIC.format(root=testset.root))  # before validating: no file can be scored here
+    report = validate(predictions, data=testset, meta=meta)
     return score_report(report, bootstrap=bootstrap, seed=seed, model=model, predictions=predictions)
 
 
@@ -78,11 +87,8 @@ def _score_report(report: ValidationReport, bootstrap: int, seed: int, model: st
                   predictions: Any) -> Results:
     testset, columns = report.testset, report.columns
     assert testset is not None and columns is not None
-    if (testset.triggers["label"] < 0).any():
-        raise ScoringError(
-            f"release {testset.root} has no labels (a public export): it can validate submissions but not score "
-            "them. Score against the full release (hint-data get <version>) or send the file to the leaderboard host."
-        )
+    if testset.every_frame or testset.labels is None or (testset.triggers["label"] < 0).any():
+        raise ScoringError(_PUBLIC.format(root=testset.root))
     name = model or report.meta.get("model") or _stem(predictions) or "submission"
     snapshots, episodes = _snapshot_outcomes(columns, testset, report.noise_levels)
     rows: list[dict[str, Any]] = []

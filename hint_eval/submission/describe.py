@@ -65,7 +65,22 @@ def describe(data: str | Path | None = DEFAULT_VERSION) -> str:
             out += ["", f"Dataset {data}: not available here, so no row counts ({str(exc).split('. ')[0]}). "
                     f"Run 'hint-data get {data}' and describe again."]
     header = ",".join(names)
-    if testset is not None:
+    if testset is not None and testset.every_frame:
+        counts = row_counts(testset)
+        levels = ", ".join(f"{s:g}" for s in testset.noise_levels)
+        out += [
+            "",
+            f"Dataset {testset.version} (public export, labels hidden): {counts['episodes']} test episodes, "
+            f"{counts['frames_per_noise']:,} frames per noise level, noise levels {levels}.",
+            "  A submission to the hidden-label board must cover every frame of every test episode at each noise "
+            f"level it submits: {counts['frames_per_noise']:,} rows per noise level, {counts['complete']:,} for all "
+            "of them (there is no trigger table to pick frames from; a noise level may be left out as a whole).",
+            "  Scoring needs the private bundle the host keeps; 'hint-eval validate FILE --data <this export>' "
+            "checks a file before you submit it.",
+        ]
+        eid = testset.episodes[0]
+        rows = [f"{eid},0,0.0,0.1,0.7,0.2", f"{eid},1,0.0,0.05,0.9,0.05"]
+    elif testset is not None:
         counts = row_counts(testset)
         levels = ", ".join(f"{s:g}" for s in testset.noise_levels)
         out += [

@@ -43,6 +43,7 @@ class TestSet:
     labels: np.ndarray | None  # int8 label of each episode, or None for a public release
     triggers: pd.DataFrame
     noise_levels: tuple[float, ...]
+    every_frame: bool = False  # a public export: no trigger table, so a submission covers every frame
 
     @property
     def n_episodes(self) -> int:
@@ -78,7 +79,13 @@ def load_testset(data: str | Path | Release) -> TestSet:
         labels = lab["label"].reindex(episodes).to_numpy()
         labels = np.where(pd.isna(labels), -1, labels).astype(np.int8)
 
-    trig = release.read_numpy_table("test_triggers")
+    every_frame = release.public and not release.path("test_triggers").is_file()
+    if every_frame:  # section 11's public export withholds the trigger table
+        trig = pd.DataFrame({"snapshot_id": pd.Series(dtype=str), "episode_id": pd.Series(dtype=str),
+                             "trigger_type": pd.Series(dtype=str), "trigger_value": pd.Series(dtype=np.int64),
+                             "frame": pd.Series(dtype=np.int64)})
+    else:
+        trig = release.read_numpy_table("test_triggers")
     trig["episode_id"] = trig["episode_id"].astype(str)
     trig = trig.sort_values(["trigger_type", "trigger_value", "episode_id"], kind="stable").reset_index(drop=True)
     table = pd.DataFrame(
@@ -108,4 +115,5 @@ def load_testset(data: str | Path | Release) -> TestSet:
         labels=labels,
         triggers=table,
         noise_levels=offered,
+        every_frame=every_frame,
     )

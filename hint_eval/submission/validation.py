@@ -425,8 +425,14 @@ def _check_column(
 def _check_coverage(
     key: np.ndarray, testset: TestSet, submitted: tuple[float, ...], problems: _Collector, fix: str,
 ) -> None:
-    """Every trigger frame must have a row at every noise level that was submitted."""
-    trig = testset.triggers.drop_duplicates(["code", "frame"])
+    """Every trigger frame (every frame, against a public export) must have a row at every submitted noise level."""
+    if testset.every_frame:
+        codes = np.repeat(np.arange(testset.n_episodes), testset.frames)
+        frames = np.concatenate([np.arange(n) for n in testset.frames]) if testset.n_episodes else codes
+        trig = pd.DataFrame({"code": codes, "frame": frames, "episode_id": testset.episodes[codes],
+                             "trigger_type": "every", "trigger_value": 0})
+    else:
+        trig = testset.triggers.drop_duplicates(["code", "frame"])
     if trig.empty or not submitted:
         return
     present = np.sort(key[key >= 0])
@@ -444,7 +450,8 @@ def _check_coverage(
             missing_examples.append(Problem(
                 None, None,
                 f"a row for episode {row['episode_id']!r}, frame {int(row['frame'])}, noise {level:g} "
-                f"(the {row['trigger_type']} {int(row['trigger_value'])} trigger frame)",
+                + ("(a public export needs every frame)" if testset.every_frame else
+                   f"(the {row['trigger_type']} {int(row['trigger_value'])} trigger frame)"),
                 "no such row", fix, "x-hint.coverage",
             ))
     problems.add_missing(missing_total, missing_examples)
