@@ -355,3 +355,4 @@ def test_the_served_board_opens_in_headless_chromium(shared, entries, tmp_path):
     assert 'data-state="interactive"' in dom  # the page's own script ran under the served CSP
     assert _rows(dom) == [f"{e['team']} / {e['model']}" if e["model"] else e["team"] for e in board["entries"]]
     assert "epsilon / oracle" in _rows(dom) and "public half" in dom
+    assert "No figures on the hidden-label board" in dom
