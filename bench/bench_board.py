@@ -254,7 +254,8 @@ def bench_memory(server: Server, token: str) -> dict:
     conn.endheaders()
     t0 = time.perf_counter()
     conn.send(head)
-    chunk = (b"episode_id,frame,noise,p_adversarial,p_collaborative,p_neutral\n" * 16384)[: 1 << 20]
+    chunk = (b"episode_id,frame,noise,p_adversarial,p_collaborative,p_neutral\n" * 17000)[: 1 << 20]
+    assert len(chunk) == 1 << 20  # the Content-Length above counts whole MiB
     for _ in range(UPLOAD_MB):
         conn.send(chunk)
     conn.send(tail)
