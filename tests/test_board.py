@@ -356,3 +356,48 @@ def test_the_served_board_opens_in_headless_chromium(shared, entries, tmp_path):
     assert _rows(dom) == [f"{e['team']} / {e['model']}" if e["model"] else e["team"] for e in board["entries"]]
     assert "epsilon / oracle" in _rows(dom) and "public half" in dom
     assert "No figures on the hidden-label board" in dom
+
+
+def _flaky_proxy(target: str) -> tuple[int, threading.Thread]:
+    """A loopback proxy to ``target`` that drops its first connection mid-request, then forwards one more."""
+    host, port = target.removeprefix("http://").split(":")
+    listener = socket.create_server(("127.0.0.1", 0))
+
+    def pipe(src: socket.socket, dst: socket.socket) -> None:
+        try:
+            while data := src.recv(65536):
+                dst.sendall(data)
+        except OSError:
+            pass
+        finally:
+            dst.close()
+
+    def run() -> None:
+        first, _ = listener.accept()
+        first.recv(1024)  # part of the request arrived; the connection drops
+        first.close()
+        client, _ = listener.accept()
+        upstream = socket.create_connection((host, int(port)))
+        back = threading.Thread(target=pipe, args=(upstream, client))
+        back.start()
+        pipe(client, upstream)
+        back.join(30)
+        listener.close()
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    return listener.getsockname()[1], thread
+
+
+def test_submit_retries_a_dropped_connection(shared, entries):
+    from hint_eval.board.client import submit
+
+    token = add_team(shared.db, "zeta")
+    port, proxy = _flaky_proxy(shared.url)
+    said: list[str] = []
+    code = submit(entries / "noisy" / "predictions.parquet", f"http://127.0.0.1:{port}", token, progress=False,
+                  retries=2, say=said.append)
+    proxy.join(30)
+    assert code == 0 and any("retrying" in line for line in said), said
+    listed = request(shared.url, path="/api/submissions", token=token).body
+    assert len(listed["submissions"]) == 1 and said[-2].startswith(f"submission {listed['submissions'][0]['id']}")
