@@ -9,7 +9,9 @@ of the whole process tree (sum of PSS, sampled every 0.2 s; ``bench_release._tre
 Targets: Ray at least 0.8x the local episodes per second at the same core count; the 10x build's
 peak memory within 1.5x of the 1x build's. Both builds of a size must give the same manifest
 (byte-identical releases). Episodes come from the recorder with the shipped policies of 2.0 when
-they are there, else of 1.0 (same counts), which the output says.
+they are there, else of 1.0 (same counts), which the output says. The shortcut audit that a 2.0
+build runs after writing (its gate) is replaced by a no-op in the child: it is a separate step, not
+generation, and its time and memory are not measured here.
 
 Usage: ``python bench/bench_scale.py [--sizes 1 4 10] [--executors local ray] [--budget-s 1800]``.
 A build that would not fit in what is left of ``--budget-s`` (estimated from the last build's rate)
@@ -43,8 +45,12 @@ if executor == "ray":
     import ray
     ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING, configure_logging=False)
     ray_start = time.perf_counter() - t0
-from generator.release import build_release
-path = build_release(version, out, episodes_per_class=per_class, workers=workers, progress=False, executor=executor)
+from generator.release import build_release, writer
+# The shortcut audit a 2.0 build runs after writing (its gate, issue 10) is not what is measured here:
+# replaced by a no-op in this child only, so the figures are simulation and writing.
+writer.audit_build = lambda root, plan, progress: ("", {}, None)
+path = build_release(version, out, episodes_per_class=per_class, workers=workers, progress=False, executor=executor,
+                     gate=False)
 wall = time.perf_counter() - t0
 if executor == "ray":
     ray.shutdown()
@@ -119,7 +125,7 @@ def main() -> int:
         shipped = all(policy_paths(i, world_policy_dir("2.0"))["zip"].is_file() for i in INTENTS)
         version = "2.0" if shipped else "1.0"
     print(f"machine: {os.cpu_count()} cores, {args.workers} workers, load average before "
-          f"{os.getloadavg()[0]:.1f}; release {version} with its shipped policies; sizes x "
+          f"{os.getloadavg()[0]:.1f}; release {version} with its shipped policies, shortcut audit not run; sizes x "
           f"{args.base} episodes per class")
     start = time.perf_counter()
     rows, rate = [], None
