@@ -4,7 +4,8 @@ Each epoch draws ``samples_per_epoch`` random windows (every frame of every trai
 is a candidate end frame, front padding included); after each epoch the model is scored on a
 fixed set of validation windows and the best state (by validation accuracy, then loss) is kept.
 Training stops after ``patience`` epochs without improvement, ``max_epochs`` or ``max_seconds``
-(checked before every batch, so an epoch can end early; that partial epoch is still validated).
+of the process's CPU time (checked before every batch, so an epoch can end early; that partial
+epoch is still validated). CPU seconds, not wall seconds, so a loaded machine trains the same.
 """
 
 from __future__ import annotations
@@ -99,7 +100,10 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
         val_ds = WindowDataset(val, model.window, settings["val_stride"], model.modality, future=settings["future"])
     optimiser = torch.optim.AdamW(model.net.parameters(), lr=settings["lr"], weight_decay=settings["weight_decay"])
     best_key, best_state, bad, history = None, None, 0, []
-    start = time.perf_counter()
+    # The budget counts the process's CPU seconds, not wall time: on a shared or loaded machine a
+    # wall-clock budget trains fewer batches (a model at a quarter of a core ran 2 of its 10 epochs),
+    # so the same settings would give a worse model depending on what else was running.
+    start, cpu_start = time.perf_counter(), time.process_time()
     bar = None
     if progress:
         from tqdm import tqdm
@@ -112,7 +116,7 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
         total, count = 0.0, 0
         out_of_time = False
         for lo in range(0, len(order), settings["batch_size"]):
-            if time.perf_counter() - start > settings["max_seconds"]:
+            if time.process_time() - cpu_start > settings["max_seconds"]:
                 out_of_time = True  # stop mid-epoch; the partial epoch is still validated
                 break
             batch = augment(train_ds.gather(order[lo : lo + settings["batch_size"]]), settings["noise_augment"],
@@ -141,7 +145,7 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
         if bad >= settings["patience"]:
             stopped = "early_stopping"
             break
-        if out_of_time or time.perf_counter() - start > settings["max_seconds"]:
+        if out_of_time or time.process_time() - cpu_start > settings["max_seconds"]:
             stopped = "max_seconds"
             break
     if bar is not None:
@@ -153,6 +157,7 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
         "seed": seed, "settings": settings, "epochs_run": len(history), "stopped_by": stopped,
         "best_epoch": best["epoch"], "val_accuracy": best["val_accuracy"], "val_loss": best["val_loss"],
         "val_windows": len(val_ds) if val_ds is not None else 0, "train_windows": len(train_ds),
-        "seconds": round(time.perf_counter() - start, 1), "history": history,
+        "seconds": round(time.perf_counter() - start, 1), "cpu_seconds": round(time.process_time() - cpu_start, 1),
+        "history": history,
         "n_parameters": model.n_parameters(), "torch_threads": torch.get_num_threads(),
     }
