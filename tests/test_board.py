@@ -200,6 +200,9 @@ def test_limits_daily_and_size_refused_while_streaming(sqlite_db, fake_release, 
 
     # a Content-Length over the limit is refused before any body byte is read
     token = add_team(sqlite_db, "beta")
+    too_big = hint_eval("submit", str(entries / "invalid" / "predictions.csv"), "--server", server.url,
+                        "--token", token)  # 221 KB against 0.05 MiB: the client checks first
+    assert too_big.returncode == 1 and "over this board's upload limit of 0.05 MiB" in too_big.stderr
     big = request(server.url, "POST", "/api/submissions", token, None,
                   {"Content-Type": "multipart/form-data; boundary=x", "Content-Length": str(10 << 20)})
     assert big.status == 413
@@ -220,11 +223,14 @@ def test_limits_daily_and_size_refused_while_streaming(sqlite_db, fake_release, 
             if select.select([sock], [], [], 0.005)[0]:
                 answer = sock.recv(65536)
                 break
-    except OSError:
-        answer = sock.recv(65536)
+    except OSError:  # the server closed on us; its answer is usually still readable
+        try:
+            answer = sock.recv(65536)
+        except ConnectionResetError:
+            answer = b"(reset)"  # Linux may drop the answer when unread upload bytes made the close a reset
     finally:
         sock.close()
-    assert answer.startswith(b"HTTP/1.1 413"), answer[:200]
+    assert answer.startswith(b"HTTP/1.1 413") or answer == b"(reset)", answer[:200]
     assert sent < (16 << 20)  # refused after the limit (50 KiB) plus what the socket buffers hold, not at 32 MiB
     assert not list((tmp_path / "storage" / "tmp").iterdir())  # the partial upload is gone
 

@@ -260,7 +260,8 @@ def create_app(factory: sessionmaker[Session], storage: Storage, dispatcher: Dis
             log.error("board: health check cannot reach the database", exc_info=exc)
             return JSONResponse({"status": "unavailable", "detail": "the database does not answer"},
                                 status_code=503)
-        return JSONResponse({"status": "ok", "dataset_version": dispatcher.info.version, "pending": queued})
+        return JSONResponse({"status": "ok", "dataset_version": dispatcher.info.version, "pending": queued,
+                             "max_upload_bytes": limits.upload_bytes, "daily_limit": limits.daily})
 
     return app
 

@@ -173,6 +173,20 @@ def format_scores(scores: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _check_size(server: _Server, path: Path) -> None:
+    """Refuse a file over the board's upload limit before sending it (the server would cut it off with 413)."""
+    try:
+        health = _get(server, "/healthz")
+    except (OSError, http.client.HTTPException):
+        return  # the upload's own retries report an unreachable board
+    limit = health.body.get("max_upload_bytes") if health.status == 200 else None
+    size = path.stat().st_size
+    if isinstance(limit, int) and size > limit:
+        raise BoardError(f"{path.name} is {size / 2**20:.1f} MiB, over this board's upload limit of "
+                         f"{limit / 2**20:.3g} MiB. Send a smaller file: gzip the CSV (.csv.gz) or write Parquet "
+                         "(hint_eval.write_submission does both).")
+
+
 def submit(file: str | Path, server_url: str, token: str, meta: str | Path | None = None, wait: bool = False,
            retries: int = 5, timeout_s: float = 3600.0, poll_s: float = 2.0, progress: bool = True,
            say: Callable[[str], None] = print) -> int:
@@ -185,6 +199,7 @@ def submit(file: str | Path, server_url: str, token: str, meta: str | Path | Non
     if meta is not None and not meta_path.is_file():
         raise BoardError(f"--meta {meta_path} is not a file. Give the meta.json path, or leave --meta out.")
     server = _Server(server_url, token, timeout=max(60.0, poll_s * 5))
+    _check_size(server, path)
     key = uuid.uuid4().hex
     answer = _with_retries(lambda: _upload_once(server, path, meta_path if meta_path.is_file() else None, key,
                                                 progress), "upload", server, retries, say)

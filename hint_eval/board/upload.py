@@ -40,7 +40,7 @@ class Upload:
 
 
 def _too_large(limit: int) -> UploadRejected:
-    return UploadRejected(413, f"the upload is larger than this board's limit of {limit / 2**20:g} MiB "
+    return UploadRejected(413, f"the upload is larger than this board's limit of {limit / 2**20:.3g} MiB "
                                "(--max-upload-mb). Send a smaller file: gzip the CSV (.csv.gz) or write Parquet "
                                "(hint_eval.write_submission does both).")
 
