@@ -365,7 +365,10 @@ def test_the_served_board_opens_in_headless_chromium(shared, entries, tmp_path):
 
 
 def _flaky_proxy(target: str) -> tuple[int, threading.Thread]:
-    """A loopback proxy to ``target`` that drops its first connection mid-request, then forwards one more."""
+    """A loopback proxy to ``target`` for three connections; it drops the second (the upload) mid-request.
+
+    The first is the client's look at /healthz, the third the retried upload.
+    """
     host, port = target.removeprefix("http://").split(":")
     listener = socket.create_server(("127.0.0.1", 0))
 
@@ -378,16 +381,21 @@ def _flaky_proxy(target: str) -> tuple[int, threading.Thread]:
         finally:
             dst.close()
 
-    def run() -> None:
-        first, _ = listener.accept()
-        first.recv(1024)  # part of the request arrived; the connection drops
-        first.close()
-        client, _ = listener.accept()
+    def forward(client: socket.socket) -> None:
         upstream = socket.create_connection((host, int(port)))
         back = threading.Thread(target=pipe, args=(upstream, client))
         back.start()
         pipe(client, upstream)
         back.join(30)
+
+    def run() -> None:
+        for i in range(3):
+            client, _ = listener.accept()
+            if i == 1:
+                client.recv(1024)  # part of the upload arrived; the connection drops
+                client.close()
+            else:
+                forward(client)
         listener.close()
 
     thread = threading.Thread(target=run, daemon=True)
