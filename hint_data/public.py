@@ -1,6 +1,6 @@
 """Public exports (labels hidden) and packing releases into hostable archives.
 
-A public export (DESIGN.md section 11) holds the test inputs
+A public export (docs/design.md section 11) holds the test inputs
 (``test/noise-*/{lidar,skeleton}.parquet``), the data card and its own manifest marked
 ``"public": true`` (which records the sha256 of the source manifest and withholds the seeds),
 plus the tool metadata made for what it ships. Everything else stays with the host as the

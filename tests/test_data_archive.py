@@ -98,7 +98,7 @@ def test_pack_refuses_a_damaged_release(mini_source, tmp_path):
 
 
 def test_export_public_holds_only_the_test_inputs_the_card_and_the_manifest(mini_source, tmp_path):
-    """DESIGN.md section 11: no labels, truth, trigger table, snapshots (nor the training tables)."""
+    """docs/design.md section 11: no labels, truth, trigger table, snapshots (nor the training tables)."""
     out = export_public(mini_source, tmp_path / "public")
     shipped = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
     inputs = {f"test/noise-{s:.2f}/{m}.parquet" for s in (0.0, 0.05, 0.1) for m in ("lidar", "skeleton")}
