@@ -1,9 +1,12 @@
 """Time the dataset release writer (``hint-gen dataset``) and its peak memory.
 
 Builds ``mini`` with one worker (the reference) and with all cores, then the full ``1.0``
-release (600 episodes x 60 s, three noise levels, every snapshot) with all cores, each in a
-fresh temporary folder and in a child process so that peak memory (max RSS of the process and
-of its workers) is measured per build. Episodes come from the behaviour recorder with the
+release (600 episodes x 60 s, three noise levels, every snapshot) and the full ``2.0`` release
+(same counts, the 2.0 world, its shortcut gate included) with all cores, each in a fresh
+temporary folder and in a child process so that peak memory (max RSS of the process and of its
+workers) is measured per build. After each full build the same child times ``hint-data audit``
+on it (test snapshots); 2.0's build time, memory and audit time are reported as ratios against
+the 1.0 build of the same run. Episodes come from the behaviour recorder with the
 shipped SAC policies when they exist; otherwise from the same recorder and physics driven by the
 scripted stand-in policies (``--episodes scripted-policies``), which the output says.
 
@@ -39,10 +42,21 @@ size = sum(f["size"] for f in manifest["files"])
 me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
 rss = max(me.ru_maxrss, kids.ru_maxrss)
 cpu = me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
-print(json.dumps({"wall_s": wall, "cpu_s": cpu, "files": len(manifest["files"]), "bytes": size,
+print(json.dumps({"gate": manifest.get("audit_gate"), "wall_s": wall, "cpu_s": cpu, "files": len(manifest["files"]),
+                  "bytes": size,
                   "max_rss_mb": rss / 1024,
                   "episodes": 3 * sum(manifest["episodes_per_class"].values()),
                   "tracker_rms_m": manifest["counts"]["tracker_rms_m"]}))
+"""
+
+AUDIT_CHILD = r"""
+import json, resource, sys, time
+from hint_data.audit import audit_release
+t0 = time.perf_counter()
+passed = audit_release(sys.argv[1])["gate"]["passed"]
+me = resource.getrusage(resource.RUSAGE_SELF)
+print(json.dumps({"audit_s": time.perf_counter() - t0, "audit_cpu_s": me.ru_utime + me.ru_stime, "audit_passed": passed,
+                  "audit_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
 
@@ -90,7 +104,7 @@ def _tree_rss_mb(root: int) -> float:
     return total / 2**20
 
 
-def run(version: str, workers: int, source: str) -> dict:
+def run(version: str, workers: int, source: str, audit: bool = False) -> dict:
     """Build ``version`` in a child process; return its timing and size figures and the peak tree memory."""
     with tempfile.TemporaryDirectory() as tmp:
         proc = subprocess.Popen([sys.executable, "-c", CHILD, version, tmp, str(workers), source],
@@ -100,10 +114,16 @@ def run(version: str, workers: int, source: str) -> dict:
             peak = max(peak, _tree_rss_mb(proc.pid))
             time.sleep(0.2)
         stdout, stderr = proc.communicate()
-    if proc.returncode != 0:
-        raise SystemExit(f"build of {version} failed:\n{stderr}")
-    result = json.loads(stdout.strip().splitlines()[-1])
-    result["tree_rss_mb"] = peak
+        if proc.returncode != 0:
+            raise SystemExit(f"build of {version} failed:\n{stderr}")
+        result = json.loads(stdout.strip().splitlines()[-1])
+        result["tree_rss_mb"] = peak
+        if audit:  # in a child of its own, so the build's peak memory is the build's
+            done = subprocess.run([sys.executable, "-c", AUDIT_CHILD, f"{tmp}/hint-{version}"], capture_output=True,
+                                  text=True, check=False)
+            if done.returncode != 0:
+                raise SystemExit(f"hint-data audit of {version} failed:\n{done.stderr}")
+            result.update(json.loads(done.stdout.strip().splitlines()[-1]))
     return result
 
 
@@ -128,7 +148,8 @@ def main() -> int:
     rows.append(("mini", 1, ref))
     rows.append(("mini", cores, run("mini", cores, source)))
     if not args.skip_full:
-        rows.append(("1.0", cores, run("1.0", cores, source)))
+        rows.append(("1.0", cores, run("1.0", cores, source, audit=True)))
+        rows.append(("2.0", cores, run("2.0", cores, source, audit=True)))
     print("| release | workers | episodes | wall s | CPU s (all processes) | wall / mini x1 wall | "
           "real-time collection / wall | files | MB | peak memory MB (PSS, all processes) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -140,6 +161,15 @@ def main() -> int:
     print(f"load average after: {os.getloadavg()[0]:.1f} (other processes share these cores)")
     for version, workers, r in rows:
         print(f"tracker RMS ({version}, workers {workers}): {json.dumps(r['tracker_rms_m'])}")
+    full = {version: r for version, _, r in rows if version in ("1.0", "2.0")}
+    if len(full) == 2:
+        one, two = full["1.0"], full["2.0"]
+        print(f"\n2.0 / 1.0 (same run): build wall {two['wall_s'] / one['wall_s']:.2f}, peak memory "
+              f"{two['tree_rss_mb'] / one['tree_rss_mb']:.2f} (2.0's build includes its shortcut gate: {two['gate']})")
+        for version, r in full.items():
+            print(f"hint-data audit {version}: {r['audit_s']:.1f} s wall ({r['audit_s'] / one['wall_s']:.2f} of the "
+                  f"1.0 build), {r['audit_cpu_s']:.1f} CPU s, {r['audit_rss_mb']:.0f} MB peak, probes "
+                  f"{'pass' if r['audit_passed'] else 'find a shortcut'}")
     return 0
 
 
