@@ -155,9 +155,10 @@ def test_noise_augmentation_keeps_padding_unseen_landmarks_and_labels():
     assert augment(batch, 0.0, 3.0, g) is batch
 
 
+@pytest.mark.parametrize("version", ["1.0", "2.0"])
 @pytest.mark.parametrize("name", ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"])
-def test_shipped_weights_load_and_conform(name, tmp_path):
-    """The weights in baselines/weights/1.0/ load, carry their training record and pass the prediction checks."""
+def test_shipped_weights_load_and_conform(name, version, tmp_path):
+    """The weights in baselines/weights/<version>/ load, carry their training record and pass the prediction checks."""
     from hint_eval.models.checks import (
         check_batch_independence,
         check_causality,
@@ -167,10 +168,10 @@ def test_shipped_weights_load_and_conform(name, tmp_path):
     )
     from hint_eval.models.registry import create
 
-    model = create(name, data_version="1.0")
+    model = create(name, data_version=version)
     info = getattr(model, "training_info", {})
     if name != "fusion":
-        assert info["data_version"] == "1.0" and "val_accuracy" in info and "config" in info
+        assert info["data_version"] == version and "val_accuracy" in info and "config" in info
     ctx = make_context(type(model), model, tmpdir=tmp_path)
     for check in (check_output_shape, check_snapshot_window, check_batch_independence, check_causality,
                   check_front_padding):
