@@ -21,7 +21,8 @@ from schemas.kit.atomic import write_atomically
 
 POLICY_DIR = Path(__file__).resolve().parent / "agents" / "policies"
 FORMAT = "hint-bench-policy/1"
-_RETRAIN = "Retrain it with `hint-gen agents train --intent {intent}` or restore the shipped file from git."
+_RETRAIN = ("Retrain it with `hint-gen agents train --intent {intent}` (add `--world W` for a named world's policies) "
+            "or restore the shipped file from git.")
 
 
 def world_policy_dir(world: str = "default") -> Path:
