@@ -273,7 +273,7 @@ def test_cli_writes_a_release_and_prints_its_folder(tmp_path, monkeypatch):
                                       "1", "--workers", "1"])
     assert result.exit_code == 0, result.output
     assert result.stdout.strip() == str(tmp_path / "hint-mini")
-    assert "episodes" in result.stderr  # the progress bar
+    assert "\r" not in result.stderr  # off a terminal the progress bar stays quiet (no carriage-return flood)
     assert open_release(tmp_path / "hint-mini").manifest["episodes_per_class"] == {"train": 1, "test": 1}
 
 
