@@ -72,18 +72,22 @@ def _pss_bytes(pid: str) -> int | None:
     return None
 
 
-def _tree_rss_mb(root: int) -> float:
-    """Memory (MB) of process ``root`` and all its descendants, from /proc: the sum of their PSS
-    (so pages the forked workers share with the parent count once), or of their RSS where PSS is
-    not available."""
-    parent = {}
+def _proc_stats() -> dict[int, list[str]]:
+    """The fields of /proc/<pid>/stat after the command name, for every live process."""
+    stats = {}
     for entry in os.listdir("/proc"):
         if entry.isdigit():
             try:
                 with open(f"/proc/{entry}/stat") as fh:
-                    parent[int(entry)] = int(fh.read().rsplit(")", 1)[1].split()[1])
+                    stats[int(entry)] = fh.read().rsplit(")", 1)[1].split()
             except (OSError, IndexError, ValueError):
                 continue
+    return stats
+
+
+def _process_tree(root: int, stats: dict[int, list[str]]) -> set[int]:
+    """``root`` and all its descendants, by the parent ids in ``stats`` (see :func:`_proc_stats`)."""
+    parent = {pid: int(fields[1]) for pid, fields in stats.items() if len(fields) > 1}
     tree, frontier = {root}, [root]
     while frontier:
         pid = frontier.pop()
@@ -91,8 +95,15 @@ def _tree_rss_mb(root: int) -> float:
             if ppid == pid and child not in tree:
                 tree.add(child)
                 frontier.append(child)
+    return tree
+
+
+def _tree_rss_mb(root: int) -> float:
+    """Memory (MB) of process ``root`` and all its descendants, from /proc: the sum of their PSS
+    (so pages the forked workers share with the parent count once), or of their RSS where PSS is
+    not available."""
     total = 0
-    for pid in tree:
+    for pid in _process_tree(root, _proc_stats()):
         pss = _pss_bytes(str(pid))
         if pss is None:
             try:

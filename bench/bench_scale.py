@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_release import _tree_rss_mb  # the PSS helper of the release benchmark
+from bench_release import _proc_stats, _process_tree, _tree_rss_mb  # the /proc helpers of the release benchmark
 
 BASE_PER_CLASS = 100  # the 2.0 size: 100 training and 100 test episodes per class
 
@@ -65,26 +65,11 @@ print(json.dumps({"wall_s": wall, "ray_start_s": ray_start, "parent_cpu_s": me.r
 def _tree_cpu_s(root: int, seen: dict[int, float]) -> None:
     """Update ``seen`` with the CPU seconds (user + system) of ``root`` and its descendants, from /proc."""
     tick = os.sysconf("SC_CLK_TCK")
-    parent, cpu = {}, {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as fh:
-                    fields = fh.read().rsplit(")", 1)[1].split()
-                parent[int(entry)] = int(fields[1])
-                cpu[int(entry)] = (int(fields[11]) + int(fields[12])) / tick
-            except (OSError, IndexError, ValueError):
-                continue
-    tree, frontier = {root}, [root]
-    while frontier:
-        pid = frontier.pop()
-        for child, ppid in parent.items():
-            if ppid == pid and child not in tree:
-                tree.add(child)
-                frontier.append(child)
-    for pid in tree:
-        if pid in cpu:
-            seen[pid] = max(seen.get(pid, 0.0), cpu[pid])
+    stats = _proc_stats()
+    for pid in _process_tree(root, stats):
+        fields = stats.get(pid)
+        if fields is not None and len(fields) > 12:
+            seen[pid] = max(seen.get(pid, 0.0), (int(fields[11]) + int(fields[12])) / tick)
 
 
 def run(version: str, per_class: int, workers: int, executor: str, scratch: Path) -> dict:
