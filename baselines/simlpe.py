@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -22,6 +23,7 @@ from baselines.torch_base import TorchBaseline
 from baselines.training import present_frames
 
 FEATURES = JOINTS * JOINT_CHANNELS
+WINDOW_CHUNK = 128  # windows per step of the whole-episode path: 128 x 20 x 132 floats stay in L2
 
 
 def dct_matrix(n: int) -> torch.Tensor:
@@ -88,6 +90,40 @@ class SiMLPeNet(nn.Module):
     def forward(self, skeleton: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         _, h = self.encode(skeleton, valid)
         return torch.softmax(self.intent(self.pooled(h)), dim=-1)
+
+    def episode_proba(self, skeleton: torch.Tensor, valid: torch.Tensor, window: int,
+                      chunk: int = WINDOW_CHUNK) -> torch.Tensor:
+        """:meth:`forward` of the causal window of every valid frame of whole episodes (E, F, ...), row-major order.
+
+        ``fc_in(D x) = D (x W^T) + b``, so ``x W^T`` is computed once per frame (front padding: zero
+        frames) and gathered; the blocks then run time-major, ``(T, B * 132)``, where each temporal
+        layer is one GEMM and the LayerNorm a contiguous one (``chunk`` windows at a time, which keeps
+        them in cache).
+        """
+        frames = self.dct.shape[0]
+        if window != frames:
+            raise ValueError(f"this network reads {frames} frames, not {window}")
+        x = self.inp(skeleton, valid).flatten(2)  # (E, F, D) standardised, zero where not valid
+        e, f, d = x.shape
+        length = f + frames - 1
+        x = torch.cat([x.new_zeros(e, frames - 1, d), x], dim=1).reshape(e * length, d)
+        per_frame = torch.mm(x, self.fc_in.weight.t())
+        rows, cols = np.nonzero(valid.numpy())
+        starts = torch.from_numpy(rows * length + cols)  # a window's first padded frame
+        offsets = torch.arange(frames)[:, None]
+        bias = self.fc_in.bias.repeat(chunk)[None, :]
+        out = []
+        for first in range(0, len(starts), chunk):
+            index = offsets + starts[None, first:first + chunk]  # (T, B)
+            b = index.shape[1]
+            h = torch.addmm(bias[:, : b * d], self.dct, per_frame[index.reshape(-1)].view(frames, b * d))
+            for block in self.blocks:
+                y = torch.addmm(block.bias, block.weight, h).view(frames, b, d)
+                norm = block.norm
+                h += nn.functional.layer_norm(y, (d,), norm.weight, norm.bias, norm.eps).view(frames, b * d)
+            pooled = torch.addmm(self.time_pool.bias, self.time_pool.weight, h).view(b, d)
+            out.append(torch.softmax(self.intent(pooled), dim=-1))
+        return torch.cat(out) if out else torch.zeros(0, 3)
 
 
 class SiMLPeModel(TorchBaseline):

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from baselines import stgcnn_frames
 from baselines.features import JOINT_CHANNELS, JOINTS, SkeletonInput
 from baselines.torch_base import TorchBaseline
 from baselines.training import present_frames
@@ -132,6 +133,11 @@ class STGCNNet(nn.Module):
 
     def forward(self, skeleton: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         return torch.softmax(self.logits(skeleton, valid)["intent"], dim=-1)
+
+    def episode_proba(self, skeleton: torch.Tensor, valid: torch.Tensor, window: int) -> torch.Tensor:
+        """:meth:`forward` of the causal window of every valid frame of whole episodes (E, F, ...), sharing the
+        per-frame work of overlapping windows (:mod:`baselines.stgcnn_frames`)."""
+        return stgcnn_frames.episode_proba(self, skeleton, valid, window)
 
 
 class STGCNNModel(TorchBaseline):

@@ -107,6 +107,27 @@ class TorchBaseline(Model):
         runner = self._compile(backend, torch.get_num_threads())
         return runner(inputs)
 
+    def predict_frames(self, episodes: Any) -> np.ndarray | None:
+        """Every present frame of ``episodes`` at once through the network's ``episode_proba``, if it has one.
+
+        Networks that share per-frame work between overlapping windows (stgcnn, simlpe) define
+        ``episode_proba(*inputs, valid, window)`` on whole-episode arrays (E, F, ...); it runs in eager
+        PyTorch under ``inference_mode`` on the CPU, with torch's threads. The others (and the 'eager'
+        backend and the GPU) return None: the runner then
+        feeds windows to :meth:`predict_proba`.
+        """
+        episode_proba = getattr(self.net, "episode_proba", None)
+        if episode_proba is None or self.device != "cpu" or self._backend == "eager":
+            return None
+        present = np.asarray(episodes.present, bool)
+        arrays = [getattr(episodes, k) for k in self.input_keys]
+        if any(a is None for a in arrays):
+            raise ValueError(f"episodes were loaded without {', '.join(self.input_keys)}")
+        inputs = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in arrays]
+        with torch.inference_mode():
+            out = episode_proba(*inputs, torch.from_numpy(present.astype(np.float32)), self.window)
+        return out.numpy()
+
     def eager_reference(self):
         """Plain eager PyTorch (autograd on, no inference mode) on the same weights: the latency reference."""
         net = self.net

@@ -60,7 +60,8 @@ class Model(ABC):
     Optional extras the toolkit uses when present: ``trainable`` (False for heuristics),
     ``code_url``, ``devices``, ``components`` (models it is built from), :meth:`n_parameters`,
     :meth:`pretrained` (load shipped weights), :meth:`default_weights_path`, :meth:`to` (move to
-    another device), :meth:`eager_reference` (for latency ratios) and :meth:`for_checks`.
+    another device), :meth:`eager_reference` (for latency ratios), :meth:`predict_frames` (whole
+    episodes at once, for models that can share work between overlapping windows) and :meth:`for_checks`.
     """
 
     name: ClassVar[str]
@@ -111,6 +112,18 @@ class Model(ABC):
         if device != "cpu":
             raise ValueError(f"model {self.name!r} runs only on cpu, not {device!r}")
         return self
+
+    def predict_frames(self, episodes: Any) -> np.ndarray | None:
+        """Probabilities (N, 3) of every present frame of ``episodes`` at once, or None to be fed windows.
+
+        ``episodes`` is a :class:`hint_data.windows.Episodes` holding this model's modality; row ``i``
+        is frame ``np.nonzero(episodes.present)`` ``i`` and must equal what :meth:`predict_proba` gives
+        for that frame's causal window (front padding: zero frames, ``valid`` False), up to float
+        rounding. The runner calls it first and cuts windows only when it returns None (the default),
+        so a model overrides it only to share work between overlapping windows (the baselines compute
+        their per-frame layers once per frame).
+        """
+        return None
 
     def eager_reference(self) -> Any:
         """A callable ``batch -> probabilities`` running the same weights in plain eager PyTorch, or None."""

@@ -1,4 +1,5 @@
-"""The runner's batched predictions equal the batch-1 path (the latency path) for every shipped baseline."""
+"""The runner's batched predictions (whole-episode path where a model has one) equal the batch-1 path (the latency
+path) for every shipped baseline."""
 
 from __future__ import annotations
 
@@ -45,6 +46,6 @@ def test_batched_predictions_equal_batch_one(name, episodes):
 def test_the_batch_size_does_not_change_predictions(name, episodes):
     model = create(name, data_version="1.0")
     eps = episodes[model.modality]
-    _, _, big = predict_episodes(model, eps, batch_size=2048)
-    _, _, odd = predict_episodes(model, eps, batch_size=37)
+    _, _, big = predict_episodes(model, eps, batch_size=2048, frames=False)  # the window path
+    _, _, odd = predict_episodes(model, eps, batch_size=37, frames=False)
     np.testing.assert_allclose(big, odd, atol=TOLERANCE)

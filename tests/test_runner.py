@@ -180,3 +180,30 @@ def test_fusion_reuses_its_components_predictions(fake_release, quick_weights, t
     episodes = load_test_inputs(open_release(fake_release), 0.05)
     _, _, batch = next(causal_windows(episodes, fusion.window, ("lidar", "skeleton"), batch_size=300))
     np.testing.assert_allclose(sub["fusion"][:300], fusion.predict_proba(batch), atol=2e-4)
+
+
+@pytest.mark.slow
+def test_worker_processes_write_the_same_files_as_one_process(fake_release, quick_weights, tmp_path):
+    """--threads 2 runs the models in two single-threaded workers; the predictions do not depend on it."""
+    import torch
+
+    names = ["stgcnn", "geo", "lstm"]
+    weights = {n: quick_weights / n for n in names}
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        for mode, count in (("one", 1), ("two", 2)):
+            lines: list[str] = []
+            result = run(names, data=fake_release, noise=[0.1], out=tmp_path / mode / "summary.csv",
+                         submissions=tmp_path / mode, latency_runs=5, latency_warmup=1, bootstrap=0, weights=weights,
+                         progress=False, echo=lines.append, threads=count)
+            assert [r.name for r in result.runs] == names  # in the order asked, whatever finished first
+            assert sum(" predictions in " in line for line in lines) == len(names)
+    finally:
+        torch.set_num_threads(threads)
+    for name in names:
+        one = (tmp_path / "one" / name / "predictions.parquet").read_bytes()
+        assert one == (tmp_path / "two" / name / "predictions.parquet").read_bytes(), name
+    summary = {m: pd.read_csv(tmp_path / m / "summary.csv") for m in ("one", "two")}
+    scores = [s[s["metric"] == "accuracy"].reset_index(drop=True) for s in summary.values()]
+    pd.testing.assert_frame_equal(*scores)

@@ -70,7 +70,8 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--weights", multiple=True, help="NAME=FOLDER: use these weights instead of the shipped ones")
 @click.option("--threads", default=2, show_default=True, type=click.IntRange(1),
-              help="torch / ONNX Runtime threads for the batched predictions")
+              help="CPU threads for the predictions: with several models, this many single-threaded "
+                   "worker processes run models side by side; one model uses this many torch / ONNX Runtime threads")
 def run_command(models, noise, devices, data, out, submissions, latency_runs, latency_warmup, bootstrap, seed,
                 weights, threads) -> None:
     """Predict every test frame with each model, time it, write its submission, score all, write one summary."""
@@ -83,7 +84,7 @@ def run_command(models, noise, devices, data, out, submissions, latency_runs, la
     _set_threads(threads)
     options = RunOptions(data=data, noise=levels, devices=_split((devices,)), out=out, submissions=submissions,
                          latency_runs=latency_runs, latency_warmup=latency_warmup, bootstrap=bootstrap, seed=seed,
-                         weights=_weights(weights), echo=click.echo)
+                         weights=_weights(weights), echo=click.echo, threads=threads)
     result = run(_split((models,)), options)
     if result.summary is not None:
         _print_leaderboard(result.summary)

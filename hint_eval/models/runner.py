@@ -57,8 +57,24 @@ class RunResult:
 
 
 def predict_episodes(model: Model, episodes: Episodes, batch_size: int = 2048,
-                     progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(episode index, frame, probabilities) for every present frame of ``episodes``, from causal windows."""
+                     progress: Callable[[int], None] | None = None, frames: bool = True,
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(episode index, frame, probabilities) for every present frame of ``episodes``.
+
+    Through the model's whole-episode path (:meth:`hint_eval.api.Model.predict_frames`) when it has
+    one and ``frames`` is True, else from causal windows of ``batch_size``.
+    """
+    e_all, f_all = np.nonzero(episodes.present)
+    fast = model.predict_frames(episodes) if frames else None
+    if fast is not None:
+        p = np.asarray(fast, np.float64)
+        if p.shape != (len(e_all), 3):
+            raise EvalError(f"model {model.name!r} returned probabilities of shape {p.shape} from predict_frames for "
+                            f"{len(e_all)} frames; expected ({len(e_all)}, 3). Run 'hint-eval check-model "
+                            f"{model.name}'.")
+        if progress is not None:
+            progress(len(e_all))
+        return e_all, f_all, p
     keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
     es, fs, ps = [], [], []
     for e, f, batch in causal_windows(episodes, model.window, keys, batch_size=batch_size):
@@ -71,6 +87,8 @@ def predict_episodes(model: Model, episodes: Episodes, batch_size: int = 2048,
         ps.append(p)
         if progress is not None:
             progress(len(e))
+    if not es:
+        return e_all, f_all, np.zeros((0, 3))
     return np.concatenate(es), np.concatenate(fs), np.concatenate(ps)
 
 
@@ -172,6 +190,10 @@ class RunOptions:
 
     ``submissions`` None means ``results/submissions/<dataset version>/``; ``weights`` maps a model
     name to a weights folder (others use their shipped weights for the release's version).
+    ``threads`` is the number of CPU threads for the predictions: None or 1 runs the models one after
+    the other in this process (with torch's current thread count when None); N > 1 with several
+    models runs them in N single-threaded worker processes (:mod:`hint_eval.models.pool`), a single
+    model in this process with N threads.
     """
 
     data: str | Path = DEFAULT_VERSION
@@ -188,6 +210,7 @@ class RunOptions:
     echo: Callable[[str], None] = print
     progress: bool = True
     score: bool = True
+    threads: int | None = None
 
     def checked(self) -> RunOptions:
         """A copy with the noise levels as floats and ``weights`` a dict; unknown levels or devices refused."""
@@ -199,44 +222,108 @@ class RunOptions:
         bad = [d for d in self.devices if d not in lat.DEVICES]
         if bad:
             raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
+        if self.threads is not None and self.threads < 1:
+            raise EvalError(f"threads must be at least 1, got {self.threads}.")
         return replace(self, noise=levels, devices=list(self.devices), weights=dict(self.weights or {}))
 
 
 Cache = dict[tuple[str, float], tuple[np.ndarray, np.ndarray, np.ndarray]]  # (model, noise) -> shipped-weight output
+Inputs = dict[tuple[str, float, tuple[str, ...]], Episodes]  # (release root, noise, keys) -> test inputs
+
+
+@dataclass
+class Shared:
+    """What the models of one run share in one process: loaded test inputs and shipped-weight predictions."""
+
+    inputs: Inputs = field(default_factory=dict)
+    cache: Cache = field(default_factory=dict)
 
 
 def run(models: Sequence[str], options: RunOptions | None = None, **overrides: Any) -> RunResult:
     """Predict, time, write and score each of ``models``; write one summary to ``options.out``.
 
     ``overrides`` are :class:`RunOptions` fields (``run(["geo"], data="mini", bootstrap=0)``).
-    Each model goes through the named steps :func:`load_model`, :func:`predict_levels`,
-    :func:`measure_latencies`, :func:`write_model_submission` and :func:`score_submission`;
-    :func:`write_run_summary` writes the combined summary at the end.
+    Each model goes through :func:`run_model` (the named steps :func:`load_model`,
+    :func:`predict_levels`, :func:`measure_latencies`, :func:`write_model_submission` and
+    :func:`score_submission`), in this process or in worker processes (``options.threads``);
+    :func:`write_run_summary` writes the combined summary at the end, in the order of ``models``.
     """
     opts = replace(options or RunOptions(), **overrides).checked()
     release = open_release(opts.data)
     submissions = Path(opts.submissions) if opts.submissions is not None else DEFAULT_SUBMISSIONS / release.version
     names = list(dict.fromkeys(canonical_name(m) for m in models))  # aliases resolved, duplicates dropped
-    result = RunResult()
-    scored: list[ScoredModel] = []
-    cache: Cache = {}
-    for name in names:
-        model = load_model(name, release.version, opts)
-        predictions, probe, seconds = predict_levels(model, name, release, opts, cache)
-        latencies = measure_latencies(model, name, probe, opts)
-        path = write_model_submission(model, predictions, latencies, release.version, submissions / name, opts)
-        opts.echo(f"{name}: {len(predictions)} predictions in {seconds:.1f} s -> {path}")
-        run_ = ModelRun(name, path, latencies, predict_seconds=seconds, rows=len(predictions))
-        if opts.score:
-            one = score_submission(name, path, latencies, release.root, opts)
-            run_.results = one.results
-            scored.append(one)
-        result.runs.append(run_)
+    workers = min(opts.threads or 1, len(names))
+    if workers > 1:
+        done = _run_in_workers(names, release, submissions, opts, workers)
+    else:
+        shared = Shared()
+        done = {name: run_model(name, release, submissions, opts, shared) for name in names}
+    result = RunResult(runs=[done[name][0] for name in names])
+    scored = [done[name][1] for name in names if done[name][1] is not None]
     if scored:
         result.summary = pd.concat([one.summary for one in scored], ignore_index=True)
         if opts.out is not None:
             result.out = write_run_summary(result, scored, names, release.version, opts)
     return result
+
+
+def run_model(name: str, release: Any, submissions: Path, opts: RunOptions, shared: Shared,
+              ) -> tuple[ModelRun, ScoredModel | None]:
+    """Load, predict, time, write and (``opts.score``) score model ``name`` into ``submissions/<name>/``."""
+    model = load_model(name, release.version, opts)
+    predictions, probe, seconds = predict_levels(model, name, release, opts, shared.cache, shared.inputs)
+    latencies = measure_latencies(model, name, probe, opts)
+    path = write_model_submission(model, predictions, latencies, release.version, submissions / name, opts)
+    opts.echo(f"{name}: {len(predictions)} predictions in {seconds:.1f} s -> {path}")
+    run_ = ModelRun(name, path, latencies, predict_seconds=seconds, rows=len(predictions))
+    one = None
+    if opts.score:
+        one = score_submission(name, path, latencies, release.root, opts)
+        run_.results = one.results
+    return run_, one
+
+
+_WORKER = Shared()  # a worker process's inputs, reused by the jobs it runs
+
+
+def _job(name: str, root: Path, submissions: Path, opts: RunOptions, cache: Cache,
+         ) -> tuple[ModelRun, ScoredModel | None, Cache, list[str]]:
+    """One model in a worker process: its run, its scores, its shipped-weight predictions and its console lines."""
+    lines: list[str] = []
+    _WORKER.cache.clear()
+    _WORKER.cache.update(cache)
+    run_, one = run_model(name, open_release(root), submissions, replace(opts, echo=lines.append, progress=False),
+                          _WORKER)
+    own = {key: value for key, value in _WORKER.cache.items() if key[0] == name}
+    return run_, one, own, lines
+
+
+def _run_in_workers(names: Sequence[str], release: Any, submissions: Path, opts: RunOptions, workers: int,
+                    ) -> dict[str, tuple[ModelRun, ScoredModel | None]]:
+    """:func:`run_model` of each of ``names`` in ``workers`` single-threaded processes; a fused model after the
+    components whose predictions it reuses, which go first."""
+    from hint_eval.models import pool
+    from hint_eval.models.registry import model_class
+
+    needs = {}
+    for name in names:
+        parts = tuple(getattr(model_class(name), "components", ()) or ())
+        reusable = name not in opts.weights and all(p in names and p not in opts.weights for p in parts)
+        needs[name] = parts if parts and reusable else ()
+    first = [n for n in names if any(n in needs[m] for m in names)]
+    order = first + [n for n in names if n not in first]
+    echo, plain = opts.echo, replace(opts, echo=print)  # the parent echoes each job's lines
+
+    def arguments(name: str, results: dict[str, Any]) -> tuple:
+        cache = {key: value for part in needs[name] for key, value in results[part][2].items()}
+        return name, release.root, submissions, plain, cache
+
+    def done(name: str, outcome: tuple) -> None:
+        for line in outcome[3]:
+            echo(line)
+
+    results = pool.run_jobs(_job, [(n, needs[n]) for n in order], arguments, workers, done)
+    return {name: (outcome[0], outcome[1]) for name, outcome in results.items()}
 
 
 def load_model(name: str, version: str, opts: RunOptions) -> Model:
@@ -249,15 +336,16 @@ def load_model(name: str, version: str, opts: RunOptions) -> Model:
 
 
 def predict_levels(model: Model, name: str, release: Any, opts: RunOptions, cache: Cache,
-                   ) -> tuple[pd.DataFrame, dict[str, np.ndarray], float]:
+                   inputs: Inputs | None = None) -> tuple[pd.DataFrame, dict[str, np.ndarray], float]:
     """Predictions of every present test frame at each noise level, a latency probe window, and the seconds taken.
 
-    A fused model reuses its components' predictions from ``cache`` when they ran with shipped weights.
+    A fused model reuses its components' predictions from ``cache`` when they ran with shipped weights;
+    test inputs already in ``inputs`` are not read again (new ones are added to it).
     """
     keys = tuple(k for k in batch_keys(model.modality) if k != "valid")
     frames, started, bar, probe = [], time.perf_counter(), None, {}
     for level in opts.noise:
-        episodes = load_test_inputs(release, level, keys)
+        episodes = level_inputs(release, level, keys, {} if inputs is None else inputs)
         if opts.progress and bar is None:
             from tqdm import tqdm
 
@@ -282,6 +370,25 @@ def predict_levels(model: Model, name: str, release: Any, opts: RunOptions, cach
     if bar is not None:
         bar.close()
     return pd.concat(frames, ignore_index=True), probe, time.perf_counter() - started
+
+
+def level_inputs(release: Any, level: float, keys: tuple[str, ...], inputs: Inputs) -> Episodes:
+    """The test inputs ``keys`` at noise ``level``, from ``inputs`` when loaded before (stored there if not).
+
+    Both modalities are put together from the single-modality inputs when those are there and hold the
+    same episodes and frames.
+    """
+    key = (str(release.root), float(level), keys)
+    if key not in inputs:
+        parts = [inputs.get((key[0], key[1], (k,))) for k in keys]
+        if len(keys) > 1 and all(p is not None for p in parts) and all(
+                np.array_equal(p.episode_id, parts[0].episode_id) and np.array_equal(p.present, parts[0].present)
+                for p in parts):
+            lidar, skeleton = parts[keys.index("lidar")], parts[keys.index("skeleton")]
+            inputs[key] = replace(lidar, skeleton=skeleton.skeleton)
+        else:
+            inputs[key] = load_test_inputs(release, level, keys)
+    return inputs[key]
 
 
 def measure_latencies(model: Model, name: str, probe: dict[str, np.ndarray], opts: RunOptions) -> list[lat.Latency]:
