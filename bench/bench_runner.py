@@ -6,8 +6,9 @@ The reference is the runner of git revision ``--ref`` (default: the state before
 exported with ``git archive`` and run from its own tree (its own code and shipped weights);
 the candidate is this checkout. Both run as ``hint-eval run`` in a child process with the same
 arguments, one after the other; the script prints the wall time of each, the per-model
-prediction seconds each runner reports, and the largest difference between the two runners'
-probabilities (the predictions must stay the same).
+prediction seconds each runner reports (with ``--threads`` > 1 the candidate predicts in worker
+processes, so its per-model seconds overlap), the largest difference between the two runners'
+probabilities (the predictions must stay the same) and the load average before and after.
 """
 
 from __future__ import annotations
@@ -78,6 +79,7 @@ def main() -> int:
     args = parser.parse_args()
     if Path(args.data).is_dir():
         args.data = Path(args.data).resolve()
+    load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         ref_tree = export(args.ref, tmp / "ref-tree")
@@ -95,6 +97,8 @@ def main() -> int:
                   f"{diff:>10.2g}")
         print(f"whole run: reference {ref_wall:.1f} s, this checkout {new_wall:.1f} s, "
               f"ratio new/ref {new_wall / ref_wall:.2f}")
+        print("load average (1, 5, 15 min) before: {:.2f} {:.2f} {:.2f}, after: {:.2f} {:.2f} {:.2f}".format(
+            *load_before, *os.getloadavg()))
     return 0
 
 
