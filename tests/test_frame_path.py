@@ -82,3 +82,16 @@ def test_models_without_a_frame_path_are_fed_windows(skeleton, fake_release):
     assert p.shape == (int(lidar.present.sum()), 3) and np.array_equal(e, np.nonzero(lidar.present)[0])
     stgcnn = create("stgcnn", data_version="2.0").set_backend("eager")
     assert stgcnn.predict_frames(skeleton) is None  # the eager backend stays the plain reference
+
+
+def test_check_model_catches_a_frame_path_that_differs_from_the_windows():
+    from hint_eval.errors import ModelCheckError
+    from hint_eval.models.checks import check_frame_path, make_context
+
+    model = create("stgcnn", data_version="2.0")
+    ctx = make_context(type(model), model=model)
+    check_frame_path(ctx)  # the real one passes
+    honest = model.predict_frames
+    model.predict_frames = lambda episodes: np.roll(honest(episodes), 1, axis=0)  # off by one frame
+    with pytest.raises(ModelCheckError, match="check_frame_path"):
+        check_frame_path(ctx)

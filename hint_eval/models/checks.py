@@ -197,9 +197,36 @@ def check_save_load(ctx: CheckContext) -> None:
               "save every parameter and normalisation statistic")
 
 
+def check_frame_path(ctx: CheckContext) -> None:
+    """``predict_frames`` (if the model has one) equals ``predict_proba`` on every frame's causal window."""
+    from dataclasses import replace
+
+    present = ctx.probe.present.copy()
+    present[0, present.shape[1] // 2:] = False  # a shorter episode too
+    def cut(values: np.ndarray | None) -> np.ndarray | None:
+        return None if values is None else values * present[..., None]
+
+    ragged = replace(ctx.probe, present=present, lidar=cut(ctx.probe.lidar), skeleton=cut(ctx.probe.skeleton))
+    for episodes in (ctx.probe, ragged):
+        fast = ctx.model.predict_frames(episodes)
+        if fast is None:
+            return
+        _, _, batch = ctx.windows(episodes)
+        plain = np.asarray(ctx.model.predict_proba(batch))
+        fast = np.asarray(fast)
+        if fast.shape != plain.shape:
+            _fail("check_frame_path", f"predict_frames of shape {plain.shape} (one row per present frame)",
+                  f"shape {fast.shape}", "return the rows in np.nonzero(episodes.present) order")
+        if not np.allclose(fast, plain, atol=1e-5):
+            _fail("check_frame_path", "the same probabilities as predict_proba on each frame's causal window",
+                  f"max difference {np.abs(fast - plain).max():.3g}",
+                  "treat frames before the episode start as zeros with valid False, as the windows do")
+
+
 CHECKS: tuple[Callable[[CheckContext], None], ...] = (
     check_interface, check_output_shape, check_snapshot_window, check_deterministic_predict,
     check_batch_independence, check_causality, check_front_padding, check_save_load, check_fit_seeded,
+    check_frame_path,
 )
 
 

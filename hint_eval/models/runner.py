@@ -203,7 +203,7 @@ class RunOptions:
     submissions: str | Path | None = None
     latency_runs: int = 10_000
     latency_warmup: int = 500
-    batch_size: int = 2048
+    batch_size: int = 16384  # windows per predict_proba call: ORT runs trans and lstm faster than at 2048
     bootstrap: int = 1000
     seed: int = 0
     weights: dict[str, str | Path] | None = None
