@@ -56,7 +56,7 @@ class LSTMModel(TorchBaseline):
     modality: ClassVar[str] = "lidar"
     window: ClassVar[int] = 8
     defaults: ClassVar[dict] = {"hidden": 48, "embed": 32, "layers": 2, "dropout": 0.1, "engagement_weight": 0.5,
-                                "engaged_radius": 1.5, "approach_speed": 0.3, "max_seconds": 140.0}
+                                "engaged_radius": 1.5, "approach_speed": 0.3, "max_seconds": 200.0}
 
     def build_net(self) -> nn.Module:
         c = self.cfg

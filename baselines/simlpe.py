@@ -133,7 +133,7 @@ class SiMLPeModel(TorchBaseline):
     modality: ClassVar[str] = "skeleton"
     window: ClassVar[int] = 20
     defaults: ClassVar[dict] = {"blocks": 12, "future": 5, "hidden": 64, "pose_weight": 0.1,
-                                "samples_per_epoch": 12000, "max_seconds": 200.0}
+                                "samples_per_epoch": 12000, "max_seconds": 300.0}
 
     def build_net(self) -> nn.Module:
         return SiMLPeNet(self.window, self.cfg["blocks"], self.cfg["future"], self.cfg["hidden"])

@@ -147,7 +147,7 @@ class STGCNNModel(TorchBaseline):
     modality: ClassVar[str] = "skeleton"
     window: ClassVar[int] = 10
     defaults: ClassVar[dict] = {"channels": [16, 16, 32], "kernel": 3, "dropout": 0.1,
-                                "samples_per_epoch": 8000, "max_seconds": 220.0}
+                                "samples_per_epoch": 8000, "max_seconds": 400.0}
 
     def build_net(self) -> nn.Module:
         return STGCNNet(tuple(self.cfg["channels"]), self.cfg["kernel"], self.cfg["dropout"])

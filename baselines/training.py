@@ -1,8 +1,12 @@
 """The training loop the learned baselines share: seeded, AdamW, early stopping on the val split.
 
 Each epoch draws ``samples_per_epoch`` random windows (every frame of every training episode
-is a candidate end frame, front padding included); after each epoch the model is scored on a
-fixed set of validation windows and the best state (by validation accuracy, then loss) is kept.
+is a candidate end frame, front padding included), ``approach_share`` of them from the
+*approach phase* (an episode's frames up to its last trigger, where intention is decided; the
+rest of an episode, mostly standing near the robot once it has shown, is most of its frames).
+After each epoch the model is scored on the validation split's trigger snapshots, cut with the
+release gate's own rule (:func:`generator.release.audit_features.tracked_snapshots`), and the
+best state by ``select_on`` (accuracy over all trigger snapshots, then their loss) is kept.
 Training stops after ``patience`` epochs without improvement, ``max_epochs`` or ``max_seconds``
 of the process's CPU time (checked before every batch, so an epoch can end early; that partial
 epoch is still validated). CPU seconds, not wall seconds, so a loaded machine trains the same.
@@ -23,8 +27,9 @@ from hint_data.windows import Episodes
 TRAIN_DEFAULTS: dict[str, Any] = {
     "lr": 2e-3, "weight_decay": 1e-4, "batch_size": 256, "max_epochs": 40, "patience": 8,
     "samples_per_epoch": 30000, "max_seconds": 150.0, "val_stride": 5, "future": 0,
-    "noise_augment": 0.1, "velocity_noise_factor": 3.0,
+    "noise_augment": 0.1, "velocity_noise_factor": 3.0, "approach_share": 0.8, "select_on": "triggers",
 }
+SELECT_ON: tuple[str, ...] = ("triggers", "reference", "frames")
 
 
 def augment(batch: dict[str, torch.Tensor], max_sigma: float, velocity_factor: float,
@@ -60,7 +65,82 @@ def augment(batch: dict[str, torch.Tensor], max_sigma: float, velocity_factor: f
 
 
 def _settings(model: Any) -> dict[str, Any]:
-    return {k: model.cfg.get(k, v) for k, v in TRAIN_DEFAULTS.items()}
+    settings = {k: model.cfg.get(k, v) for k, v in TRAIN_DEFAULTS.items()}
+    if settings["select_on"] not in SELECT_ON:
+        raise ValueError(f"select_on must be one of {', '.join(SELECT_ON)}, got {settings['select_on']!r}")
+    if not 0.0 <= float(settings["approach_share"]) <= 1.0:
+        raise ValueError(f"approach_share must be between 0 and 1, got {settings['approach_share']!r}")
+    return settings
+
+
+def _snapshots(episodes: Episodes) -> Any:
+    """The trigger snapshots of ``episodes`` by the release gate's rule (tracked state, never the test set)."""
+    from generator.release.audit_features import AuditEpisodes, tracked_snapshots
+
+    skeleton = episodes.skeleton if episodes.skeleton is not None else np.zeros((*episodes.present.shape, 135),
+                                                                                 np.float32)
+    track = episodes.track_valid if episodes.track_valid is not None else episodes.present
+    audit = AuditEpisodes(episodes.lidar, track, skeleton, episodes.present, episodes.label)
+    return audit, tracked_snapshots(audit)
+
+
+def approach_frames(episodes: Episodes) -> np.ndarray:
+    """(E, T) mask of each episode's approach phase: its frames up to its last trigger snapshot.
+
+    The triggers (spatial first crossings of 5..1 m, temporal 1..9 s) are located on the
+    episodes' own tracked state with the gate's rule, so this reads the training split only.
+    """
+    _, snaps = _snapshots(episodes)
+    last = np.full(episodes.n_episodes, -1, np.int64)
+    np.maximum.at(last, snaps.episode, snaps.frame)
+    return (np.arange(episodes.n_frames)[None, :] <= last[:, None]) & episodes.present
+
+
+def trigger_windows(episodes: Episodes) -> dict[str, Any]:
+    """The trigger snapshot windows of labelled ``episodes`` as a training batch (30 frames, torch tensors).
+
+    Also ``cell`` (N,) names ('spatial-3', ...) and ``reference`` (N,) bool, the reference
+    condition's snapshots (spatial 3 m + temporal 5 s).
+    """
+    from generator.release.audit import REFERENCE
+    from generator.release.audit_features import cut_windows
+
+    audit, snaps = _snapshots(episodes)
+    w = cut_windows(audit, snaps)
+    cell = snaps.cell()
+    return {"lidar": torch.from_numpy(w.lidar), "skeleton": torch.from_numpy(w.skeleton),
+            "valid": torch.from_numpy(w.valid), "label": torch.from_numpy(episodes.label[snaps.episode]),
+            "cell": cell, "reference": np.isin(cell, REFERENCE)}
+
+
+def trigger_scores(proba: np.ndarray, windows: dict[str, Any]) -> dict[str, float]:
+    """Accuracy and mean cross-entropy over all trigger snapshots, and accuracy at the reference condition."""
+    label = windows["label"].numpy()
+    hit = proba.argmax(axis=1) == label
+    nll = -np.log(np.clip(proba[np.arange(len(label)), label], 1e-7, 1.0))
+    ref = windows["reference"]
+    return {"trigger_accuracy": round(float(hit.mean()), 5), "trigger_loss": round(float(nll.mean()), 5),
+            "reference_accuracy": round(float(hit[ref].mean()) if ref.any() else float("nan"), 5)}
+
+
+@torch.no_grad()
+def evaluate_triggers(model: Any, windows: dict[str, Any]) -> dict[str, float]:
+    """:func:`trigger_scores` of ``model.net`` on ``windows`` (from :func:`trigger_windows`)."""
+    model.net.eval()
+    cut = {k: windows[k][:, -model.window:] for k in ("lidar", "skeleton", "valid")}
+    proba = model.net(*model.torch_inputs(cut)).numpy()
+    return trigger_scores(proba, windows)
+
+
+def epoch_order(n_all: int, approach: torch.Tensor, n: int, share: float, generator: torch.Generator) -> torch.Tensor:
+    """``n`` window indices: ``share`` of them drawn from ``approach`` (indices), the rest from all ``n_all``."""
+    n_approach = round(min(n, n_all) * share) if len(approach) else 0
+    picks = [approach[torch.randint(len(approach), (n_approach,), generator=generator)]] if n_approach else []
+    picks.append(torch.randperm(n_all, generator=generator)[: min(n, n_all) - n_approach])
+    if len(picks) == 1:
+        return picks[0]  # uniform: the draw of the loop before approach sampling
+    order = torch.cat(picks)
+    return order[torch.randperm(len(order), generator=generator)]
 
 
 def present_frames(episodes: Episodes, key: str, limit: int = 60000, seed: int = 0) -> torch.Tensor:
@@ -95,8 +175,18 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
     model.net = model.build_net()
     model.fit_stats(train)
     train_ds = WindowDataset(train, model.window, 1, model.modality, future=settings["future"])
-    val_ds = None
-    if val is not None and val.n_episodes:
+    approach = torch.empty(0, dtype=torch.int64)
+    if settings["approach_share"] > 0:
+        phase = torch.from_numpy(approach_frames(train))
+        approach = torch.nonzero(phase[train_ds.e, train_ds.f])[:, 0]
+    has_val = val is not None and val.n_episodes > 0
+    select_on = settings["select_on"] if has_val else "train"
+    val_ds = triggers = None
+    if select_on != "frames" and has_val:
+        triggers = trigger_windows(val)
+        if not len(triggers["label"]):  # episodes too short for any trigger: fall back to every val window
+            select_on, triggers = "frames", None
+    if select_on == "frames":
         val_ds = WindowDataset(val, model.window, settings["val_stride"], model.modality, future=settings["future"])
     optimiser = torch.optim.AdamW(model.net.parameters(), lr=settings["lr"], weight_decay=settings["weight_decay"])
     best_key, best_state, bad, history = None, None, 0, []
@@ -112,7 +202,8 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
     stopped = "max_epochs"
     for epoch in range(settings["max_epochs"]):
         model.net.train()
-        order = torch.randperm(len(train_ds), generator=generator)[: settings["samples_per_epoch"]]
+        order = epoch_order(len(train_ds), approach, settings["samples_per_epoch"], settings["approach_share"],
+                            generator)
         total, count = 0.0, 0
         out_of_time = False
         for lo in range(0, len(order), settings["batch_size"]):
@@ -128,20 +219,24 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
             optimiser.step()
             total += loss.item() * len(batch["label"])
             count += len(batch["label"])
-        val_acc, val_loss = evaluate(model, val_ds) if val_ds is not None else (float("nan"), total / count)
         if count == 0:
             stopped = "max_seconds"
             break
-        history.append({"epoch": epoch + 1, "train_loss": round(total / max(count, 1), 5), "windows": count,
-                        "val_accuracy": round(val_acc, 5), "val_loss": round(val_loss, 5)})
-        key = (val_acc if val_ds is not None else 0.0, -val_loss)
+        row: dict[str, Any] = {"epoch": epoch + 1, "train_loss": round(total / count, 5), "windows": count}
+        if val_ds is not None:
+            val_acc, val_loss = evaluate(model, val_ds)
+            row.update(val_accuracy=round(val_acc, 5), val_loss=round(val_loss, 5))
+        if triggers is not None:
+            row.update(evaluate_triggers(model, triggers))
+        history.append(row)
+        key = _selection_key(row, select_on)
         if best_key is None or key > best_key:
             best_key, best_state, bad = key, copy.deepcopy(model.net.state_dict()), 0
         else:
             bad += 1
         if bar is not None:
             bar.update(1)
-            bar.set_postfix(val_acc=f"{val_acc:.3f}", val_loss=f"{val_loss:.3f}")
+            bar.set_postfix(score=f"{key[0]:.3f}", loss=f"{-key[1]:.3f}")
         if bad >= settings["patience"]:
             stopped = "early_stopping"
             break
@@ -152,12 +247,28 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
         bar.close()
     model.net.load_state_dict(best_state)
     model.net.eval()
-    best = max(history, key=lambda h: (h["val_accuracy"] if val_ds is not None else 0.0, -h["val_loss"]))
-    model.training_info = {
-        "seed": seed, "settings": settings, "epochs_run": len(history), "stopped_by": stopped,
-        "best_epoch": best["epoch"], "val_accuracy": best["val_accuracy"], "val_loss": best["val_loss"],
+    best = max(history, key=lambda h: _selection_key(h, select_on))
+    info: dict[str, Any] = {
+        "seed": seed, "settings": settings, "selected_on": select_on, "epochs_run": len(history),
+        "stopped_by": stopped, "best_epoch": best["epoch"],
         "val_windows": len(val_ds) if val_ds is not None else 0, "train_windows": len(train_ds),
+        "approach_windows": len(approach),
         "seconds": round(time.perf_counter() - start, 1), "cpu_seconds": round(time.process_time() - cpu_start, 1),
         "history": history,
         "n_parameters": model.n_parameters(), "torch_threads": torch.get_num_threads(),
     }
+    info.update({k: v for k, v in best.items() if k.startswith(("val_", "trigger_", "reference_"))})
+    if triggers is not None:
+        info["val_snapshots"] = len(triggers["label"])
+    model.training_info = info
+
+
+def _selection_key(row: dict[str, Any], select_on: str) -> tuple[float, float]:
+    """Higher is better: (accuracy, -loss) on what ``select_on`` names; without a val split, -train loss."""
+    if select_on == "frames":
+        return row["val_accuracy"], -row["val_loss"]
+    if select_on == "triggers":
+        return row["trigger_accuracy"], -row["trigger_loss"]
+    if select_on == "reference":
+        return row["reference_accuracy"], row["trigger_accuracy"]
+    return 0.0, -row["train_loss"]

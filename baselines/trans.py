@@ -50,7 +50,7 @@ class TransModel(TorchBaseline):
     modality: ClassVar[str] = "lidar"
     window: ClassVar[int] = 10
     defaults: ClassVar[dict] = {"d_model": 32, "heads": 4, "layers": 2, "ff": 64, "dropout": 0.1,
-                                "samples_per_epoch": 20000, "max_seconds": 140.0}
+                                "samples_per_epoch": 20000, "max_seconds": 240.0}
 
     def build_net(self) -> nn.Module:
         c = self.cfg

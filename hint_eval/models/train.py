@@ -46,6 +46,17 @@ def validation_accuracy(model: Model, val: Any, stride: int = 5) -> float:
     return round(hits / max(total, 1), 5)
 
 
+def trigger_accuracy(model: Model, val: Any) -> dict[str, float]:
+    """Accuracy (all trigger snapshots, reference condition) of ``model`` on the ``val`` split's trigger snapshots."""
+    import numpy as np
+
+    from baselines.training import trigger_scores, trigger_windows
+
+    windows = trigger_windows(val)
+    batch = {k: windows[k].numpy() for k in ("lidar", "skeleton", "valid")}
+    return trigger_scores(np.asarray(model.predict_proba(batch), np.float64), windows)
+
+
 DEFAULT_OUT = Path("results") / "weights"  # never the shipped weights unless named
 
 
@@ -88,10 +99,14 @@ def train_models(
             parts = {c: train_one(canonical_name(c)) for c in cls.components}
             model = cls.from_components(parts)
             info = {"components": {c: getattr(m, "training_info", {}) for c, m in parts.items()},
-                    "val_accuracy": validation_accuracy(model, val)}
+                    "val_accuracy": validation_accuracy(model, val),
+                    **(trigger_accuracy(model, val) if val.n_episodes else {})}
         else:
             model = _fit(cls.for_checks() if quick else cls(), train, val, seed, progress)
             info = dict(getattr(model, "training_info", {}) or {})
+            if "val_accuracy" not in info and val.n_episodes:
+                # selected on the val trigger snapshots; the per-window figure stays on record
+                info["val_accuracy"] = validation_accuracy(model, val)
         info.update(stamp, seed=seed, config=model.config(), wall_seconds=round(time.perf_counter() - start, 1))
         model.training_info = info
         dest = _destination(cls, out, release.version)
@@ -100,7 +115,9 @@ def train_models(
         else:
             model.save(dest)
             score = info.get("val_accuracy")
-            echo(f"{name}: trained in {info['wall_seconds']} s, val accuracy {score}, saved to {dest}")
+            triggers = "" if "trigger_accuracy" not in info else (
+                f", val triggers {info['trigger_accuracy']}, val reference {info['reference_accuracy']}")
+            echo(f"{name}: trained in {info['wall_seconds']} s, val accuracy {score}{triggers}, saved to {dest}")
         trained[name] = model
         return model
 
