@@ -2,7 +2,9 @@
 
 For intent ``I`` the folder holds ``I.zip`` (the SAC model, no replay buffer), ``I.json``
 (training config, steps, seed, demonstration count, training time, library versions, config
-digest, sha256 of the zip) and ``I-curves.csv`` (step, episode return, actor loss, critic Q).
+digest, sha256 of the zip), ``I-curves.csv`` (step, episode return, actor loss, critic Q) and
+``I-actor.npz`` (the actor's float32 weights and the sha256 of the zip they come from: the
+release builder samples actions from these, without importing torch or stable-baselines3).
 Every file is written to a temporary name and renamed into place. Loading refuses a missing,
 corrupt or foreign file with a :class:`~generator.errors.PolicyError` that says how to fix it.
 """
@@ -15,12 +17,15 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from generator.episodes import INTENTS, check_intent
 from generator.errors import PolicyError
 from schemas.kit.atomic import write_atomically
 
 POLICY_DIR = Path(__file__).resolve().parent / "agents" / "policies"
 FORMAT = "hint-bench-policy/1"
+ACTOR_FORMAT = "hint-bench-actor/1"
 _RETRAIN = ("Retrain it with `hint-gen agents train --intent {intent}` (add `--world W` for a named world's policies) "
             "or restore the shipped file from git.")
 
@@ -34,7 +39,7 @@ def policy_paths(intent: str, directory: str | Path | None = None) -> dict[str, 
     """Paths of the model zip, sidecar JSON and curves CSV of ``intent``."""
     folder = Path(directory) if directory is not None else POLICY_DIR
     return {"zip": folder / f"{intent}.zip", "meta": folder / f"{intent}.json",
-            "curves": folder / f"{intent}-curves.csv"}
+            "curves": folder / f"{intent}-curves.csv", "actor": folder / f"{intent}-actor.npz"}
 
 
 def sha256_file(path: Path) -> str:
@@ -55,7 +60,53 @@ def save_policy(model: Any, intent: str, meta: dict[str, Any], curves: Any,
     write_atomically(paths["curves"], lambda tmp: curves.to_csv(tmp, index=False, float_format="%.6g"))
     full = {"format": FORMAT, "intent": intent, **meta, "zip_sha256": sha256_file(paths["zip"])}
     write_atomically(paths["meta"], lambda tmp: tmp.write_text(json.dumps(full, indent=2, sort_keys=True) + "\n"))
+    save_actor_weights(model, paths["actor"], full["zip_sha256"])
     return paths
+
+
+def save_actor_weights(model: Any, path: str | Path, zip_sha256: str) -> Path:
+    """Write the float32 weights of ``model``'s SAC actor to ``path`` (.npz), tagged with ``zip_sha256``,
+    the digest of the zip they were taken from."""
+    from generator.sampling import actor_arrays
+
+    hidden, mu, log_std = actor_arrays(model)
+    arrays = {"format": np.array(ACTOR_FORMAT), "zip_sha256": np.array(zip_sha256),
+              "mu_w": mu[0], "mu_b": mu[1], "log_std_w": log_std[0], "log_std_b": log_std[1]}
+    for k, (weight, bias) in enumerate(hidden):
+        arrays[f"hidden{k}_w"], arrays[f"hidden{k}_b"] = weight, bias
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as handle:  # a handle: np.savez would append .npz to the temporary name
+            np.savez(handle, **arrays)
+
+    return write_atomically(path, write)
+
+
+def load_actor(intent: str, directory: str | Path | None = None) -> Any | None:
+    """``intent``'s actor as a :class:`~generator.sampling.NumpyActor` from its ``-actor.npz``, or None
+    when that file is missing, unreadable, or was not taken from the zip the sidecar names (then the
+    caller loads the zip with :func:`load_policy`, which also reports a damaged zip).
+
+    The zip's sha256 must match the sidecar's too, so a replaced zip is never shadowed by stale weights.
+    """
+    from generator.sampling import NumpyActor
+
+    paths = policy_paths(intent, directory)
+    if not paths["actor"].is_file() or not paths["zip"].is_file():
+        return None
+    try:
+        meta = read_meta(intent, directory)
+        with np.load(paths["actor"], allow_pickle=False) as data:
+            if str(data["format"]) != ACTOR_FORMAT or str(data["zip_sha256"]) != meta.get("zip_sha256"):
+                return None
+            hidden = [(data[f"hidden{k}_w"], data[f"hidden{k}_b"])
+                      for k in range(sum(name.endswith("_w") for name in data.files) - 2)]
+            mu, log_std = (data["mu_w"], data["mu_b"]), (data["log_std_w"], data["log_std_b"])
+    except (PolicyError, OSError, ValueError, KeyError, zipfile.BadZipFile):
+        return None
+    if sha256_file(paths["zip"]) != meta.get("zip_sha256"):
+        return None
+    return NumpyActor.from_arrays(hidden, mu, log_std)
 
 
 def read_meta(intent: str, directory: str | Path | None = None) -> dict[str, Any]:

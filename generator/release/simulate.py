@@ -101,18 +101,26 @@ def behaviour_source(recorder: Recorder | None, world: str = "default") -> dict[
     return out
 
 
-def preload_policies(world: str = "default") -> int:
-    """Load the shipped policies of ``world`` into this process (once) and set torch to one thread; return
-    the previous thread count. Called in the parent before the workers fork, so that they share the loaded
-    models instead of each importing torch and loading them again."""
-    import torch
+def preload_policies(world: str = "default") -> int | None:
+    """Load the shipped policies of ``world`` into this process (once); return torch's previous thread
+    count when torch is loaded (it is then set to one thread), else None.
 
-    from generator.policy_io import load_policies, world_policy_dir
+    Called in the parent before the workers fork, so that they share the loaded actors. Each intent's
+    actor comes from its ``-actor.npz`` when that was taken from the zip the sidecar names (no torch or
+    stable-baselines3 import, which cost seconds per build), else from the SB3 zip; both give the same
+    actions (see :class:`generator.sampling.NumpyActor`).
+    """
+    from generator.episodes import INTENTS
+    from generator.policy_io import load_actor, load_policy, world_policy_dir
 
+    if world not in _POLICIES:
+        folder = world_policy_dir(world)
+        _POLICIES[world] = {intent: load_actor(intent, folder) or load_policy(intent, folder) for intent in INTENTS}
+    if "torch" not in sys.modules:
+        return None
+    torch = sys.modules["torch"]
     previous = torch.get_num_threads()
     torch.set_num_threads(1)  # one thread per process: the workers already use every core
-    if world not in _POLICIES:
-        _POLICIES[world] = load_policies(directory=world_policy_dir(world))
     return previous
 
 
