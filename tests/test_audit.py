@@ -64,6 +64,15 @@ def test_the_same_release_gives_the_same_figures(clean):
     assert audit_release(clean, resamples=50) == audit_release(clean, resamples=50)
 
 
+def test_probes_fit_in_two_processes_give_the_figures_of_one(distinct):
+    from generator.release.audit_data import audit_folder
+
+    one = audit_folder(distinct, ("val", "test"), resamples=50, workers=1)
+    two = audit_folder(distinct, ("val", "test"), resamples=50, workers=2)
+    assert one == two
+    assert one["val"]["probes"]["ceiling"]["reference"]["accuracy"] > 0.6  # real fits, not empty documents
+
+
 def test_cli_writes_audit_json_and_card_and_exits_3_on_a_shortcut(presence_leak, clean, tmp_path):
     runner = CliRunner()
     result = runner.invoke(cli, ["audit", str(presence_leak), "--out", str(tmp_path / "a"), "--resamples", "50"])

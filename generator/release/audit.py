@@ -16,7 +16,10 @@ audit`` loads a release's tables and calls the same functions (docs/design.md se
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import zlib
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -73,6 +76,46 @@ def _fit_predict(x_train: np.ndarray, y_train: np.ndarray, x_eval: dict[str, np.
         return {split: model.predict(clean(x)) if len(x) else np.zeros(0, y_train.dtype) for split, x in x_eval.items()}
 
 
+PRELOAD = ("generator.release.audit", "sklearn.ensemble")
+
+
+def probe_workers(workers: int | None = None) -> int:
+    """How many processes fit the probes: ``workers``, or by default the cores, at most one per probe."""
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    return max(1, min(int(n), len(PROBES)))
+
+
+def warm_probe_workers(workers: int | None = None) -> None:
+    """Start the fork server the probe fits run in, importing scikit-learn there, and return at once.
+
+    Importing scikit-learn (scipy.stats included) takes seconds; called before the tables are read,
+    the import runs beside the reading, and once for every worker forked from that server. Nothing
+    is started for one worker (the fits then run in this process).
+    """
+    if probe_workers(workers) > 1:
+        from multiprocessing import forkserver
+
+        multiprocessing.get_context("forkserver").set_forkserver_preload(list(PRELOAD))
+        forkserver.ensure_running()
+
+
+def _fit_all(jobs: list[tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], int]], workers: int
+             ) -> list[dict[str, np.ndarray]]:
+    """:func:`_fit_predict` of every job, in ``workers`` processes (same predictions: each fit is
+    deterministic on one thread). Processes come from a fork server (not a fork of this process,
+    which may hold OpenMP or Arrow threads)."""
+    if workers <= 1:
+        return [_fit_predict(*job) for job in jobs]
+    warm_probe_workers(workers)
+    order = sorted(range(len(jobs)), key=lambda k: -jobs[k][0].size)  # biggest fits first: the workers finish together
+    out: list[dict[str, np.ndarray]] = [{} for _ in jobs]
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("forkserver")) as pool:
+        for k, predicted in zip(order, pool.map(_fit_predict, *zip(*(jobs[k] for k in order), strict=True)),
+                                strict=True):
+            out[k] = predicted
+    return out
+
+
 def _interval(hits: np.ndarray, episode: np.ndarray, resamples: int, seed: int, cell: str) -> tuple[float, float]:
     """95 % percentile interval of the accuracy, resampling whole episodes (their snapshots move together).
 
@@ -109,11 +152,12 @@ def _cells() -> list[str]:
 
 def run_audits(train: AuditEpisodes, train_snaps: Snapshots,
                evaluations: dict[str, tuple[AuditEpisodes, Snapshots]], *, resamples: int = RESAMPLES,
-               seed: int = 0) -> dict[str, dict[str, Any]]:
+               seed: int = 0, workers: int | None = 1) -> dict[str, dict[str, Any]]:
     """Fit every probe once on ``train_snaps`` of ``train``; score it on each evaluation split.
 
-    ``evaluations`` maps a split name (``"val"``, ``"test"``) to its episodes and snapshots.
-    Returns the ``audit.json`` document of each split.
+    ``evaluations`` maps a split name (``"val"``, ``"test"``) to its episodes and snapshots. The
+    probes are independent fits: ``workers`` processes fit them (None: one per core, see
+    :func:`probe_workers`), with the same figures as one. Returns the ``audit.json`` document of each split.
     """
     if len(train_snaps) == 0 or len(np.unique(train.label[train_snaps.episode])) < 2:
         raise ReleaseError("the shortcut audit needs training snapshots of at least two classes; this release has "
@@ -123,9 +167,10 @@ def run_audits(train: AuditEpisodes, train_snaps: Snapshots,
     cut = {split: (cut_windows(eps, snaps), snaps, eps.label[snaps.episode]) for split, (eps, snaps)
            in evaluations.items()}
     probes: dict[str, dict[str, Any]] = {split: {} for split in evaluations}
-    for probe, what in PROBES.items():
-        x_eval = {split: probe_features(probe, w, snaps) for split, (w, snaps, _) in cut.items()}
-        predicted = _fit_predict(probe_features(probe, train_w, train_snaps), y_train, x_eval, seed)
+    jobs = [(probe_features(probe, train_w, train_snaps), y_train,
+             {split: probe_features(probe, w, snaps) for split, (w, snaps, _) in cut.items()}, seed)
+            for probe in PROBES]
+    for (probe, what), predicted in zip(PROBES.items(), _fit_all(jobs, probe_workers(workers)), strict=True):
         for split, (_, snaps, y_eval) in cut.items():
             hits = predicted[split] == y_eval
             cells = snaps.cell()

@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 
 import schemas
 from generator.errors import ReleaseError
-from generator.release.audit import RESAMPLES, run_audits
+from generator.release.audit import RESAMPLES, run_audits, warm_probe_workers
 from generator.release.audit_features import AuditEpisodes, Snapshots, snapshots_from_rows, tracked_snapshots
 
 LAYOUT = schemas.layout()
@@ -109,12 +109,14 @@ def read_test(root: Path) -> tuple[AuditEpisodes, Snapshots]:
 
 
 def audit_folder(root: str | Path, splits: tuple[str, ...] = ("test",), resamples: int = RESAMPLES,
-                 seed: int = 0) -> dict[str, dict[str, Any]]:
-    """Audit the release folder ``root``: probes fit on its training split, scored on each of ``splits``."""
+                 seed: int = 0, workers: int | None = None) -> dict[str, dict[str, Any]]:
+    """Audit the release folder ``root``: probes fit on its training split, scored on each of ``splits``;
+    ``workers`` processes fit the probes (None: one per core)."""
     root = Path(root)
     unknown = [s for s in splits if s not in SPLITS]
     if unknown:
         raise ReleaseError(f"unknown audit split(s) {', '.join(unknown)}; expected test and/or val.")
+    warm_probe_workers(workers)  # scikit-learn loads in the workers' server while the tables are read
     train, train_snaps = read_split(root, "train")
     evaluations = {s: read_test(root) if s == "test" else read_split(root, "val") for s in splits}
-    return run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed)
+    return run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed, workers=workers)
