@@ -16,10 +16,11 @@ audit`` loads a release's tables and calls the same functions (docs/design.md se
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import zlib
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -76,43 +77,44 @@ def _fit_predict(x_train: np.ndarray, y_train: np.ndarray, x_eval: dict[str, np.
         return {split: model.predict(clean(x)) if len(x) else np.zeros(0, y_train.dtype) for split, x in x_eval.items()}
 
 
-PRELOAD = ("generator.release.audit", "sklearn.ensemble")
-
-
 def probe_workers(workers: int | None = None) -> int:
     """How many processes fit the probes: ``workers``, or by default the cores, at most one per probe."""
     n = workers if workers is not None else (os.cpu_count() or 1)
     return max(1, min(int(n), len(PROBES)))
 
 
-def warm_probe_workers(workers: int | None = None) -> None:
-    """Start the fork server the probe fits run in, importing scikit-learn there, and return at once.
+def _import_sklearn() -> None:
+    with contextlib.suppress(ImportError):  # _classifier says how to install it, in the job's result
+        import sklearn.ensemble  # noqa: F401  (seconds: scipy.stats comes with it)
 
-    Importing scikit-learn (scipy.stats included) takes seconds; called before the tables are read,
-    the import runs beside the reading, and once for every worker forked from that server. Nothing
-    is started for one worker (the fits then run in this process).
+
+def probe_pool(workers: int | None = None) -> Executor | None:
+    """A pool of :func:`probe_workers` processes for :func:`run_audits` (None for one: fits run here).
+
+    Its processes start at once and import scikit-learn, so that created before the tables are read
+    the import runs beside the reading. They are forked (where the platform can) rather than spawned:
+    a spawned process re-runs the caller's unguarded ``__main__`` script.
     """
-    if probe_workers(workers) > 1:
-        from multiprocessing import forkserver
+    n = probe_workers(workers)
+    if n <= 1:
+        return None
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context(method),
+                               initializer=_import_sklearn)
+    pool.submit(int)  # starts every process now (a fork pool starts all of them on the first job)
+    return pool
 
-        multiprocessing.get_context("forkserver").set_forkserver_preload(list(PRELOAD))
-        forkserver.ensure_running()
 
-
-def _fit_all(jobs: list[tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], int]], workers: int
+def _fit_all(jobs: list[tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], int]], pool: Executor | None
              ) -> list[dict[str, np.ndarray]]:
-    """:func:`_fit_predict` of every job, in ``workers`` processes (same predictions: each fit is
-    deterministic on one thread). Processes come from a fork server (not a fork of this process,
-    which may hold OpenMP or Arrow threads)."""
-    if workers <= 1:
+    """:func:`_fit_predict` of every job, in ``pool`` if given (same predictions: each fit is deterministic
+    on one thread)."""
+    if pool is None:
         return [_fit_predict(*job) for job in jobs]
-    warm_probe_workers(workers)
     order = sorted(range(len(jobs)), key=lambda k: -jobs[k][0].size)  # biggest fits first: the workers finish together
     out: list[dict[str, np.ndarray]] = [{} for _ in jobs]
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("forkserver")) as pool:
-        for k, predicted in zip(order, pool.map(_fit_predict, *zip(*(jobs[k] for k in order), strict=True)),
-                                strict=True):
-            out[k] = predicted
+    for k, predicted in zip(order, pool.map(_fit_predict, *zip(*(jobs[k] for k in order), strict=True)), strict=True):
+        out[k] = predicted
     return out
 
 
@@ -152,12 +154,12 @@ def _cells() -> list[str]:
 
 def run_audits(train: AuditEpisodes, train_snaps: Snapshots,
                evaluations: dict[str, tuple[AuditEpisodes, Snapshots]], *, resamples: int = RESAMPLES,
-               seed: int = 0, workers: int | None = 1) -> dict[str, dict[str, Any]]:
+               seed: int = 0, pool: Executor | None = None) -> dict[str, dict[str, Any]]:
     """Fit every probe once on ``train_snaps`` of ``train``; score it on each evaluation split.
 
     ``evaluations`` maps a split name (``"val"``, ``"test"``) to its episodes and snapshots. The
-    probes are independent fits: ``workers`` processes fit them (None: one per core, see
-    :func:`probe_workers`), with the same figures as one. Returns the ``audit.json`` document of each split.
+    probes are independent fits: ``pool`` (:func:`probe_pool`) fits them in parallel, with the same
+    figures as fitting them here one after another. Returns the ``audit.json`` document of each split.
     """
     if len(train_snaps) == 0 or len(np.unique(train.label[train_snaps.episode])) < 2:
         raise ReleaseError("the shortcut audit needs training snapshots of at least two classes; this release has "
@@ -170,7 +172,7 @@ def run_audits(train: AuditEpisodes, train_snaps: Snapshots,
     jobs = [(probe_features(probe, train_w, train_snaps), y_train,
              {split: probe_features(probe, w, snaps) for split, (w, snaps, _) in cut.items()}, seed)
             for probe in PROBES]
-    for (probe, what), predicted in zip(PROBES.items(), _fit_all(jobs, probe_workers(workers)), strict=True):
+    for (probe, what), predicted in zip(PROBES.items(), _fit_all(jobs, pool), strict=True):
         for split, (_, snaps, y_eval) in cut.items():
             hits = predicted[split] == y_eval
             cells = snaps.cell()

@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 
 import schemas
 from generator.errors import ReleaseError
-from generator.release.audit import RESAMPLES, run_audits, warm_probe_workers
+from generator.release.audit import RESAMPLES, probe_pool, run_audits
 from generator.release.audit_features import AuditEpisodes, Snapshots, snapshots_from_rows, tracked_snapshots
 
 LAYOUT = schemas.layout()
@@ -116,7 +116,11 @@ def audit_folder(root: str | Path, splits: tuple[str, ...] = ("test",), resample
     unknown = [s for s in splits if s not in SPLITS]
     if unknown:
         raise ReleaseError(f"unknown audit split(s) {', '.join(unknown)}; expected test and/or val.")
-    warm_probe_workers(workers)  # scikit-learn loads in the workers' server while the tables are read
-    train, train_snaps = read_split(root, "train")
-    evaluations = {s: read_test(root) if s == "test" else read_split(root, "val") for s in splits}
-    return run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed, workers=workers)
+    pool = probe_pool(workers)  # its processes import scikit-learn while the tables are read
+    try:
+        train, train_snaps = read_split(root, "train")
+        evaluations = {s: read_test(root) if s == "test" else read_split(root, "val") for s in splits}
+        return run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed, pool=pool)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
