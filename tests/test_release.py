@@ -152,6 +152,7 @@ def test_datacard_reports_counts_from_the_data(mini):
     for section in ("Frames per class and split", "Snapshots per trigger and class", "Behaviour statistics",
                     "Sensor quality", "Skeleton visibility", "Modelling choices and deviations", "hold-out"):
         assert section in card
+    assert "Known flaws" not in card  # 1.0's flaws, fixed in the 2.0 world mini is built in
     n_s1 = int(((trig["trigger_type"] == "spatial") & (trig["trigger_value"] == 1)).sum())
     line = next(x for x in card.splitlines() if x.startswith("| spatial 1 m"))
     assert line.rstrip(" |").endswith(str(n_s1))
@@ -291,4 +292,8 @@ def test_release_from_the_shipped_policies(tmp_path):
     manifest = open_release(root).manifest
     assert manifest["behaviour"]["recorder"] == "generator.recorder.record_episodes"
     assert set(manifest["behaviour"]["policies"]) == set(LAYOUT["labels"])
-    assert "not made by the shipped SAC policies" not in (root / "DATACARD.md").read_text()
+    card = (root / "DATACARD.md").read_text()
+    assert "not made by the shipped SAC policies" not in card
+    flaws = card[card.index("## Known flaws of this release"):card.index("## Frames per class")]  # 1.0 states them
+    assert "Adversaries hug the walls" in flaws and "Test labels leak through the ids" in flaws
+    assert "| adversarial | " in flaws and "2.0's world bars (docs/design.md section 11): missed:" in flaws

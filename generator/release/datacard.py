@@ -10,6 +10,7 @@ import numpy as np
 
 import generator
 import schemas
+from generator.release.datacard_flaws import flaws_section
 from generator.release.datacard_world import render_world_section
 
 LAYOUT = schemas.layout()
@@ -259,7 +260,8 @@ def sensor_quality_section(card: Card) -> list[str]:
 
 
 def world_section(card: Card) -> list[str]:
-    """Section 11's per-class world and sensor shares (named worlds only: 1.0's card keeps its bytes)."""
+    """Section 11's per-class world and sensor shares (named worlds only: 1.0's card gives its shares
+    in :func:`~generator.release.datacard_flaws.flaws_section`)."""
     if card.preset.config == "default":
         return []
     text, summary = render_world_section(card.inputs)
@@ -299,7 +301,7 @@ def modelling_section(card: Card) -> list[str]:
 #: The data card's sections in order; each returns its Markdown pieces (joined by newlines). To add a
 #: section, write one function ``(card: Card) -> list[str]`` and insert it here.
 SECTIONS: tuple[Callable[[Card], list[str]], ...] = (
-    header_section, frames_section, snapshots_section, behaviour_section, sensor_quality_section,
+    header_section, flaws_section, frames_section, snapshots_section, behaviour_section, sensor_quality_section,
     world_section, sensor_settings_section, modelling_section,
 )
 

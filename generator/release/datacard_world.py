@@ -5,8 +5,8 @@ Per class, over the training corpus and the test set at sigma 0: the share of fr
 camera's depth range, the share of frames with a valid laser track, and the walking-speed
 distribution. The section 11 bars (wall contact at most 3 % per class; spreads between classes
 of at most 15 points for the camera and 10 for the track) are checked and the result printed.
-Release 1.0 (the ``default`` world) does not get this section: its data card stays byte for byte
-what it was; docs/dataset.md gives its figures.
+Release 1.0 (the ``default`` world) does not get this section: its card's "Known flaws" section
+(:mod:`generator.release.datacard_flaws`) gives the same shares against these bars.
 """
 
 from __future__ import annotations
