@@ -118,7 +118,8 @@ class SiMLPeNet(nn.Module):
             b = index.shape[1]
             h = torch.addmm(bias[:, : b * d], self.dct, per_frame[index.reshape(-1)].view(frames, b * d))
             for block in self.blocks:
-                y = torch.addmm(block.bias, block.weight, h).view(frames, b, d)
+                # block.bias adds one constant to each time row, which the LayerNorm over that row removes
+                y = torch.mm(block.weight, h).view(frames, b, d)
                 norm = block.norm
                 h += nn.functional.layer_norm(y, (d,), norm.weight, norm.bias, norm.eps).view(frames, b * d)
             pooled = torch.addmm(self.time_pool.bias, self.time_pool.weight, h).view(b, d)

@@ -136,7 +136,8 @@ def episode_proba(net, skeleton: torch.Tensor, valid: torch.Tensor, window: int,
             after = position_class(depth, pad, window)
             inputs = run_block(block, inputs, classes, after, window, n, v)
             classes = after
-        pooled = {cls: t.view(v, n, -1).sum(dim=0) for cls, t in inputs.items()}  # (N, C) summed over joints
+        ones = x.new_ones(1, v)
+        pooled = {cls: torch.mm(ones, t.view(v, -1)).view(n, -1) for cls, t in inputs.items()}  # summed over joints
         keep = (rows >= first) & (rows < last)
         starts = torch.from_numpy((rows[keep] - first) * length + cols[keep])  # a window's first padded frame
         total = pooled[classes(0)][starts]

@@ -24,7 +24,7 @@ import pandas as pd
 from hint_data.registry import DEFAULT_VERSION
 from hint_data.release import NOISE_LEVELS, open_release
 from hint_data.windows import Episodes, causal_windows, load_test_inputs
-from hint_eval.api import Model, batch_keys
+from hint_eval.api import LIDAR_DIM, SKELETON_DIM, Model, batch_keys
 from hint_eval.errors import EvalError, ModelLoadError
 from hint_eval.models import latency as lat
 from hint_eval.models.registry import canonical_name, create
@@ -300,18 +300,23 @@ def _job(name: str, root: Path, submissions: Path, opts: RunOptions, cache: Cach
 
 def _run_in_workers(names: Sequence[str], release: Any, submissions: Path, opts: RunOptions, workers: int,
                     ) -> dict[str, tuple[ModelRun, ScoredModel | None]]:
-    """:func:`run_model` of each of ``names`` in ``workers`` single-threaded processes; a fused model after the
-    components whose predictions it reuses, which go first."""
+    """:func:`run_model` of each of ``names`` in ``workers`` single-threaded processes, the likely longest first
+    (largest windows); a fused model after the components whose predictions it reuses."""
     from hint_eval.models import pool
     from hint_eval.models.registry import model_class
 
-    needs = {}
+    needs, classes = {}, {name: model_class(name) for name in names}
     for name in names:
-        parts = tuple(getattr(model_class(name), "components", ()) or ())
+        parts = tuple(getattr(classes[name], "components", ()) or ())
         reusable = name not in opts.weights and all(p in names and p not in opts.weights for p in parts)
         needs[name] = parts if parts and reusable else ()
-    first = [n for n in names if any(n in needs[m] for m in names)]
-    order = first + [n for n in names if n not in first]
+
+    def cost(name: str) -> tuple:  # longest first, for the workers to finish together: largest inputs, heuristics last
+        cls = classes[name]
+        width = {"lidar": LIDAR_DIM, "skeleton": SKELETON_DIM, "both": LIDAR_DIM + SKELETON_DIM}[cls.modality]
+        return bool(needs[name]), not getattr(cls, "trainable", True), -cls.window * width
+
+    order = sorted(names, key=cost)
     echo, plain = opts.echo, replace(opts, echo=print)  # the parent echoes each job's lines
 
     def arguments(name: str, results: dict[str, Any]) -> tuple:
