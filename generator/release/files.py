@@ -56,9 +56,13 @@ class FileLog:
                         writer = pq.ParquetWriter(tmp, schema, compression="zstd", use_dictionary=strings)
                     writer.write_table(table)  # its schema must match the first's (metadata aside)
                     rows += table.num_rows
+                    del table  # before the next row group is built: one row group in memory, not two
             finally:
                 if writer is not None:
                     writer.close()
+                # Arrow's allocator keeps freed pages for reuse; give them back between files so the
+                # parent's footprint is that of one row group, not its high-water mark.
+                pa.default_memory_pool().release_unused()
             if writer is None:
                 raise ValueError(f"no rows for {relative}")
 

@@ -247,6 +247,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
             if test_card is None and all(k is not None for k in kept[:n_test]):
                 bar.set_postfix_str("writing the test set")
                 test_card = _write_test(p, test_chunks, kept[:n_test], scratch, log, meta)
+                kept[:n_test] = [{}] * n_test  # the test card holds its own joined copies now
                 bar.set_postfix_str("")
     assert test_card is not None and all(k is not None for k in kept)
     train_card = _write_train(p, train_chunks, kept[n_test:], n_test, scratch, log, meta)
@@ -343,6 +344,8 @@ def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scra
         log.write_row_groups(FILES["test_skeleton"].format(noise=sigma), (tables.skeleton_table(
             test_ids[g], scratch.gather(f"skeleton{level}", cw[g], pw[g], 1), rate) for g in groups), meta)
         levels[sigma] = {key: _joined(kept, key, level)[order] for key in ("err", "valid", "skeleton_counts", "person")}
+        for k in kept:
+            k["levels"][level] = {}  # joined above: the per-chunk copies go, so the statistics are held once
     if sum(1 for f in log.entries if f.endswith(".pkl")) != len(triggers) * len(NOISE_LEVELS):
         raise ReleaseError("the snapshot files do not match the trigger table; this is a bug, please report it.")
     return {"labels": labels, "speed": _joined(kept, "speed")[order], "d_hr": d_hr, "levels": levels,
