@@ -25,6 +25,12 @@ FILES = LAYOUT["files"]
 STATE = list(LAYOUT["lidar_state_columns"])
 SKELETON = [LAYOUT["skeleton_column_format"].format(i) for i in range(132)]  # the 3 padding zeros say nothing
 SPLITS = ("test", "val")
+MAX_PER_CLASS = 100
+"""Episodes per class and split the audit reads at most (2.0's size: 60 training, 20 validation and 100
+test episodes per class, so a registered release is audited whole). A larger custom build is audited
+on a fixed sample (the first episodes of each class in table order: training episodes by index,
+test episodes by opaque id), so the audit's memory does not grow with the release; the data card
+says so."""
 
 
 def _read(path: Path, columns: list[str], filters: list[tuple] | None = None) -> pa.Table:
@@ -80,9 +86,54 @@ def _episodes(lidar: pa.Table, skeleton: pa.Table, labels: dict[str, int] | None
     return ids, data
 
 
+def _first_per_class(ids: list[str], labels: list[int], cap: int) -> list[str] | None:
+    """The first ``cap`` ids of each label, in the given order; None when no label has more."""
+    taken: dict[int, int] = {}
+    chosen = []
+    for eid, label in zip(ids, labels, strict=True):
+        if taken.get(label, 0) < cap:
+            taken[label] = taken.get(label, 0) + 1
+            chosen.append(eid)
+    return None if len(chosen) == len(ids) else chosen
+
+
+def audit_sample(root: str | Path, split: str, cap: int | None = None) -> tuple[list[str] | None, int]:
+    """The episodes of ``split`` ("train", "val" or "test") the audit reads: (their ids, or None for all of
+    them; the number of episodes the split holds). Reads only the id and label columns."""
+    root, cap = Path(root), MAX_PER_CLASS if cap is None else cap
+    if split == "test":
+        table = _read(root / FILES["test_labels"], ["episode_id", "label"])
+        ids, labels = table.column("episode_id").to_pylist(), table.column("label").to_pylist()
+    else:
+        # one row per episode (its first frame), in table order
+        table = _read(root / FILES["train_lidar"], ["episode_id", "label"],
+                      [("split", "==", split), ("frame", "==", 0)])
+        ids, labels = table.column("episode_id").to_pylist(), table.column("label").to_pylist()
+    order = sorted(range(len(ids)), key=ids.__getitem__) if split == "test" else range(len(ids))
+    return _first_per_class([ids[i] for i in order], [int(labels[i]) for i in order], cap), len(ids)
+
+
+def sample_note(root: str | Path, splits: tuple[str, ...]) -> str:
+    """The data card's sentence on the audit's sample ("" when every episode was audited)."""
+    parts = []
+    for split in ("train", *splits):
+        chosen, total = audit_sample(root, split)
+        if chosen is not None:
+            parts.append(f"{len(chosen)} of the {total} {split} episodes")
+    if not parts:
+        return ""
+    return (f"\nAudited on a fixed sample of at most {MAX_PER_CLASS} episodes per class and split (the first of "
+            f"each class: training episodes by index, test episodes by opaque id), so the audit's memory does not "
+            f"grow with the release: {', '.join(parts)}.\n")
+
+
 def read_split(root: Path, split: str) -> tuple[AuditEpisodes, Snapshots]:
-    """The ``split`` episodes of ``train/`` and their snapshots by the tracked-state trigger rule."""
-    where = [("split", "==", split)]
+    """The ``split`` episodes of ``train/`` (the :func:`audit_sample` of them) and their snapshots by the
+    tracked-state trigger rule."""
+    where: list[tuple] = [("split", "==", split)]
+    chosen, _ = audit_sample(root, split)
+    if chosen is not None:
+        where.append(("episode_id", "in", chosen))
     lidar = _read(root / FILES["train_lidar"], ["episode_id", "frame", "label", *STATE, "track_valid"], where)
     skeleton = _read(root / FILES["train_skeleton"], ["episode_id", "frame", *SKELETON], where)
     if lidar.num_rows == 0:
@@ -93,10 +144,14 @@ def read_split(root: Path, split: str) -> tuple[AuditEpisodes, Snapshots]:
 
 
 def read_test(root: Path) -> tuple[AuditEpisodes, Snapshots]:
-    """The test inputs at the reference noise with their labels, and the snapshots of the trigger table."""
+    """The test inputs at the reference noise (the :func:`audit_sample` of them) with their labels, and the
+    snapshots of the trigger table."""
     noise = float(LAYOUT["reference_noise"])
-    lidar = _read(root / FILES["test_lidar"].format(noise=noise), ["episode_id", "frame", *STATE, "track_valid"])
-    skeleton = _read(root / FILES["test_skeleton"].format(noise=noise), ["episode_id", "frame", *SKELETON])
+    chosen, _ = audit_sample(root, "test")
+    where = None if chosen is None else [("episode_id", "in", chosen)]
+    lidar = _read(root / FILES["test_lidar"].format(noise=noise), ["episode_id", "frame", *STATE, "track_valid"],
+                  where)
+    skeleton = _read(root / FILES["test_skeleton"].format(noise=noise), ["episode_id", "frame", *SKELETON], where)
     table = _read(root / FILES["test_labels"], ["episode_id", "label"])
     labels = dict(zip(table.column("episode_id").to_pylist(), table.column("label").to_pylist(), strict=True))
     ids, data = _episodes(lidar, skeleton, labels)

@@ -61,7 +61,7 @@ def audit_build(root: Path, gate: GatePlan, progress: bool) -> tuple[str, dict[s
     the one-paragraph reason (the caller raises it before writing the manifest).
     """
     from generator.release.audit import audit_markdown, gate_message
-    from generator.release.audit_data import audit_folder
+    from generator.release.audit_data import audit_folder, sample_note
 
     if not gate.audit:
         note = f"## Shortcut audit\n\nNot run: gate {gate.state}.\n" if gate.state else ""
@@ -70,7 +70,8 @@ def audit_build(root: Path, gate: GatePlan, progress: bool) -> tuple[str, dict[s
         print("auditing the release for shortcuts (validation and test snapshots) ...", file=sys.stderr)
     results = audit_folder(root, ("val", "test"))
     val, test = results["val"], results["test"]
-    section = audit_markdown(results) + (f"\nGate: {gate.state}, on the validation snapshots.\n")
+    section = audit_markdown(results) + sample_note(root, ("val", "test")) + (
+        f"\nGate: {gate.state}, on the validation snapshots.\n")
     entry = {"gate": gate.state, "passed": val["gate"]["passed"],
              **{split: {probe: r["probes"][probe]["reference"]["accuracy"] for probe in r["probes"]}
                 for split, r in (("val", val), ("test", test))}}
