@@ -12,6 +12,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from generator.policy_io import sha256_file
+from generator.release.memory import give_back
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
 
 
@@ -60,9 +61,7 @@ class FileLog:
             finally:
                 if writer is not None:
                     writer.close()
-                # Arrow's allocator keeps freed pages for reuse; give them back between files so the
-                # parent's footprint is that of one row group, not its high-water mark.
-                pa.default_memory_pool().release_unused()
+                give_back()  # the freed row groups' pages: the footprint is one row group, not the high-water mark
             if writer is None:
                 raise ValueError(f"no rows for {relative}")
 

@@ -29,6 +29,7 @@ from generator.release.executors import EXECUTORS, run_chunks
 from generator.release.files import FileLog
 from generator.release.gate import GatePlan, audit_build
 from generator.release.gate import plan as plan_gate
+from generator.release.memory import give_back
 from generator.release.metadata import write_metadata
 from generator.release.scratch import Scratch
 from generator.release.simulate import (
@@ -243,6 +244,7 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
             kept[i] = _kept(result)
             scratch.put(i, _spilled(result))
             del result
+            give_back()  # the chunk's arrays, freed: keep the footprint at what is still held
             bar.update(len(chunks[i].ks))
             if test_card is None and all(k is not None for k in kept[:n_test]):
                 bar.set_postfix_str("writing the test set")
