@@ -193,7 +193,8 @@ class RunOptions:
     ``threads`` is the number of CPU threads for the predictions: None or 1 runs the models one after
     the other in this process (with torch's current thread count when None); N > 1 with several
     models runs them in N single-threaded worker processes (:mod:`hint_eval.models.pool`), a single
-    model in this process with N threads.
+    model in this process with N threads. The workers are spawned, so a script that calls ``run``
+    with ``threads`` > 1 needs the ``if __name__ == "__main__":`` guard (the ``hint-eval`` command has it).
     """
 
     data: str | Path = DEFAULT_VERSION
