@@ -117,3 +117,22 @@ def test_cli_address_needs_the_ray_executor(tmp_path):
     bad = subprocess.run([str(hint_gen), "dataset", "--version", "mini", "--out", str(tmp_path), "--executor",
                           "spark"], capture_output=True, text=True)
     assert bad.returncode == 2 and "spark" in bad.stderr
+
+
+def test_a_local_ray_instance_runs_its_workers_at_the_local_executors_priority():
+    """Ray's default worker niceness (15) would let any other job take the CPU from a local Ray build."""
+    from generator.release import ray_executor
+
+    calls = []
+
+    class FakeRay:
+        @staticmethod
+        def is_initialized():
+            return False
+
+        @staticmethod
+        def init(**kwargs):
+            calls.append(kwargs)
+
+    assert ray_executor._start(FakeRay, 2, None) is True
+    assert calls[0]["num_cpus"] == 2 and calls[0]["_system_config"] == {"worker_niceness": 0}

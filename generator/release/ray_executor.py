@@ -47,6 +47,12 @@ def _check_reachable(address: str) -> None:
                            f"local Ray instance.") from None
 
 
+# Ray starts its workers at nice 15 so that its daemons stay responsive on a busy node; a local build then
+# loses the CPU to any other job while the local executor's workers run at the default priority. A local
+# Ray instance started here gives its workers the same priority as the local executor's.
+LOCAL_SYSTEM_CONFIG: dict[str, Any] = {"worker_niceness": 0}
+
+
 def _start(ray: Any, workers: int, address: str | None) -> bool:
     """Connect to Ray; return True when this call started it (and so must shut it down)."""
     if address is not None:
@@ -57,6 +63,7 @@ def _start(ray: Any, workers: int, address: str | None) -> bool:
                               "log_to_driver": True, "configure_logging": False}
     if address is None:
         kwargs["num_cpus"] = workers
+        kwargs["_system_config"] = LOCAL_SYSTEM_CONFIG
     else:
         kwargs["address"] = address
     try:
