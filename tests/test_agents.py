@@ -58,6 +58,19 @@ def test_training_writes_policy_sidecar_and_curves(tiny_policies):
 
 
 @pytest.mark.training
+def test_trained_actor_file_records_the_zip_episodes(tiny_policies):
+    from generator.policy_io import load_actor
+    from generator.recorder import record_episodes
+
+    actors = {intent: load_actor(intent, tiny_policies) for intent in INTENTS}  # training wrote the -actor.npz
+    assert all(actor is not None for actor in actors.values())
+    labels, seeds = np.array([0, 1, 2, 2]), np.arange(4) + 11
+    a = record_episodes(labels, seeds, CONFIG, policies=load_policies(INTENTS, tiny_policies))
+    b = record_episodes(labels, seeds, CONFIG, policies=actors)
+    assert np.array_equal(a.human_xy, b.human_xy) and np.array_equal(a.actions, b.actions)
+
+
+@pytest.mark.training
 def test_loaded_policy_acts_in_range(tiny_policies):
     model = load_policy("neutral", tiny_policies)
     actions, _ = model.predict(np.zeros((4, 12), dtype=np.float32), deterministic=True)
