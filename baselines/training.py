@@ -5,7 +5,7 @@ is a candidate end frame, front padding included), ``approach_share`` of them fr
 *approach phase* (an episode's frames up to its last trigger, where intention is decided; the
 rest of an episode, mostly standing near the robot once it has shown, is most of its frames).
 After each epoch the model is scored on the validation split's trigger snapshots, cut with the
-release gate's own rule (:func:`generator.release.audit_features.tracked_snapshots`), and the
+release gate's own rule (:mod:`hint_data.triggers`), and the
 best state by ``select_on`` (accuracy over all trigger snapshots, then their loss) is kept.
 Training stops after ``patience`` epochs without improvement, ``max_epochs`` or ``max_seconds``
 of the process's CPU time (checked before every batch, so an epoch can end early; that partial
@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from hint_data import triggers as gate_triggers
 from hint_data.torch_data import WindowDataset
 from hint_data.windows import Episodes
 
@@ -73,54 +74,18 @@ def _settings(model: Any) -> dict[str, Any]:
     return settings
 
 
-def _snapshots(episodes: Episodes) -> Any:
-    """The trigger snapshots of ``episodes`` by the release gate's rule (tracked state, never the test set)."""
-    from generator.release.audit_features import AuditEpisodes, tracked_snapshots
-
-    skeleton = episodes.skeleton if episodes.skeleton is not None else np.zeros((*episodes.present.shape, 135),
-                                                                                 np.float32)
-    track = episodes.track_valid if episodes.track_valid is not None else episodes.present
-    audit = AuditEpisodes(episodes.lidar, track, skeleton, episodes.present, episodes.label)
-    return audit, tracked_snapshots(audit)
-
-
 def approach_frames(episodes: Episodes) -> np.ndarray:
-    """(E, T) mask of each episode's approach phase: its frames up to its last trigger snapshot.
-
-    The triggers (spatial first crossings of 5..1 m, temporal 1..9 s) are located on the
-    episodes' own tracked state with the gate's rule, so this reads the training split only.
-    """
-    _, snaps = _snapshots(episodes)
-    last = np.full(episodes.n_episodes, -1, np.int64)
-    np.maximum.at(last, snaps.episode, snaps.frame)
-    return (np.arange(episodes.n_frames)[None, :] <= last[:, None]) & episodes.present
+    """(E, T) mask of each episode's approach phase (:func:`hint_data.triggers.approach_frames`)."""
+    return gate_triggers.approach_frames(episodes)
 
 
 def trigger_windows(episodes: Episodes) -> dict[str, Any]:
-    """The trigger snapshot windows of labelled ``episodes`` as a training batch (30 frames, torch tensors).
-
-    Also ``cell`` (N,) names ('spatial-3', ...) and ``reference`` (N,) bool, the reference
-    condition's snapshots (spatial 3 m + temporal 5 s).
-    """
-    from generator.release.audit import REFERENCE
-    from generator.release.audit_features import cut_windows
-
-    audit, snaps = _snapshots(episodes)
-    w = cut_windows(audit, snaps)
-    cell = snaps.cell()
-    return {"lidar": torch.from_numpy(w.lidar), "skeleton": torch.from_numpy(w.skeleton),
-            "valid": torch.from_numpy(w.valid), "label": torch.from_numpy(episodes.label[snaps.episode]),
-            "cell": cell, "reference": np.isin(cell, REFERENCE)}
+    """:func:`hint_data.triggers.trigger_windows` with the arrays as torch tensors (a training batch)."""
+    w = gate_triggers.trigger_windows(episodes)
+    return {**w, **{k: torch.from_numpy(w[k]) for k in ("lidar", "skeleton", "valid", "label")}}
 
 
-def trigger_scores(proba: np.ndarray, windows: dict[str, Any]) -> dict[str, float]:
-    """Accuracy and mean cross-entropy over all trigger snapshots, and accuracy at the reference condition."""
-    label = windows["label"].numpy()
-    hit = proba.argmax(axis=1) == label
-    nll = -np.log(np.clip(proba[np.arange(len(label)), label], 1e-7, 1.0))
-    ref = windows["reference"]
-    return {"trigger_accuracy": round(float(hit.mean()), 5), "trigger_loss": round(float(nll.mean()), 5),
-            "reference_accuracy": round(float(hit[ref].mean()) if ref.any() else float("nan"), 5)}
+trigger_scores = gate_triggers.trigger_scores
 
 
 @torch.no_grad()

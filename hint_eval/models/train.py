@@ -50,10 +50,10 @@ def trigger_accuracy(model: Model, val: Any) -> dict[str, float]:
     """Accuracy (all trigger snapshots, reference condition) of ``model`` on the ``val`` split's trigger snapshots."""
     import numpy as np
 
-    from baselines.training import trigger_scores, trigger_windows
+    from hint_data.triggers import trigger_scores, trigger_windows
 
     windows = trigger_windows(val)
-    batch = {k: windows[k].numpy() for k in ("lidar", "skeleton", "valid")}
+    batch = {k: windows[k] for k in ("lidar", "skeleton", "valid")}
     return trigger_scores(np.asarray(model.predict_proba(batch), np.float64), windows)
 
 
