@@ -55,13 +55,14 @@ def audit_release(data: str | Path | Release, split: str = "test", resamples: in
 
 def write_audit(result: dict[str, Any], out: str | Path) -> tuple[Path, Path]:
     """Write ``out/audit.json`` and the data-card section ``out/AUDIT.md``; return both paths."""
-    audit, _, _ = _core()
+    audit, audit_data, _ = _core()
     folder = Path(out).expanduser()
     try:
         folder.mkdir(parents=True, exist_ok=True)
         json_path, card_path = folder / "audit.json", folder / "AUDIT.md"
         write_bytes_atomically(json_path, json.dumps(result, indent=2, sort_keys=True) + "\n")
-        card = audit.audit_markdown({result["split"]: result}, heading="#")
+        card = audit.audit_markdown({result["split"]: result}, heading="#") + audit_data.sample_sentence(
+            result.get("sample"))
         write_bytes_atomically(card_path, card)
     except OSError as exc:
         raise DataError(f"cannot write the audit into {folder} ({exc.strerror or exc}). "

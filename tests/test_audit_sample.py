@@ -48,6 +48,15 @@ def test_the_sampled_audit_runs_and_gives_figures(release, monkeypatch):
     result = audit_data.audit_folder(release, ("val", "test"), resamples=20)
     for split in ("val", "test"):
         assert result[split]["probes"], split
+        # audit.json says it read a sample, not only the data card
+        assert result[split]["sample"]["max_per_class"] == 3
+        assert result[split]["sample"]["splits"]["train"] == {"audited": 9, "episodes": 18}
+        assert result[split]["sample"]["splits"]["test"] == {"audited": 9, "episodes": 21}
+
+
+def test_a_whole_audit_adds_no_sample_entry(release):
+    result = audit_data.audit_folder(release, ("test",), resamples=0)
+    assert "sample" not in result["test"]
 
 
 def test_a_build_above_the_cap_says_so_in_its_data_card(tmp_path, monkeypatch):

@@ -113,18 +113,32 @@ def audit_sample(root: str | Path, split: str, cap: int | None = None) -> tuple[
     return _first_per_class([ids[i] for i in order], [int(labels[i]) for i in order], cap), len(ids)
 
 
-def sample_note(root: str | Path, splits: tuple[str, ...]) -> str:
-    """The data card's sentence on the audit's sample ("" when every episode was audited)."""
-    parts = []
+def sample_facts(root: str | Path, splits: tuple[str, ...]) -> dict[str, Any] | None:
+    """How many episodes of each split the audit reads, or None when it reads every episode."""
+    counts = {}
     for split in ("train", *splits):
         chosen, total = audit_sample(root, split)
-        if chosen is not None:
-            parts.append(f"{len(chosen)} of the {total} {split} episodes")
-    if not parts:
+        counts[split] = {"audited": total if chosen is None else len(chosen), "episodes": total}
+    if all(c["audited"] == c["episodes"] for c in counts.values()):
+        return None
+    return {"max_per_class": MAX_PER_CLASS, "rule": "the first episodes of each class: training episodes by index, "
+            "test episodes by opaque id", "splits": counts}
+
+
+def sample_sentence(facts: dict[str, Any] | None) -> str:
+    """The data card's sentence on the audit's sample, from :func:`sample_facts` ("" for a whole audit)."""
+    if facts is None:
         return ""
-    return (f"\nAudited on a fixed sample of at most {MAX_PER_CLASS} episodes per class and split (the first of "
-            f"each class: training episodes by index, test episodes by opaque id), so the audit's memory does not "
-            f"grow with the release: {', '.join(parts)}.\n")
+    parts = [f"{c['audited']} of the {c['episodes']} {split} episodes" for split, c in facts["splits"].items()
+             if c["audited"] < c["episodes"]]
+    return (f"\nAudited on a fixed sample of at most {facts['max_per_class']} episodes per class and split (the "
+            f"first of each class: training episodes by index, test episodes by opaque id), so the audit's memory "
+            f"does not grow with the release: {', '.join(parts)}.\n")
+
+
+def sample_note(root: str | Path, splits: tuple[str, ...]) -> str:
+    """The data card's sentence on the audit's sample of ``root`` ("" when every episode was audited)."""
+    return sample_sentence(sample_facts(root, splits))
 
 
 def read_split(root: Path, split: str) -> tuple[AuditEpisodes, Snapshots]:
@@ -175,7 +189,12 @@ def audit_folder(root: str | Path, splits: tuple[str, ...] = ("test",), resample
     try:
         train, train_snaps = read_split(root, "train")
         evaluations = {s: read_test(root) if s == "test" else read_split(root, "val") for s in splits}
-        return run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed, pool=pool)
+        results = run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed, pool=pool)
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
+    facts = sample_facts(root, splits)
+    if facts is not None:  # said in audit.json too, not only in the data card (a whole audit adds nothing)
+        for result in results.values():
+            result["sample"] = facts
+    return results
