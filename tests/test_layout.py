@@ -56,6 +56,8 @@ def _imports(module: str) -> dict[str, tuple[int, bool]]:
 
 GRAPH = {m: _imports(m) for m in MODULES}
 PLUGIN_API = ("hint_eval", "hint_eval.api")
+# the hint_data modules that may import the generator (lazily): regeneration, the audit, the gate's trigger rule
+GENERATOR_USERS = ("hint_data.acquire", "hint_data.audit", "hint_data.triggers")
 
 
 def test_imports_point_one_way():
@@ -67,6 +69,9 @@ def test_imports_point_one_way():
     wrong += [f"{m} imports {t} at module level (line {line}); hint_data imports the generator only lazily"
               for m, targets in GRAPH.items() if m.startswith("hint_data")
               for t, (line, top) in targets.items() if t.startswith("generator") and top]
+    wrong += [f"{m} imports {t} (line {line}); only {', '.join(GENERATOR_USERS)} may (docs/design.md)"
+              for m, targets in GRAPH.items() if m.startswith("hint_data") and m not in GENERATOR_USERS
+              for t, (line, _) in targets.items() if t.startswith("generator")]
     wrong += [f"{m} imports {t} (line {line}); baselines use only the plugin API of hint_eval"
               for m, targets in GRAPH.items() if m.startswith("baselines")
               for t, (line, _) in targets.items() if t.startswith("hint_eval") and t not in PLUGIN_API]
