@@ -1,7 +1,8 @@
 """The core install: a fresh venv with ``pip install -c constraints.txt .`` (no extras).
 
-It must describe, validate and score a submission on a small release without torch, pymunk,
-stable-baselines3 or ONNX Runtime, and a command that needs an extra must say which one.
+It must describe, validate and score a submission and report on it (tables; the figures need the
+'figures' extra) on a small release without torch, pymunk, stable-baselines3, ONNX Runtime or
+matplotlib, and a command that needs an extra must say which one.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import pytest
 from tests.test_submission_utils import predictions, release_facts
 
 ROOT = Path(__file__).resolve().parents[1]
-HEAVY = ("torch", "pymunk", "stable_baselines3", "gymnasium", "onnxruntime", "onnx", "sklearn", "yaml")
+HEAVY = ("torch", "pymunk", "stable_baselines3", "gymnasium", "onnxruntime", "onnx", "sklearn", "yaml", "matplotlib")
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +65,12 @@ def test_core_install_describes_validates_and_scores(core_venv, fake_release, tm
         done = _cli(core_venv, *args, cwd=tmp_path)
         assert done.returncode == 0, f"{args}: {done.stdout[-2000:]}{done.stderr[-2000:]}"
     assert (tmp_path / "scores" / "summary.csv").is_file() and (tmp_path / "scores" / "summary.json").is_file()
+    # the report: its tables without the 'figures' extra, and a note that says how to get the figures
+    done = _cli(core_venv, "hint-eval", "report", str(tmp_path / "scores" / "summary.csv"), "--out",
+                str(tmp_path / "report"), "--no-registry", cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert "pip install 'hint-bench[figures]'" in done.stderr and "Traceback" not in done.stderr
+    assert (tmp_path / "report" / "table2.md").is_file() and not (tmp_path / "report" / "figures").exists()
 
 
 @pytest.mark.slow

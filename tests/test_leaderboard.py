@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import html
+import importlib.util
 import io
 import json
 import re
@@ -207,6 +209,16 @@ def test_outputs_md_csv_html_and_report(board_and_release, site):
     assert page.count('<tr class="entry') == 4
     assert page.count("data:image/png;base64,") == 6  # five report figures and the reliability diagrams
     assert "Content-Security-Policy" in page and "default-src 'none'" in page
+
+
+def test_without_the_figures_extra_the_page_says_why_it_has_no_figures(board_and_release, tmp_path, monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    out = write_leaderboard(board_and_release[0], tmp_path / "site")
+    page = (out.out_dir / "index.html").read_text()
+    assert page.count('<tr class="entry') == 4 and "data:image/png;base64," not in page
+    assert "they need matplotlib, the 'figures' extra (pip install 'hint-bench[figures]')" in html.unescape(page)
+    assert "No figures (no scored entries)" not in page
 
 
 def test_page_makes_no_external_requests(site):

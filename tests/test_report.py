@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import importlib.util
 import io
 import json
 
@@ -13,7 +14,7 @@ from click.testing import CliRunner
 
 from hint_eval.cli import cli
 from hint_eval.errors import ReportError
-from hint_eval.report.build import NO_CONFUSION_NOTE, build_report
+from hint_eval.report.build import NO_CONFUSION_NOTE, NO_FIGURES_NOTE, NO_RELIABILITY_NOTE, build_report
 from hint_eval.report.data import SUMMARY_COLUMNS, Estimate, Summary, check_summary, read_summary
 from hint_eval.report.meta import latency_source, merge_meta, meta_from_json, registry_meta
 from hint_eval.report.paper import comparisons, paper_model, paper_results, ranking_checks
@@ -108,6 +109,20 @@ def test_build_report_writes_tables_figures_and_comparison(summary_csv, tmp_path
     assert "![" in report and "figures/mtcp.png" in report
     assert "## Our numbers against the paper's" in report
     assert not list(out.out_dir.rglob("*.tmp"))
+
+
+def test_without_the_figures_extra_the_report_is_its_tables_and_says_how_to_draw_figures(summary_csv, tmp_path,
+                                                                                         monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    out = build_report(summary_csv, tmp_path / "rep")
+    names = {p.relative_to(out.out_dir).as_posix() for p in out.files}
+    assert {"table1.md", "table2.csv", "table3.md", "comparison.md", "report.md"} <= names
+    assert not any(n.startswith("figures/") for n in names) and out.figures == {}
+    report = (out.out_dir / "report.md").read_text()
+    assert NO_FIGURES_NOTE in report and "pip install 'hint-bench[figures]'" in report
+    assert NO_CONFUSION_NOTE not in report and NO_RELIABILITY_NOTE not in report  # figures' own notes: moot
+    assert "![" not in report
 
 
 def test_build_report_draws_confusions_when_given(summary_csv, tmp_path):

@@ -8,13 +8,16 @@
     table3.md table3.csv       Table 3 (temporal MTCP; accuracy versus noise)
     comparison.md comparison.csv   our numbers against the paper's
     figures/*.png              accuracy vs distance / time, MTCP curves, accuracy vs noise,
-                               confusion matrices (only when per-snapshot predictions are given)
+                               confusion matrices (only when per-snapshot predictions are given);
+                               drawn with matplotlib, the 'figures' extra (without it the report
+                               is the tables and the comparison, and its notes say so)
 
 Every file is written to a temporary name and renamed into place.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,10 +26,10 @@ import numpy as np
 import pandas as pd
 
 from hint_eval.report.data import Summary, check_summary
-from hint_eval.report.figures import all_figures
 from hint_eval.report.paper import comparison_csv, comparison_markdown
 from hint_eval.report.tables import ModelMeta, Table, all_tables
 from schemas.kit.atomic import write_bytes_atomically
+from schemas.kit.extras import install_hint
 
 FIGURE_CAPTIONS: dict[str, str] = {
     "accuracy_vs_distance.png": "Accuracy versus distance at the spatial triggers, per model, with 95 % bands; the "
@@ -42,6 +45,9 @@ FIGURE_CAPTIONS: dict[str, str] = {
 NO_RELIABILITY_NOTE = ("The reliability diagrams are skipped: they need the reference condition's calibration bins, "
                        "which the summary's JSON twin (written by 'hint-eval score' and 'hint-eval run') or "
                        "--submissions provide; none was found.")
+NO_FIGURES_NOTE = ("No figures were drawn: they need matplotlib, which the core install leaves out (the "
+                   "'figures' extra). The tables and the comparison are complete. Install it with: "
+                   f"{install_hint('figures')}")
 NO_CONFUSION_NOTE = ("The confusion-matrix figure is skipped: it needs per-snapshot predictions, which a summary "
                      "CSV does not hold. Pass --submissions DIR (folders with predictions and meta.json) to draw it.")
 
@@ -104,6 +110,15 @@ def report_markdown(summary: Summary, tables: list[Table], figures: Mapping[str,
     return "\n".join(parts)
 
 
+def draw_figures(summary: Summary, confusions: Mapping[str, np.ndarray] | None) -> dict[str, bytes] | None:
+    """The report's figures (name -> PNG), or None when matplotlib (the 'figures' extra) is not installed."""
+    if importlib.util.find_spec("matplotlib") is None:
+        return None
+    from hint_eval.report.figures import all_figures
+
+    return all_figures(summary, confusions)
+
+
 def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Path,
                  meta: Mapping[str, ModelMeta] | None = None,
                  confusions: Mapping[str, np.ndarray] | None = None, source: str | None = None) -> ReportOutput:
@@ -116,15 +131,18 @@ def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Pa
     summary = as_summary(summary)
     out = ReportOutput(Path(out_dir))
     out.tables = all_tables(summary, meta)
-    out.figures = all_figures(summary, confusions)
-    if confusions is None:
+    figures = draw_figures(summary, confusions)
+    out.figures = figures or {}
+    if figures is None:
+        out.notes.append(NO_FIGURES_NOTE)
+    elif confusions is None:
         out.notes.append(NO_CONFUSION_NOTE)
     else:
         lacking = [m for m in summary.models() if m not in confusions]
         if lacking:
             out.notes.append(f"No confusion matrix for {', '.join(lacking)}: no scored entry with sigma-0 "
                              "predictions under that model name was given (the name is meta.json's 'model').")
-    if "reliability.png" not in out.figures:
+    if figures is not None and "reliability.png" not in out.figures:
         out.notes.append(NO_RELIABILITY_NOTE)
 
     def put(name: str, content: str | bytes) -> None:

@@ -1,10 +1,11 @@
 """Optional install extras: which command needs which, and the error that says how to get it.
 
 The core install (``pip install hint-bench``) validates, scores, describes, builds leaderboards
-and reports, and gets, verifies and loads releases. Heavier jobs need an extra
-(``pyproject.toml``, ``[project.optional-dependencies]``): ``sim`` to generate data and train
-the behaviour agents, ``baselines`` to run and train the learned models, ``board`` for the
-hidden-label service, ``scale`` for the Ray executor. Modules that need one import it inside
+and reports (their tables and pages), and gets, verifies and loads releases. Heavier jobs need an
+extra (``pyproject.toml``, ``[project.optional-dependencies]``): ``figures`` for the report's and
+the leaderboard page's figures, ``sim`` to generate data and train the behaviour agents,
+``baselines`` to run and train the learned models, ``board`` for the hidden-label service,
+``scale`` for the Ray executor. Modules that need one import it inside
 the function that uses it, after :func:`require_extra`, so core commands never import it.
 It lives in ``schemas.kit`` (which imports nothing of the project) so that every package,
 the generator included, can use it.
@@ -19,7 +20,7 @@ EXTRA_OF_MODULE: dict[str, str] = {
     "pymunk": "sim", "gymnasium": "sim", "stable_baselines3": "sim", "yaml": "sim",
     "torch": "baselines", "onnx": "baselines", "onnxruntime": "baselines",
     "fastapi": "board", "uvicorn": "board", "sqlalchemy": "board", "multipart": "board", "psycopg": "board",
-    "ray": "scale", "mlcroissant": "metadata", "datasets": "metadata", "sklearn": "audit",
+    "ray": "scale", "mlcroissant": "metadata", "datasets": "metadata", "sklearn": "audit", "matplotlib": "figures",
 }
 
 
