@@ -68,6 +68,10 @@ class SubmissionError(EvalError):
         self.counts = dict(counts or {})  # rule -> number of problems, all of them (not only those listed)
         super().__init__(self._render())
 
+    def __reduce__(self) -> tuple:
+        # rebuilt from its fields, not from the rendered message, so it crosses a process boundary (runner workers)
+        return type(self), (self.source, self.problems, self.total, self.cap, self.counts)
+
     def _render(self) -> str:
         shown = self.problems[: self.cap]
         head = f"{self.source} is not a valid HINT-Bench submission: {self.total:,} problem(s)."

@@ -13,7 +13,10 @@ import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
+
+from hint_eval.errors import EvalError
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 
@@ -34,9 +37,11 @@ def run_jobs(fn: Callable[..., Any], jobs: Sequence[tuple[str, Sequence[str]]],
              done: Callable[[str, Any], None] | None = None) -> dict[str, Any]:
     """``{name: fn(*arguments(name, results so far))}`` for each ``(name, needs)`` of ``jobs``, in ``workers`` workers.
 
-    A job is started, in the order of ``jobs``, once every job it ``needs`` has finished; ``done`` is
-    called in the parent as each one finishes. The first exception of a job is raised here after the
-    jobs not yet started are cancelled.
+    A job is started, in the order of ``jobs``, once every job it ``needs`` has finished and a worker
+    is free; ``done`` is called in the parent as each one finishes. The first exception of a job is
+    raised here (as its own class: the errors of :mod:`hint_eval.errors` survive pickling) once the jobs
+    still running have finished; the jobs not yet started never start. A worker that dies (killed,
+    e.g. for memory) is reported as an :class:`~hint_eval.errors.EvalError`.
     """
     results: dict[str, Any] = {}
     waiting = [(name, tuple(needs)) for name, needs in jobs]
@@ -45,18 +50,30 @@ def run_jobs(fn: Callable[..., Any], jobs: Sequence[tuple[str, Sequence[str]]],
         running: dict[Future, str] = {}
         try:
             while waiting or running:
-                for name, needs in [job for job in waiting if all(n in results for n in job[1])]:
+                ready = [job for job in waiting if all(n in results for n in job[1])]
+                # no more than one job per worker is handed over: the executor queues extra ones where
+                # they can no longer be cancelled, and they would run after a failure
+                for name, needs in ready[: workers - len(running)]:
                     waiting.remove((name, needs))
                     running[pool.submit(fn, *arguments(name, results))] = name
                 if not running:
                     raise ValueError(f"jobs {', '.join(n for n, _ in waiting)} need jobs that are not in the run")
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in finished:
+                    results[running[future]] = future.result()
                     name = running.pop(future)
-                    results[name] = future.result()
                     if done is not None:
                         done(name, results[name])
+        except BrokenProcessPool:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise EvalError(
+                f"a worker process stopped while running model(s) {', '.join(running.values())} (killed, e.g. for "
+                f"lack of memory, or crashed), so the run was abandoned. Run again with --threads 1 (threads=1 from "
+                f"Python) to run the models one after the other in this process.") from None
         except BaseException:
+            # Jobs still running finish before this returns: a worker cannot be stopped cleanly in the
+            # middle of a job (it may be writing a submission), so the error waits for at most one job
+            # per other worker. Those not started are cancelled.
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return results
