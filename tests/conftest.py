@@ -22,3 +22,14 @@ def fake_release(tmp_path_factory):
     from tests.fakes import build_fake_release
 
     return build_fake_release(tmp_path_factory.mktemp("fake-release"))
+
+
+@pytest.fixture
+def one_torch_thread():
+    """One torch thread for the test (small batches on a shared 2-core machine), the previous count restored."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

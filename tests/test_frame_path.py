@@ -22,12 +22,7 @@ def skeleton(fake_release):
     return load_test_inputs(open_release(fake_release), 0.05, ("skeleton",)).select(slice(0, 5))
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()  # small batches on a shared 2-core machine: one thread is faster
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # small batches: one thread is faster (conftest.py)
 
 
 def assert_same_as_windows(model, episodes) -> None:

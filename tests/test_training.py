@@ -48,8 +48,7 @@ def test_trigger_scores_count_the_reference_condition_apart():
 
 
 @pytest.mark.parametrize("select_on", ["triggers", "reference"])
-def test_training_keeps_the_epoch_best_on_the_val_triggers(select_on):
-    torch.set_num_threads(1)
+def test_training_keeps_the_epoch_best_on_the_val_triggers(select_on, one_torch_thread):
     model = model_class("lstm")(max_epochs=3, samples_per_epoch=512, batch_size=128, patience=5,
                                select_on=select_on, approach_share=0.8)
     train_model(model, synthetic_episodes(2, 120, 0), synthetic_episodes(1, 120, 1), seed=0)
