@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
@@ -14,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 
+from hint_eval.api import Model
 from hint_eval.cli import cli
 from hint_eval.models.latency import gpu_available
 from hint_eval.models.runner import round_probabilities, run
@@ -207,3 +209,63 @@ def test_worker_processes_write_the_same_files_as_one_process(fake_release, quic
     summary = {m: pd.read_csv(tmp_path / m / "summary.csv") for m in ("one", "two")}
     scores = [s[s["metric"] == "accuracy"].reset_index(drop=True) for s in summary.values()]
     pd.testing.assert_frame_equal(*scores)
+
+
+class ThreadSpy(Model):
+    """Tiny heuristic for a test: uniform probabilities; notes torch's thread count when it predicts."""
+
+    name, modality, window, trainable = "threadspy", "lidar", 1, False
+    seen: ClassVar[list[int]] = []
+
+    def fit(self, train, val=None, seed=0):
+        return self
+
+    def predict_frames(self, episodes):
+        import torch
+
+        ThreadSpy.seen.append(torch.get_num_threads())
+        return np.full((int(episodes.present.sum()), 3), 1 / 3)
+
+    def predict_proba(self, batch):
+        return np.full((len(batch["valid"]), 3), 1 / 3)
+
+    def save(self, path):
+        pass
+
+    @classmethod
+    def load(cls, path):
+        return cls()
+
+
+@pytest.fixture
+def thread_spy():
+    from hint_eval.models.registry import register, unregister
+
+    ThreadSpy.seen.clear()
+    register(ThreadSpy.name, ThreadSpy)
+    yield ThreadSpy
+    unregister(ThreadSpy.name)
+
+
+def _quick_run(names, fake_release, folder, **options):
+    return run(names, data=fake_release, noise=[0.0], out=None, submissions=folder, latency_runs=5,
+               latency_warmup=1, progress=False, score=False, **options)
+
+
+def test_a_model_registered_at_run_time_runs_in_this_process(fake_release, thread_spy, tmp_path, one_torch_thread):
+    lines: list[str] = []
+    result = _quick_run(["threadspy", "geo"], fake_release, tmp_path, threads=2, echo=lines.append)
+    assert [r.name for r in result.runs] == ["threadspy", "geo"]
+    assert (tmp_path / "threadspy" / "predictions.parquet").is_file() and (tmp_path / "geo" / "meta.json").is_file()
+    assert any("threadspy: registered in this process" in line for line in lines)
+    assert thread_spy.seen == [2]  # here, with the threads asked for
+
+
+def test_threads_sets_torch_threads_for_the_run_and_restores_them(fake_release, thread_spy, tmp_path,
+                                                                   one_torch_thread):
+    import torch
+
+    _quick_run(["threadspy"], fake_release, tmp_path / "a", threads=3, echo=lambda s: None)
+    assert thread_spy.seen == [3] and torch.get_num_threads() == 1
+    _quick_run(["threadspy"], fake_release, tmp_path / "b", echo=lambda s: None)  # None: as they are
+    assert thread_spy.seen == [3, 1]

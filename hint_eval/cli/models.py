@@ -81,22 +81,12 @@ def run_command(models, noise, devices, data, out, submissions, latency_runs, la
         levels = [float(v) for v in _split((noise,))]
     except ValueError:
         raise click.BadParameter(f"expected numbers, got {noise!r}", param_hint="--noise") from None
-    _set_threads(threads)
     options = RunOptions(data=data, noise=levels, devices=_split((devices,)), out=out, submissions=submissions,
                          latency_runs=latency_runs, latency_warmup=latency_warmup, bootstrap=bootstrap, seed=seed,
                          weights=_weights(weights), echo=click.echo, threads=threads)
     result = run(_split((models,)), options)
     if result.summary is not None:
         _print_leaderboard(result.summary)
-
-
-def _set_threads(threads: int) -> None:
-    """Use ``threads`` torch threads when torch is installed (the core install runs the heuristic without it)."""
-    try:
-        import torch
-    except ModuleNotFoundError:
-        return
-    torch.set_num_threads(threads)
 
 
 def _print_leaderboard(summary) -> None:

@@ -39,6 +39,14 @@ def register(name: str, target: str | type[Model]) -> None:
     _EXTRA[name] = target
 
 
+def registered_here(name: str) -> bool:
+    """Whether ``name`` (an alias works too) is one of :func:`register`'s, so known in this process only.
+
+    A worker process (``hint-eval run --threads N``) sees the entry points but not these.
+    """
+    return canonical_name(name) in _EXTRA
+
+
 def unregister(name: str) -> None:
     """Remove a model registered with :func:`register` (no-op if absent)."""
     _EXTRA.pop(name, None)

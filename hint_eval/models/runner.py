@@ -11,9 +11,11 @@ console and as a row with an empty value and the reason in the JSON notes, never
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -27,7 +29,7 @@ from hint_data.windows import Episodes, causal_windows, load_test_inputs
 from hint_eval.api import LIDAR_DIM, SKELETON_DIM, Model, batch_keys
 from hint_eval.errors import EvalError, ModelLoadError
 from hint_eval.models import latency as lat
-from hint_eval.models.registry import canonical_name, create
+from hint_eval.models.registry import canonical_name, create, registered_here
 from schemas.kit.atomic import write_files_atomically
 
 PROBA_DECIMALS = 4  # rows still sum to 1 within 2e-4; keeps each submission a few MB
@@ -190,10 +192,12 @@ class RunOptions:
 
     ``submissions`` None means ``results/submissions/<dataset version>/``; ``weights`` maps a model
     name to a weights folder (others use their shipped weights for the release's version).
-    ``threads`` is the number of CPU threads for the predictions: None or 1 runs the models one after
-    the other in this process (with torch's current thread count when None); N > 1 with several
-    models runs them in N single-threaded worker processes (:mod:`hint_eval.models.pool`), a single
-    model in this process with N threads. The workers are spawned, so a script that calls ``run``
+    ``threads`` is the number of CPU threads for the predictions: None runs the models one after the
+    other in this process with torch's current thread count; N runs them there with N torch (and so
+    ONNX Runtime) threads, torch's previous count restored afterwards, except that N > 1 with several
+    models runs them in N single-threaded worker processes (:mod:`hint_eval.models.pool`). A model
+    added with :func:`hint_eval.models.registry.register` is known in this process only, so a run
+    that asks for one stays in this process. The workers are spawned, so a script that calls ``run``
     with ``threads`` > 1 needs the ``if __name__ == "__main__":`` guard (the ``hint-eval`` command has it).
     """
 
@@ -254,11 +258,17 @@ def run(models: Sequence[str], options: RunOptions | None = None, **overrides: A
     submissions = Path(opts.submissions) if opts.submissions is not None else DEFAULT_SUBMISSIONS / release.version
     names = list(dict.fromkeys(canonical_name(m) for m in models))  # aliases resolved, duplicates dropped
     workers = min(opts.threads or 1, len(names))
+    here = [name for name in names if registered_here(name)]
+    if workers > 1 and here:
+        opts.echo(f"{', '.join(here)}: registered in this process (register()), unknown to worker processes; "
+                  f"the models run here one after the other with {opts.threads} threads")
+        workers = 1
     if workers > 1:
         done = _run_in_workers(names, release, submissions, opts, workers)
     else:
-        shared = Shared()
-        done = {name: run_model(name, release, submissions, opts, shared) for name in names}
+        with torch_threads(opts.threads):
+            shared = Shared()
+            done = {name: run_model(name, release, submissions, opts, shared) for name in names}
     result = RunResult(runs=[done[name][0] for name in names])
     scored = [done[name][1] for name in names if done[name][1] is not None]
     if scored:
@@ -266,6 +276,25 @@ def run(models: Sequence[str], options: RunOptions | None = None, **overrides: A
         if opts.out is not None:
             result.out = write_run_summary(result, scored, names, release.version, opts)
     return result
+
+
+@contextmanager
+def torch_threads(threads: int | None) -> Iterator[None]:
+    """Run the block with ``threads`` torch threads (None: as they are), restoring the previous count.
+
+    torch is optional (the core install runs the heuristic without it): nothing is set where it is absent.
+    """
+    if threads is None or importlib.util.find_spec("torch") is None:
+        yield
+        return
+    import torch
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def run_model(name: str, release: Any, submissions: Path, opts: RunOptions, shared: Shared,
