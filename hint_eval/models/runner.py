@@ -1,13 +1,16 @@
 """The runner: turn registered models into scored submissions (``hint-eval run``).
 
-For each model: predict every frame of every test episode at each noise level from causal
-windows (batched, :func:`hint_data.windows.causal_windows`), measure per-frame latency on each
-requested device, write ``<submissions>/<model>/predictions.parquet`` + ``meta.json`` (default
-``results/submissions/<version>/``) through
-:func:`hint_eval.write_submission`, score it with :func:`hint_eval.score`, and finally write one
-summary CSV (+ JSON) for all models. A requested device that is absent is reported on the
-console and as a row with an empty value and the reason in the JSON notes, never dropped.
-"""
+For each model: predict every frame of every test episode at each noise level, through the model's
+whole-episode path (:meth:`hint_eval.api.Model.predict_frames`) when it has one, else from batched
+causal windows (:func:`hint_data.windows.causal_windows`); a fused model reuses its components'
+predictions when they ran in the same run with shipped weights. Then measure per-frame latency on
+each requested device, write ``<submissions>/<model>/predictions.parquet`` + ``meta.json`` (default
+``results/submissions/<version>/``) through :func:`hint_eval.write_submission`, score it with
+:func:`hint_eval.score`, and finally write one summary CSV (+ JSON) for all models. With
+``threads`` > 1 and several models, the models run side by side in single-threaded worker processes
+(:mod:`hint_eval.models.pool`); otherwise one after the other in this process. A requested device
+that is absent is reported on the console and as a row with an empty value and the reason in the
+JSON notes, never dropped."""
 
 from __future__ import annotations
 
