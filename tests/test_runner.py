@@ -31,10 +31,14 @@ def quick_weights(fake_release, tmp_path_factory):
     """Weights of all six baselines from a seconds-long fit on the fake release."""
     import torch
 
+    threads = torch.get_num_threads()
     torch.set_num_threads(1)
-    out = tmp_path_factory.mktemp("weights")
-    models = train_models(NAMES, data=fake_release, out=out, quick=True, progress=False, echo=lambda s: None)
-    assert sorted(models) == sorted(NAMES)
+    try:
+        out = tmp_path_factory.mktemp("weights")
+        models = train_models(NAMES, data=fake_release, out=out, quick=True, progress=False, echo=lambda s: None)
+        assert sorted(models) == sorted(NAMES)
+    finally:  # later tests get the thread count they had
+        torch.set_num_threads(threads)
     return out
 
 
@@ -185,30 +189,52 @@ def test_fusion_reuses_its_components_predictions(fake_release, quick_weights, t
 
 
 @pytest.mark.slow
-def test_worker_processes_write_the_same_files_as_one_process(fake_release, quick_weights, tmp_path):
-    """--threads 2 runs the models in two single-threaded workers; the predictions do not depend on it."""
-    import torch
+def test_worker_processes_write_the_same_files_as_one_process(fake_release, tmp_path, monkeypatch):
+    """--threads 2 runs the models in two single-threaded workers; the predictions do not depend on it, and
+    the fused model reuses the predictions its components made in other workers (shipped weights: the fake
+    release is unregistered, so it gets the default version's)."""
+    from hint_eval.models import pool
 
-    names = ["stgcnn", "geo", "lstm"]
-    weights = {n: quick_weights / n for n in names}
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        for mode, count in (("one", 1), ("two", 2)):
-            lines: list[str] = []
-            result = run(names, data=fake_release, noise=[0.1], out=tmp_path / mode / "summary.csv",
-                         submissions=tmp_path / mode, latency_runs=5, latency_warmup=1, bootstrap=0, weights=weights,
-                         progress=False, echo=lines.append, threads=count)
-            assert [r.name for r in result.runs] == names  # in the order asked, whatever finished first
-            assert sum(" predictions in " in line for line in lines) == len(names)
-    finally:
-        torch.set_num_threads(threads)
+    names = ["stgcnn", "geo", "lstm", "fusion"]
+    handed: dict[str, set] = {}
+    real = pool.run_jobs
+
+    def spied(fn, jobs, arguments, workers, done=None):
+        def noted(name, results):
+            args = arguments(name, results)
+            handed[name] = set(args[-1])  # the components' cached predictions given to the job
+            return args
+        return real(fn, jobs, noted, workers, done)
+
+    monkeypatch.setattr(pool, "run_jobs", spied)
+    for mode, count in (("one", 1), ("two", 2)):
+        lines: list[str] = []
+        result = run(names, data=fake_release, noise=[0.1], out=tmp_path / mode / "summary.csv",
+                     submissions=tmp_path / mode, latency_runs=5, latency_warmup=1, bootstrap=0,
+                     progress=False, echo=lines.append, threads=count)
+        assert [r.name for r in result.runs] == names  # in the order asked, whatever finished first
+        assert sum(" predictions in " in line for line in lines) == len(names)
+    assert handed["fusion"] == {("lstm", 0.1), ("stgcnn", 0.1)} and handed["lstm"] == handed["geo"] == set()
     for name in names:
         one = (tmp_path / "one" / name / "predictions.parquet").read_bytes()
         assert one == (tmp_path / "two" / name / "predictions.parquet").read_bytes(), name
+    cols = ["p_adversarial", "p_collaborative", "p_neutral"]
+    sub = {n: pq.read_table(tmp_path / "two" / n / "predictions.parquet").to_pandas()[cols].to_numpy() for n in names}
+    np.testing.assert_allclose(sub["fusion"], (sub["lstm"] + sub["stgcnn"]) / 2, atol=2e-4)
     summary = {m: pd.read_csv(tmp_path / m / "summary.csv") for m in ("one", "two")}
     scores = [s[s["metric"] == "accuracy"].reset_index(drop=True) for s in summary.values()]
     pd.testing.assert_frame_equal(*scores)
+
+
+@pytest.mark.slow
+def test_an_error_in_a_worker_reaches_the_caller_as_itself(fake_release, tmp_path):
+    from hint_eval.errors import ModelLoadError
+
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ModelLoadError, match=r"model\.pt is missing: expected the weights of model 'lstm'"):
+        run(["geo", "lstm"], data=fake_release, noise=[0.0], out=None, submissions=tmp_path / "subs",
+            weights={"lstm": tmp_path / "empty"}, latency_runs=5, latency_warmup=1, progress=False, score=False,
+            echo=lambda s: None, threads=2)
 
 
 class ThreadSpy(Model):
