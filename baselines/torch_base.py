@@ -37,6 +37,7 @@ class TorchBaseline(Model):
 
     defaults: ClassVar[dict[str, Any]] = {}
     backend: ClassVar[str] = "onnx"
+    batch_windows: ClassVar[int] = 16384  # ONNX Runtime runs these small networks a little faster in big batches
     code_url: ClassVar[str] = CODE_URL
     devices: ClassVar[tuple[str, ...]] = ("cpu", "gpu")
 

@@ -58,7 +58,8 @@ class Model(ABC):
     """Base class of every HINT-Bench model; subclass it and register the subclass as a plugin.
 
     Optional extras the toolkit uses when present: ``trainable`` (False for heuristics),
-    ``code_url``, ``devices``, ``components`` (models it is built from), :meth:`n_parameters`,
+    ``code_url``, ``devices``, ``components`` (models it is built from), ``batch_windows`` (how
+    many windows the runner passes to one :meth:`predict_proba` call), :meth:`n_parameters`,
     :meth:`pretrained` (load shipped weights), :meth:`default_weights_path`, :meth:`to` (move to
     another device), :meth:`eager_reference` (for latency ratios), :meth:`predict_frames` (whole
     episodes at once, for models that can share work between overlapping windows) and :meth:`for_checks`.
@@ -71,6 +72,7 @@ class Model(ABC):
     code_url: ClassVar[str] = ""
     devices: ClassVar[tuple[str, ...]] = ("cpu",)
     components: ClassVar[tuple[str, ...]] = ()
+    batch_windows: ClassVar[int] = 2048  # windows per predict_proba call of the runner (memory grows with it)
 
     @abstractmethod
     def fit(self, train: Any, val: Any = None, seed: int = 0) -> Model:

@@ -295,3 +295,32 @@ def test_threads_sets_torch_threads_for_the_run_and_restores_them(fake_release, 
     assert thread_spy.seen == [3] and torch.get_num_threads() == 1
     _quick_run(["threadspy"], fake_release, tmp_path / "b", echo=lambda s: None)  # None: as they are
     assert thread_spy.seen == [3, 1]
+
+
+class BatchSpy(ThreadSpy):
+    """Feeds the window path (no predict_frames) and notes the size of every batch the runner passes."""
+
+    name = "batchspy"
+    batch_windows = 7
+    sizes: ClassVar[list[int]] = []
+    predict_frames = Model.predict_frames  # the default: None, so the runner sends windows
+
+    def predict_proba(self, batch):
+        BatchSpy.sizes.append(len(batch["valid"]))
+        return super().predict_proba(batch)
+
+
+def test_the_runner_sends_each_model_its_own_batch_size_unless_one_is_asked_for(fake_release, tmp_path):
+    from hint_eval.models.registry import register, unregister
+
+    register(BatchSpy.name, BatchSpy)
+    try:
+        BatchSpy.sizes.clear()
+        _quick_run(["batchspy"], fake_release, tmp_path / "a", echo=lambda s: None)
+        predicted = [n for n in BatchSpy.sizes if n > 1]  # the latency calls are batch 1
+        assert max(predicted) == 7 and sum(predicted) > 7
+        BatchSpy.sizes.clear()
+        _quick_run(["batchspy"], fake_release, tmp_path / "b", echo=lambda s: None, batch_size=5)
+        assert max(BatchSpy.sizes) == 5
+    finally:
+        unregister(BatchSpy.name)

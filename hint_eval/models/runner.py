@@ -211,7 +211,7 @@ class RunOptions:
     submissions: str | Path | None = None
     latency_runs: int = 10_000
     latency_warmup: int = 500
-    batch_size: int = 16384  # windows per predict_proba call: ORT runs trans and lstm faster than at 2048
+    batch_size: int | None = None  # windows per predict_proba call; None: the model's own batch_windows
     bootstrap: int = 1000
     seed: int = 0
     weights: dict[str, str | Path] | None = None
@@ -230,6 +230,8 @@ class RunOptions:
         bad = [d for d in self.devices if d not in lat.DEVICES]
         if bad:
             raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
+        if self.batch_size is not None and self.batch_size < 1:
+            raise EvalError(f"batch_size must be at least 1 window, got {self.batch_size}.")
         if self.threads is not None and self.threads < 1:
             raise EvalError(f"threads must be at least 1, got {self.threads}.")
         return replace(self, noise=levels, devices=list(self.devices), weights=dict(self.weights or {}))
@@ -395,7 +397,8 @@ def predict_levels(model: Model, name: str, release: Any, opts: RunOptions, cach
             if bar is not None:
                 bar.update(len(e))
         else:
-            e, f, p = predict_episodes(model, episodes, opts.batch_size, bar.update if bar is not None else None)
+            batch = opts.batch_size or getattr(model, "batch_windows", 2048)
+            e, f, p = predict_episodes(model, episodes, batch, bar.update if bar is not None else None)
         if name not in opts.weights:
             cache[(name, level)] = (e, f, p)
         p = round_probabilities(p)
