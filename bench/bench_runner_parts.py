@@ -129,11 +129,12 @@ def main() -> int:
         parts = [sample(inputs[s], args.episodes) for s in NOISE_LEVELS]
         frames = sum(int(p.present.sum()) for p in parts)
         reuses = bool(getattr(model, "components", ()))  # the runner reuses the components' predictions
-        predict_episodes(model, parts[0], 16384)  # warm-up: ONNX export, first-call allocations
+        batch = getattr(model, "batch_windows", 2048)  # what the runner passes per call
+        predict_episodes(model, parts[0], batch)  # warm-up: ONNX export, first-call allocations
         start = time.perf_counter()
         if not reuses:
             for part in parts:
-                predict_episodes(model, part, 16384)
+                predict_episodes(model, part, batch)
         predict = (time.perf_counter() - start) * total_frames / frames
         macs = 0.0 if reuses or name == "geo" else macs_per_frame(model, parts[0])
         probe = next(causal_windows(parts[0], model.window, keys, batch_size=64))[2]
