@@ -8,9 +8,11 @@ matplotlib, and a command that needs an extra must say which one.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import venv
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -19,17 +21,31 @@ from tests.test_submission_utils import predictions, release_facts
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("torch", "pymunk", "stable_baselines3", "gymnasium", "onnxruntime", "onnx", "sklearn", "yaml", "matplotlib")
+PACKAGES = ("generator", "hint_data", "hint_eval", "baselines", "schemas")
+# the kinds of data file the code reads at run time (policies, weights, configs, schemas, templates)
+DATA_SUFFIXES = {".json", ".yaml", ".zip", ".npz", ".csv", ".pt", ".html", ".typed"}
 
 
 @pytest.fixture(scope="module")
-def core_venv(tmp_path_factory) -> Path:
-    """A virtual environment with the core install only; returns its bin folder."""
-    tmp = tmp_path_factory.mktemp("core-venv")
+def wheel(tmp_path_factory) -> Path:
+    """The project's wheel, built once for this module."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    # build from a copy of the sources: setuptools reuses an existing build/ folder, whose stale files would hide a
+    # data file the package data no longer lists
+    source = tmp / "source"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info",
+                                                                "__pycache__", ".*_cache", "data", "results", "out"))
     # build the wheel with this interpreter's setuptools (skips an isolated build environment)
     built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation",
-                            "-w", str(tmp / "wheel"), str(ROOT)], capture_output=True, text=True, timeout=600)
+                            "-w", str(tmp / "dist"), str(source)], capture_output=True, text=True, timeout=600)
     assert built.returncode == 0, built.stdout[-3000:] + built.stderr[-3000:]
-    wheel = next((tmp / "wheel").glob("hint_bench-*.whl"))
+    return next((tmp / "dist").glob("hint_bench-*.whl"))
+
+
+@pytest.fixture(scope="module")
+def core_venv(tmp_path_factory, wheel) -> Path:
+    """A virtual environment with the core install only; returns its bin folder."""
+    tmp = tmp_path_factory.mktemp("core-venv")
     venv.create(tmp / "venv", with_pip=True)
     bin_dir = tmp / "venv" / "bin"
     done = subprocess.run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "-c",
@@ -86,6 +102,16 @@ def test_a_command_that_needs_an_extra_names_it(core_venv, fake_release, tmp_pat
     assert done.returncode == 1, done.stdout + done.stderr
     assert f"pip install 'hint-bench[{extra}]'" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+@pytest.mark.slow
+def test_the_wheel_ships_every_data_file(wheel):
+    # folders named like versions (policies/2.0, weights/2.0) are no packages: their files must be listed
+    shipped = set(zipfile.ZipFile(wheel).namelist())
+    on_disk = {path.relative_to(ROOT).as_posix() for package in PACKAGES for path in (ROOT / package).rglob("*")
+               if path.is_file() and path.suffix in DATA_SUFFIXES and "__pycache__" not in path.parts}
+    assert any(name.startswith("generator/agents/policies/2.0/") for name in on_disk)
+    assert sorted(on_disk - shipped) == []
 
 
 def test_the_license_ships():
