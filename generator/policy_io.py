@@ -102,7 +102,8 @@ def load_actor(intent: str, directory: str | Path | None = None) -> Any | None:
             hidden = [(data[f"hidden{k}_w"], data[f"hidden{k}_b"])
                       for k in range(sum(name.endswith("_w") for name in data.files) - 2)]
             mu, log_std = (data["mu_w"], data["mu_b"]), (data["log_std_w"], data["log_std_b"])
-    except (PolicyError, OSError, ValueError, KeyError, zipfile.BadZipFile):
+    # np.load raises EOFError on an empty file, BadZipFile on a truncated one and ValueError on a few bytes
+    except (PolicyError, OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile):
         return None
     if sha256_file(paths["zip"]) != meta.get("zip_sha256"):
         return None

@@ -77,3 +77,14 @@ def test_replaced_zip_is_not_shadowed_by_its_old_actor_file(shipped_2_0, tmp_pat
         shutil.copy(path, tmp_path / path.name)
     shutil.copy(policy_paths("adversarial", shipped_2_0)["zip"], policy_paths("neutral", tmp_path)["zip"])
     assert load_actor("neutral", tmp_path) is None
+
+
+@pytest.mark.parametrize("keep", [0, 1, 6, 100, 0.5, -30])
+def test_empty_or_truncated_actor_file_falls_back_to_the_zip(shipped_2_0, tmp_path, keep):
+    # an interrupted copy or a full disk: the release build must load the zip instead of crashing
+    for path in policy_paths("neutral", shipped_2_0).values():
+        shutil.copy(path, tmp_path / path.name)
+    actor = policy_paths("neutral", tmp_path)["actor"]
+    data = actor.read_bytes()
+    actor.write_bytes(data[:int(len(data) * keep) if isinstance(keep, float) else keep])
+    assert load_actor("neutral", tmp_path) is None
