@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -71,6 +72,26 @@ def test_probes_fit_in_two_processes_give_the_figures_of_one(distinct):
     two = audit_folder(distinct, ("val", "test"), resamples=50, workers=2)
     assert one == two
     assert one["val"]["probes"]["ceiling"]["reference"]["accuracy"] > 0.6  # real fits, not empty documents
+
+
+@pytest.mark.parametrize("platform", ["darwin", "win32"])
+def test_probes_fit_here_where_fork_is_unsafe(monkeypatch, platform):
+    from generator.release.audit import probe_pool
+
+    monkeypatch.setattr(sys, "platform", platform)
+    # no pool: the fits run in the calling process, the path of workers=1 (same figures, see the test above)
+    assert probe_pool(2) is None
+
+
+def test_probes_fork_on_linux(monkeypatch):
+    from generator.release.audit import probe_pool
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    pool = probe_pool(2)
+    try:
+        assert pool is not None and pool._mp_context.get_start_method() == "fork"
+    finally:
+        pool.shutdown()
 
 
 def test_cli_writes_audit_json_and_card_and_exits_3_on_a_shortcut(presence_leak, clean, tmp_path):

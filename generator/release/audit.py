@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import sys
 import zlib
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
@@ -92,14 +93,15 @@ def probe_pool(workers: int | None = None) -> Executor | None:
     """A pool of :func:`probe_workers` processes for :func:`run_audits` (None for one: fits run here).
 
     Its processes start at once and import scikit-learn, so that created before the tables are read
-    the import runs beside the reading. They are forked (where the platform can) rather than spawned:
-    a spawned process re-runs the caller's unguarded ``__main__`` script.
+    the import runs beside the reading. They are forked rather than spawned (a spawned process re-runs
+    the caller's unguarded ``__main__`` script), so there is a pool only on Linux: elsewhere (macOS)
+    fork is unsafe and the probes fit in the calling process, with the same figures.
     """
     n = probe_workers(workers)
-    if n <= 1:
+    # macOS offers fork too, but a forked child of a process with system frameworks loaded can crash
+    if n <= 1 or not sys.platform.startswith("linux"):
         return None
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context(method),
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"),
                                initializer=_import_sklearn)
     pool.submit(int)  # starts every process now (a fork pool starts all of them on the first job)
     return pool
