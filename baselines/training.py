@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -147,10 +148,18 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
     has_val = val is not None and val.n_episodes > 0
     select_on = settings["select_on"] if has_val else "train"
     val_ds = triggers = None
+    fallback = None
     if select_on != "frames" and has_val:
         triggers = trigger_windows(val)
         if not len(triggers["label"]):  # episodes too short for any trigger: fall back to every val window
             select_on, triggers = "frames", None
+            fallback = "the val split has no trigger snapshot: selected on every val window"
+        elif select_on == "reference" and not triggers["reference"].any():
+            # every epoch would score NaN, so epoch 1 would be kept and training would stop after `patience`
+            select_on = "triggers"
+            fallback = "the val split has no reference-condition snapshot: selected on all trigger snapshots"
+    if fallback is not None:
+        warnings.warn(f"train {model.name}: {fallback} (select_on={settings['select_on']!r})", stacklevel=2)
     if select_on == "frames":
         val_ds = WindowDataset(val, model.window, settings["val_stride"], model.modality, future=settings["future"])
     optimiser = torch.optim.AdamW(model.net.parameters(), lr=settings["lr"], weight_decay=settings["weight_decay"])
@@ -201,7 +210,7 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
             bad += 1
         if bar is not None:
             bar.update(1)
-            bar.set_postfix(score=f"{key[0]:.3f}", loss=f"{-key[1]:.3f}")
+            bar.set_postfix(_progress_figures(key, select_on))
         if bad >= settings["patience"]:
             stopped = "early_stopping"
             break
@@ -225,7 +234,19 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
     info.update({k: v for k, v in best.items() if k.startswith(("val_", "trigger_", "reference_"))})
     if triggers is not None:
         info["val_snapshots"] = len(triggers["label"])
+    if fallback is not None:
+        info["selection_fallback"] = fallback
     model.training_info = info
+
+
+def _progress_figures(key: tuple[float, float], select_on: str) -> dict[str, str]:
+    """The progress bar's names for :func:`_selection_key`'s two figures (not always an accuracy and a loss)."""
+    if select_on == "reference":
+        return {"reference_acc": f"{key[0]:.3f}", "trigger_acc": f"{key[1]:.3f}"}
+    if select_on == "train":
+        return {"train_loss": f"{-key[1]:.3f}"}
+    prefix = "val" if select_on == "frames" else "trigger"
+    return {f"{prefix}_acc": f"{key[0]:.3f}", f"{prefix}_loss": f"{-key[1]:.3f}"}
 
 
 def _selection_key(row: dict[str, Any], select_on: str) -> tuple[float, float]:

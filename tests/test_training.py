@@ -59,6 +59,28 @@ def test_training_keeps_the_epoch_best_on_the_val_triggers(select_on, one_torch_
     assert info["val_snapshots"] > 0 and "val_accuracy" not in info  # no per-window val pass during training
 
 
+def test_reference_selection_without_reference_snapshots_selects_on_the_triggers():
+    torch.set_num_threads(1)
+    val = synthetic_episodes(1, 40, 1)  # 4 s episodes: triggers at 1 and 3 s, none at the reference (3 m + 5 s)
+    assert len(trigger_windows(val)["label"]) and not trigger_windows(val)["reference"].any()
+    model = model_class("lstm")(max_epochs=3, samples_per_epoch=256, batch_size=128, patience=1,
+                               select_on="reference", approach_share=0.8)
+    with pytest.warns(UserWarning, match="no reference-condition snapshot"):
+        train_model(model, synthetic_episodes(2, 120, 0), val, seed=0)
+    info = model.training_info
+    assert info["selected_on"] == "triggers" and "reference-condition" in info["selection_fallback"]
+    best = max(info["history"], key=lambda h: (h["trigger_accuracy"], -h["trigger_loss"]))
+    assert info["best_epoch"] == best["epoch"]
+
+
+def test_progress_bar_names_the_selection_figures():
+    from baselines.training import _progress_figures
+
+    assert _progress_figures((0.5, 0.25), "reference") == {"reference_acc": "0.500", "trigger_acc": "0.250"}
+    assert _progress_figures((0.5, -1.25), "triggers") == {"trigger_acc": "0.500", "trigger_loss": "1.250"}
+    assert _progress_figures((0.5, -1.25), "frames") == {"val_acc": "0.500", "val_loss": "1.250"}
+
+
 def test_unknown_selection_is_refused():
     model = model_class("lstm")(select_on="test")
     with pytest.raises(ValueError, match="select_on must be one of"):
