@@ -29,7 +29,8 @@ class NumpyActor:
     """The SAC actor MLP (Linear/ReLU layers, then the mean and log-std heads) in float64 numpy.
 
     Built from an SB3 model (:meth:`from_sb3`) or from the actor's float32 weights saved beside the
-    policy zip (:meth:`from_arrays`, see :mod:`generator.actor_weights`); both give the same float64
+    policy zip (:meth:`from_arrays`; written by :func:`generator.policy_io.save_actor_weights`, read by
+    :func:`generator.policy_io.load_actor`); both give the same float64
     weights, so the same actions. Being callable, it is also a policy that :func:`policy_actions` takes.
     """
 
