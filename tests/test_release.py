@@ -297,3 +297,26 @@ def test_release_from_the_shipped_policies(tmp_path):
     flaws = card[card.index("## Known flaws of this release"):card.index("## Frames per class")]  # 1.0 states them
     assert "Adversaries hug the walls" in flaws and "Test labels leak through the ids" in flaws
     assert "| adversarial | " in flaws and "2.0's world bars (docs/design.md section 11): missed:" in flaws
+
+
+def test_a_small_1_0_build_quotes_the_registered_releases_figures(tmp_path, monkeypatch):
+    from generator.release.datacard import Card
+    from generator.release.datacard_flaws import flaws_section
+
+    inputs: dict = {}
+    render = writer_mod.render_datacard
+    monkeypatch.setattr(writer_mod, "render_datacard", lambda card_inputs: (inputs.update(card_inputs),
+                                                                            render(card_inputs))[1])
+    root = build_release("1.0", tmp_path, episodes_per_class=1, recorder=scripted_episodes, progress=False, workers=1)
+    card = (root / "DATACARD.md").read_text()
+    flaws = card[card.index("## Known flaws of this release"):card.index("## Frames per class")]
+    # the 301 frames and the probe figures were measured on the registered release, not on this build
+    assert "**301 frames of" not in flaws and "(301 in the registered 1.0 release: 179 in split train" in flaws
+    assert "not on this build (1 training and 1 test episodes per class, seed 1)" in flaws
+    assert "46.7 % at the reference condition and 69.0 % at the 9 s trigger on the registered 1.0 release" in flaws
+    # the registered build (its size and seed) states them as its own, in the words its card has always had
+    own = "\n".join(flaws_section(Card({**inputs, "preset": preset("1.0")})))
+    assert ("- **301 frames of `train/skeleton.parquet` carry landmark coordinates while every visibility is 0** "
+            "(179 in split train, 84 in val, 38 in the hold-out): a side-on person") in own
+    assert "Presence alone scores 46.7 % at the reference condition and 69.0 % at the 9 s trigger; the" in own
+    assert own.count("registered 1.0 release") == 1 and "not on this build" not in own
