@@ -59,8 +59,7 @@ def test_training_keeps_the_epoch_best_on_the_val_triggers(select_on, one_torch_
     assert info["val_snapshots"] > 0 and "val_accuracy" not in info  # no per-window val pass during training
 
 
-def test_reference_selection_without_reference_snapshots_selects_on_the_triggers():
-    torch.set_num_threads(1)
+def test_reference_selection_without_reference_snapshots_selects_on_the_triggers(one_torch_thread):
     val = synthetic_episodes(1, 40, 1)  # 4 s episodes: triggers at 1 and 3 s, none at the reference (3 m + 5 s)
     assert len(trigger_windows(val)["label"]) and not trigger_windows(val)["reference"].any()
     model = model_class("lstm")(max_epochs=3, samples_per_epoch=256, batch_size=128, patience=1,
