@@ -14,7 +14,6 @@ _CONTEXTS: dict[str, object] = {}
 
 def _context(name, tmp_path_factory):
     if name not in _CONTEXTS:
-        torch.set_num_threads(1)
         _CONTEXTS[name] = make_context(model_class(name), tmpdir=tmp_path_factory.mktemp(f"check-{name}"))
     return _CONTEXTS[name]
 
@@ -22,7 +21,7 @@ def _context(name, tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(available()))
 @pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__)
-def test_model_passes_check(name, check, tmp_path_factory):
+def test_model_passes_check(name, check, tmp_path_factory, one_torch_thread):
     check(_context(name, tmp_path_factory))
 
 
