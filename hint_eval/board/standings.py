@@ -70,10 +70,8 @@ def build_board(spec: BoardSpec) -> tuple[bytes, bytes]:
     payload = json.dumps(document, allow_nan=False).encode("utf-8")
     # No report figures on the served page: per-trigger curves of every entry would tell teams far more about the
     # hidden labels than one score per submission (docs/leaderboard.md). Say so where the figures would be.
-    page = render_page(board, {}).replace(
-        "<p>No figures (no scored entries).</p>",
-        "<p>No figures on the hidden-label board: per-trigger curves would reveal more about the hidden test "
-        "labels than the scores above.</p>").encode("utf-8")
+    page = render_page(board, {}, no_figures="No figures on the hidden-label board: per-trigger curves would reveal "
+                       "more about the hidden test labels than the scores above.").encode("utf-8")
     out = Path(spec.out_dir)
     write_bytes_atomically(out / BOARD_JSON, payload)
     write_bytes_atomically(out / BOARD_HTML, page)
