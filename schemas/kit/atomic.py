@@ -11,6 +11,33 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where Linux shows it (else set and restored at once)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def temporary_beside(path: Path) -> Path:
+    """An empty temporary file beside ``path`` with the mode ``path`` will have: its current mode if it
+    exists, else what a plain ``open`` would give (0o666 less the umask), not mkstemp's private 0o600."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    os.close(fd)
+    try:
+        mode = path.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        mode = 0o666 & ~_umask()
+    os.chmod(name, mode)
+    return Path(name)
+
+
 def write_atomically(path: str | Path, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``.
 
@@ -19,9 +46,7 @@ def write_atomically(path: str | Path, write: Callable[[Path], object]) -> Path:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
+    tmp = temporary_beside(path)
     try:
         write(tmp)
         os.replace(tmp, path)
@@ -50,9 +75,7 @@ def write_files_atomically(files: Mapping[str | Path, bytes | str]) -> list[Path
     try:
         for path, payload in zip(targets, payloads, strict=True):
             path.parent.mkdir(parents=True, exist_ok=True)
-            fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
-            os.close(fd)
-            temps.append(Path(name))
+            temps.append(temporary_beside(path))
             temps[-1].write_bytes(payload)
         for path in targets:  # hard links keep the old versions for a roll-back, at no copying cost
             backups[path] = None
