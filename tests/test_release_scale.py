@@ -136,3 +136,22 @@ def test_a_local_ray_instance_runs_its_workers_at_the_local_executors_priority()
 
     assert ray_executor._start(FakeRay, 2, None) is True
     assert calls[0]["num_cpus"] == 2 and calls[0]["_system_config"] == {"worker_niceness": 0}
+
+
+def test_local_workers_are_forked_only_on_linux(monkeypatch):
+    from generator.release import executors
+
+    for platform, method in (("linux", "fork"), ("darwin", "spawn"), ("win32", "spawn")):
+        monkeypatch.setattr(executors.sys, "platform", platform)
+        assert executors.start_method() == method
+
+
+@pytest.mark.slow
+def test_spawned_local_workers_build_the_same_release(local_mini, tmp_path, monkeypatch):
+    """Off Linux the local workers are spawned, not forked; the build is the same file for file."""
+    from generator.release import executors
+
+    asked: list[str] = []
+    monkeypatch.setattr(executors, "start_method", lambda: asked.append("spawn") or "spawn")
+    assert digests(build(tmp_path / "spawned")) == digests(local_mini)
+    assert asked  # the pool was made, with spawn

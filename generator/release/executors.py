@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
@@ -21,6 +22,15 @@ EXECUTORS: tuple[str, ...] = ("local", "ray")
 
 def _init_worker() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def start_method() -> str:
+    """How the local executor starts its workers: fork on Linux (no re-import), spawn elsewhere.
+
+    macOS offers fork too, but a forked child of a process with system frameworks loaded can crash,
+    so there (and on Windows) the workers are spawned; the chunks come out the same either way.
+    """
+    return "fork" if sys.platform.startswith("linux") else "spawn"
 
 
 def run_chunks(chunks: list[Chunk], recorder: Recorder | None, config: dict[str, Any], workers: int,
@@ -42,8 +52,7 @@ def run_chunks(chunks: list[Chunk], recorder: Recorder | None, config: dict[str,
         for i, chunk in enumerate(chunks):
             yield i, run_chunk(chunk, recorder, config, world)
         return
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    context = multiprocessing.get_context(start_method())
     pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context, initializer=_init_worker)
     todo = iter(enumerate(chunks))
     pending: dict[Future[dict[str, Any]], int] = {}
