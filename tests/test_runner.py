@@ -200,9 +200,10 @@ def test_worker_processes_write_the_same_files_as_one_process(fake_release, tmp_
     real = pool.run_jobs
 
     def spied(fn, jobs, arguments, workers, done=None):
-        def noted(name, results):
-            args = arguments(name, results)
-            handed[name] = set(args[-1])  # the components' cached predictions given to the job
+        def noted(job, results):
+            args = arguments(job, results)
+            if job.startswith("predict/"):
+                handed[job.split("/")[1]] = set(args[-1])  # the components' cached predictions given to the job
             return args
         return real(fn, jobs, noted, workers, done)
 
@@ -214,6 +215,14 @@ def test_worker_processes_write_the_same_files_as_one_process(fake_release, tmp_
                      progress=False, echo=lines.append, threads=count)
         assert [r.name for r in result.runs] == names  # in the order asked, whatever finished first
         assert sum(" predictions in " in line for line in lines) == len(names)
+        if count == 2:  # each latency was timed with nothing else running in the workers
+            spans = [(run_.name, stage, span) for run_ in result.runs for stage, span in run_.spans.items()]
+            assert {stage for _, stage, _ in spans} == {"predict", "latency", "write_score"}
+            for name, stage, (start, end) in spans:
+                if stage == "latency":
+                    overlapping = [(n, s) for n, s, (a, b) in spans
+                                   if (n, s) != (name, stage) and a < end and start < b]
+                    assert overlapping == [], (name, overlapping)
     assert handed["fusion"] == {("lstm", 0.1), ("stgcnn", 0.1)} and handed["lstm"] == handed["geo"] == set()
     for name in names:
         one = (tmp_path / "one" / name / "predictions.parquet").read_bytes()

@@ -7,8 +7,9 @@ predictions when they ran in the same run with shipped weights. Then measure per
 each requested device, write ``<submissions>/<model>/predictions.parquet`` + ``meta.json`` (default
 ``results/submissions/<version>/``) through :func:`hint_eval.write_submission`, score it with
 :func:`hint_eval.score`, and finally write one summary CSV (+ JSON) for all models. With
-``threads`` > 1 and several models, the models run side by side in single-threaded worker processes
-(:mod:`hint_eval.models.pool`); otherwise one after the other in this process. A requested device
+``threads`` > 1 and several models, the models predict side by side in single-threaded worker processes
+(:mod:`hint_eval.models.pool`), then their latencies are timed one at a time with nothing else running,
+then they are written and scored side by side; otherwise one after the other in this process. A requested device
 that is absent is reported on the console and as a row with an empty value and the reason in the
 JSON notes, never dropped."""
 
@@ -50,6 +51,7 @@ class ModelRun:
     results: Any = None
     predict_seconds: float = 0.0
     rows: int = 0
+    spans: dict[str, tuple[float, float]] = field(default_factory=dict)  # stage -> wall-clock (time.time) start, end
 
 
 @dataclass
@@ -305,38 +307,88 @@ def torch_threads(threads: int | None) -> Iterator[None]:
 def run_model(name: str, release: Any, submissions: Path, opts: RunOptions, shared: Shared,
               ) -> tuple[ModelRun, ScoredModel | None]:
     """Load, predict, time, write and (``opts.score``) score model ``name`` into ``submissions/<name>/``."""
+    started = time.time()
     model = load_model(name, release.version, opts)
     predictions, probe, seconds = predict_levels(model, name, release, opts, shared.cache, shared.inputs)
+    timed = time.time()
     latencies = measure_latencies(model, name, probe, opts)
+    spans = {"predict": (started, timed), "latency": (timed, time.time())}
+    return finish_model(model, name, predictions, latencies, seconds, spans, release, submissions, opts)
+
+
+def finish_model(model: Model, name: str, predictions: pd.DataFrame, latencies: Sequence[lat.Latency],
+                 seconds: float, spans: dict[str, tuple[float, float]], release: Any, submissions: Path,
+                 opts: RunOptions) -> tuple[ModelRun, ScoredModel | None]:
+    """Write model ``name``'s submission (predictions + meta.json with ``latencies``) and score it (``opts.score``)."""
+    started = time.time()
     path = write_model_submission(model, predictions, latencies, release.version, submissions / name, opts)
     opts.echo(f"{name}: {len(predictions)} predictions in {seconds:.1f} s -> {path}")
-    run_ = ModelRun(name, path, latencies, predict_seconds=seconds, rows=len(predictions))
+    run_ = ModelRun(name, path, latencies, predict_seconds=seconds, rows=len(predictions), spans=dict(spans))
     one = None
     if opts.score:
         one = score_submission(name, path, latencies, release.root, opts)
         run_.results = one.results
+    run_.spans["write_score"] = (started, time.time())
     return run_, one
 
 
-_WORKER = Shared()  # a worker process's inputs, reused by the jobs it runs
+@dataclass
+class _Worker(Shared):
+    """A worker process's state, reused by the jobs it runs: inputs, cached predictions and loaded models."""
+
+    models: dict[str, Model] = field(default_factory=dict)
 
 
-def _job(name: str, root: Path, submissions: Path, opts: RunOptions, cache: Cache,
-         ) -> tuple[ModelRun, ScoredModel | None, Cache, list[str]]:
-    """One model in a worker process: its run, its scores, its shipped-weight predictions and its console lines."""
+_WORKER = _Worker()
+STAGES = ("predict", "latency", "finish")  # a worker job is "<stage>/<model>"
+
+
+def _worker_model(name: str, version: str, opts: RunOptions) -> Model:
+    """Model ``name`` as loaded by an earlier job of this worker (compiled already), else newly loaded."""
+    if name not in _WORKER.models:
+        _WORKER.models[name] = load_model(name, version, opts)
+    return _WORKER.models[name]
+
+
+def _job(job: str, root: Path, submissions: Path, opts: RunOptions, given: Any,
+         ) -> tuple[Any, list[str], tuple[float, float]]:
+    """One stage of one model in a worker process: its outcome, its console lines and its wall-clock span.
+
+    ``predict`` gets the components' shipped-weight predictions and returns (predictions, latency probe,
+    seconds, its own shipped-weight predictions); ``latency`` gets the probe and returns the latencies;
+    ``finish`` gets (predictions, latencies, seconds, spans) and returns (ModelRun, ScoredModel or None).
+    """
+    stage, name = job.split("/", 1)
     lines: list[str] = []
-    _WORKER.cache.clear()
-    _WORKER.cache.update(cache)
-    run_, one = run_model(name, open_release(root), submissions, replace(opts, echo=lines.append, progress=False),
-                          _WORKER)
-    own = {key: value for key, value in _WORKER.cache.items() if key[0] == name}
-    return run_, one, own, lines
+    started = time.time()
+    opts = replace(opts, echo=lines.append, progress=False)
+    release = open_release(root)
+    model = _worker_model(name, release.version, opts)
+    if stage == "predict":
+        _WORKER.cache.clear()
+        _WORKER.cache.update(given)
+        predictions, probe, seconds = predict_levels(model, name, release, opts, _WORKER.cache, _WORKER.inputs)
+        own = {key: value for key, value in _WORKER.cache.items() if key[0] == name}
+        outcome: Any = (predictions.astype({"episode_id": "category"}), probe, seconds, own)  # ids: small to hand over
+    elif stage == "latency":
+        outcome = measure_latencies(model, name, given, opts)
+    else:
+        predictions, latencies, seconds, spans = given
+        predictions = predictions.assign(episode_id=np.asarray(predictions["episode_id"], dtype=object))
+        outcome = finish_model(model, name, predictions, latencies, seconds, spans, release, submissions, opts)
+    return outcome, lines, (started, time.time())
 
 
 def _run_in_workers(names: Sequence[str], release: Any, submissions: Path, opts: RunOptions, workers: int,
                     ) -> dict[str, tuple[ModelRun, ScoredModel | None]]:
-    """:func:`run_model` of each of ``names`` in ``workers`` single-threaded processes, the likely longest first
-    (largest windows); a fused model after the components whose predictions it reuses."""
+    """:func:`run_model` of each of ``names`` in ``workers`` single-threaded processes, in three stages.
+
+    First every model predicts, side by side, the likely longest first (largest windows) and a fused
+    model after the components whose predictions it reuses. Then the latencies are timed one model at
+    a time, with nothing else running, so that a model is not timed while another one predicts beside
+    it (on 2 cores that made a latency up to 1.2x the one alone: bench/bench_latency_contention.py).
+    Then the submissions are written and scored side by side.
+    """
     from hint_eval.models import pool
     from hint_eval.models.registry import model_class
 
@@ -352,18 +404,32 @@ def _run_in_workers(names: Sequence[str], release: Any, submissions: Path, opts:
         return bool(needs[name]), not getattr(cls, "trainable", True), -cls.window * width
 
     order = sorted(names, key=cost)
+    jobs = [(f"predict/{n}", tuple(f"predict/{p}" for p in needs[n])) for n in order]
+    after = tuple(job for job, _ in jobs)  # every prediction, then one latency job at a time
+    for n in order:
+        jobs.append((f"latency/{n}", after))
+        after = (f"latency/{n}",)
+    jobs += [(f"finish/{n}", after) for n in order]
     echo, plain = opts.echo, replace(opts, echo=print)  # the parent echoes each job's lines
 
-    def arguments(name: str, results: dict[str, Any]) -> tuple:
-        cache = {key: value for part in needs[name] for key, value in results[part][2].items()}
-        return name, release.root, submissions, plain, cache
+    def arguments(job: str, results: dict[str, Any]) -> tuple:
+        stage, name = job.split("/", 1)
+        if stage == "predict":
+            given: Any = {key: value for part in needs[name] for key, value in results[f"predict/{part}"][0][3].items()}
+        elif stage == "latency":
+            given = results[f"predict/{name}"][0][1]
+        else:
+            (predictions, _, seconds, _), _, predicted = results[f"predict/{name}"]
+            latencies, _, timed = results[f"latency/{name}"]
+            given = (predictions, latencies, seconds, {"predict": predicted, "latency": timed})
+        return job, release.root, submissions, plain, given
 
-    def done(name: str, outcome: tuple) -> None:
-        for line in outcome[3]:
+    def done(job: str, outcome: tuple) -> None:
+        for line in outcome[1]:
             echo(line)
 
-    results = pool.run_jobs(_job, [(n, needs[n]) for n in order], arguments, workers, done)
-    return {name: (outcome[0], outcome[1]) for name, outcome in results.items()}
+    results = pool.run_jobs(_job, jobs, arguments, workers, done)
+    return {name: results[f"finish/{name}"][0] for name in names}
 
 
 def load_model(name: str, version: str, opts: RunOptions) -> Model:
