@@ -7,8 +7,11 @@ exported with ``git archive`` and run from its own tree (its own code and shippe
 the candidate is this checkout. Both run as ``hint-eval run`` in a child process with the same
 arguments, one after the other; the script prints the wall time of each, the per-model
 prediction seconds each runner reports (with ``--threads`` > 1 the candidate predicts in worker
-processes, so its per-model seconds overlap), the largest difference between the two runners'
-probabilities (the predictions must stay the same) and the load average before and after.
+processes, so its per-model seconds overlap), each model's batch-1 CPU latency (mean ms) as
+each runner measured it, the largest difference between the two runners' probabilities (the
+predictions must stay the same) and the load average before and after. ``--quiet-latency`` also
+runs this checkout with ``--threads 1`` (one model at a time, nothing beside it) and prints its
+latencies as the reference the others are compared with.
 """
 
 from __future__ import annotations
@@ -40,13 +43,15 @@ def export(ref: str, dest: Path) -> Path:
     return dest
 
 
-def run_one(tree: Path, args: argparse.Namespace, work: Path) -> tuple[float, dict[str, float], Path]:
-    """Wall seconds of ``hint-eval run`` from ``tree``, per-model prediction seconds, and its submissions folder."""
+def run_one(tree: Path, args: argparse.Namespace, work: Path, threads: int | None = None,
+            ) -> tuple[float, dict[str, float], dict[str, float], Path]:
+    """Wall seconds of ``hint-eval run`` from ``tree``, per-model prediction seconds and CPU latency (mean ms),
+    and its submissions folder."""
     subs = work / "submissions"
     cmd = [sys.executable, "-c", "import sys; from hint_eval.cli import main; sys.argv[0] = 'hint-eval'; main()",
            "run", "--models", *args.models, "--noise", *map(str, args.noise), "--data", str(args.data),
            "--submissions", str(subs), "--out", str(work / "summary.csv"), "--latency-runs", str(args.latency_runs),
-           "--bootstrap", str(args.bootstrap), "--threads", str(args.threads)]
+           "--bootstrap", str(args.bootstrap), "--threads", str(threads or args.threads)]
     env = {**os.environ, "PYTHONPATH": str(tree)}
     start = time.perf_counter()
     done = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
@@ -54,7 +59,8 @@ def run_one(tree: Path, args: argparse.Namespace, work: Path) -> tuple[float, di
     if done.returncode != 0:
         raise SystemExit(f"{tree}: hint-eval run failed\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
     seconds = {m: float(s) for m, s in re.findall(r"^(\w+): \d+ predictions in ([\d.]+) s", done.stdout, re.M)}
-    return wall, seconds, subs
+    latency = {m: float(s) for m, s in re.findall(r"^(\w+): cpu latency mean ([\d.]+) ms", done.stdout, re.M)}
+    return wall, seconds, latency, subs
 
 
 def largest_difference(a: Path, b: Path, name: str) -> float:
@@ -76,6 +82,8 @@ def main() -> int:
     parser.add_argument("--latency-runs", type=int, default=10_000)
     parser.add_argument("--bootstrap", type=int, default=1000)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--quiet-latency", action="store_true",
+                        help="also run this checkout with --threads 1, as the latency reference")
     args = parser.parse_args()
     if Path(args.data).is_dir():
         args.data = Path(args.data).resolve()
@@ -85,18 +93,26 @@ def main() -> int:
         ref_tree = export(args.ref, tmp / "ref-tree")
         (tmp / "ref").mkdir()
         (tmp / "new").mkdir()
-        ref_wall, ref_s, ref_subs = run_one(ref_tree, args, tmp / "ref")
-        new_wall, new_s, new_subs = run_one(ROOT, args, tmp / "new")
+        ref_wall, ref_s, ref_ms, ref_subs = run_one(ref_tree, args, tmp / "ref")
+        new_wall, new_s, new_ms, new_subs = run_one(ROOT, args, tmp / "new")
+        quiet_ms: dict[str, float] = {}
+        if args.quiet_latency:
+            (tmp / "quiet").mkdir()
+            quiet_wall, _, quiet_ms, _ = run_one(ROOT, args, tmp / "quiet", threads=1)
         print(f"hint-eval run --models {' '.join(args.models)} --noise {' '.join(map(str, args.noise))} "
               f"--data {args.data} (latency runs {args.latency_runs}, bootstrap {args.bootstrap}, "
               f"threads {args.threads})")
-        print(f"{'model':<8} {'ref predict s':>14} {'new predict s':>14} {'max |dp|':>10}")
+        nan = float("nan")
+        print(f"{'model':<8} {'ref predict s':>14} {'new predict s':>14} {'max |dp|':>10} {'ref lat ms':>11} "
+              f"{'new lat ms':>11} {'1-thread lat ms':>16}")
         for name in args.models:
             diff = largest_difference(ref_subs, new_subs, name)
-            print(f"{name:<8} {ref_s.get(name, float('nan')):>14.1f} {new_s.get(name, float('nan')):>14.1f} "
-                  f"{diff:>10.2g}")
+            print(f"{name:<8} {ref_s.get(name, nan):>14.1f} {new_s.get(name, nan):>14.1f} {diff:>10.2g} "
+                  f"{ref_ms.get(name, nan):>11.4f} {new_ms.get(name, nan):>11.4f} {quiet_ms.get(name, nan):>16.4f}")
         print(f"whole run: reference {ref_wall:.1f} s, this checkout {new_wall:.1f} s, "
               f"ratio new/ref {new_wall / ref_wall:.2f}")
+        if args.quiet_latency:
+            print(f"this checkout with --threads 1 (latency reference): {quiet_wall:.1f} s")
         print("load average (1, 5, 15 min) before: {:.2f} {:.2f} {:.2f}, after: {:.2f} {:.2f} {:.2f}".format(
             *load_before, *os.getloadavg()))
     return 0
