@@ -340,7 +340,6 @@ class _Worker(Shared):
 
 
 _WORKER = _Worker()
-STAGES = ("predict", "latency", "finish")  # a worker job is "<stage>/<model>"
 
 
 def _worker_model(name: str, version: str, opts: RunOptions) -> Model:
@@ -352,7 +351,8 @@ def _worker_model(name: str, version: str, opts: RunOptions) -> Model:
 
 def _job(job: str, root: Path, submissions: Path, opts: RunOptions, given: Any,
          ) -> tuple[Any, list[str], tuple[float, float]]:
-    """One stage of one model in a worker process: its outcome, its console lines and its wall-clock span.
+    """One stage of one model in a worker process (``job`` is ``"<stage>/<model>"``): its outcome, its
+    console lines and its wall-clock span.
 
     ``predict`` gets the components' shipped-weight predictions and returns (predictions, latency probe,
     seconds, its own shipped-weight predictions); ``latency`` gets the probe and returns the latencies;
