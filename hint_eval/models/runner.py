@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -342,6 +342,23 @@ class _Worker(Shared):
 _WORKER = _Worker()
 
 
+class _Predicted(NamedTuple):
+    """A worker's predict stage of one model, handed to its latency and finish stages."""
+
+    predictions: pd.DataFrame  # episode ids as categories: small to hand over
+    probe: dict[str, np.ndarray]  # the latency probe window
+    seconds: float
+    cache: Cache  # its own shipped-weight predictions, for a fused model
+
+
+class _JobResult(NamedTuple):
+    """What a worker job returns: its stage's outcome, its console lines and its wall-clock span."""
+
+    outcome: Any
+    lines: list[str]
+    span: tuple[float, float]
+
+
 def _worker_model(name: str, version: str, opts: RunOptions) -> Model:
     """Model ``name`` as loaded by an earlier job of this worker (compiled already), else newly loaded."""
     if name not in _WORKER.models:
@@ -349,14 +366,12 @@ def _worker_model(name: str, version: str, opts: RunOptions) -> Model:
     return _WORKER.models[name]
 
 
-def _job(job: str, root: Path, submissions: Path, opts: RunOptions, given: Any,
-         ) -> tuple[Any, list[str], tuple[float, float]]:
-    """One stage of one model in a worker process (``job`` is ``"<stage>/<model>"``): its outcome, its
-    console lines and its wall-clock span.
+def _job(job: str, root: Path, submissions: Path, opts: RunOptions, given: Any) -> _JobResult:
+    """One stage of one model in a worker process (``job`` is ``"<stage>/<model>"``).
 
-    ``predict`` gets the components' shipped-weight predictions and returns (predictions, latency probe,
-    seconds, its own shipped-weight predictions); ``latency`` gets the probe and returns the latencies;
-    ``finish`` gets (predictions, latencies, seconds, spans) and returns (ModelRun, ScoredModel or None).
+    ``predict`` gets the components' shipped-weight predictions and its outcome is a :class:`_Predicted`;
+    ``latency`` gets the probe and its outcome is the latencies; ``finish`` gets (predictions, latencies,
+    seconds, spans) and its outcome is (ModelRun, ScoredModel or None).
     """
     stage, name = job.split("/", 1)
     lines: list[str] = []
@@ -369,14 +384,14 @@ def _job(job: str, root: Path, submissions: Path, opts: RunOptions, given: Any,
         _WORKER.cache.update(given)
         predictions, probe, seconds = predict_levels(model, name, release, opts, _WORKER.cache, _WORKER.inputs)
         own = {key: value for key, value in _WORKER.cache.items() if key[0] == name}
-        outcome: Any = (predictions.astype({"episode_id": "category"}), probe, seconds, own)  # ids: small to hand over
+        outcome: Any = _Predicted(predictions.astype({"episode_id": "category"}), probe, seconds, own)
     elif stage == "latency":
         outcome = measure_latencies(model, name, given, opts)
     else:
         predictions, latencies, seconds, spans = given
         predictions = predictions.assign(episode_id=np.asarray(predictions["episode_id"], dtype=object))
         outcome = finish_model(model, name, predictions, latencies, seconds, spans, release, submissions, opts)
-    return outcome, lines, (started, time.time())
+    return _JobResult(outcome, lines, (started, time.time()))
 
 
 def _run_in_workers(names: Sequence[str], release: Any, submissions: Path, opts: RunOptions, workers: int,
@@ -415,21 +430,22 @@ def _run_in_workers(names: Sequence[str], release: Any, submissions: Path, opts:
     def arguments(job: str, results: dict[str, Any]) -> tuple:
         stage, name = job.split("/", 1)
         if stage == "predict":
-            given: Any = {key: value for part in needs[name] for key, value in results[f"predict/{part}"][0][3].items()}
+            given: Any = {key: value for part in needs[name]
+                          for key, value in results[f"predict/{part}"].outcome.cache.items()}
         elif stage == "latency":
-            given = results[f"predict/{name}"][0][1]
+            given = results[f"predict/{name}"].outcome.probe
         else:
-            (predictions, _, seconds, _), _, predicted = results[f"predict/{name}"]
-            latencies, _, timed = results[f"latency/{name}"]
-            given = (predictions, latencies, seconds, {"predict": predicted, "latency": timed})
+            predicted, timed = results[f"predict/{name}"], results[f"latency/{name}"]
+            given = (predicted.outcome.predictions, timed.outcome, predicted.outcome.seconds,
+                     {"predict": predicted.span, "latency": timed.span})
         return job, release.root, submissions, plain, given
 
-    def done(job: str, outcome: tuple) -> None:
-        for line in outcome[1]:
+    def done(job: str, result: _JobResult) -> None:
+        for line in result.lines:
             echo(line)
 
     results = pool.run_jobs(_job, jobs, arguments, workers, done)
-    return {name: results[f"finish/{name}"][0] for name in names}
+    return {name: results[f"finish/{name}"].outcome for name in names}
 
 
 def load_model(name: str, version: str, opts: RunOptions) -> Model:
