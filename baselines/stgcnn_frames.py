@@ -8,7 +8,7 @@ see unclipped context (class "mid"); each of the ``k * pad`` positions at either
 clipped context. So every block is computed once per frame for each position class of its input
 (1, 3 and 5 classes for the three blocks at ``W = 10``, kernel 3) and a window's pooled features are
 the sum of its positions' class values at its frames. Same weights, the same operations in another
-order: the probabilities equal the window path's up to float rounding (tests/test_frame_path.py).
+order: the probabilities equal the window path's up to float rounding (tests/hint_eval/test_frame_path.py).
 
 Layout: joint-major ``(V, N, C)`` with ``N`` the frames of a few episodes, each front-padded with
 ``W - 1`` zero frames exactly as the window path pads. Every channel mix (graph conv, temporal taps,

@@ -30,7 +30,7 @@ from hint_eval.leaderboard.ranking import (
     bootstrap_weights,
     rank_entries,
 )
-from tests.test_report_fixtures import synthetic_rows
+from tests.hint_eval.report_fixtures import synthetic_rows
 
 EPISODES = 300
 RESAMPLES = 1000

@@ -13,7 +13,7 @@ robot disc stop or slide the person as a solid disc.
 
 Collisions between humans of different episodes never happen and contacts only ever involve one
 human and static geometry, so an episode's trajectory does not depend on which other episodes
-share its space (``tests/test_world.py`` checks this bit for bit).
+share its space (``tests/generator/test_world.py`` checks this bit for bit).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # System packages the test suite needs beyond the Python virtual environment.
-# Idempotent: installs only what is missing: Debian's chromium (tests/test_html_chromium.py and the
+# Idempotent: installs only what is missing: Debian's chromium (tests/hint_eval/test_html_chromium.py and the
 # board page test) and postgresql (the board tests start their own PostgreSQL server from it).
 set -euo pipefail
 

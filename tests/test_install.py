@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_submission_utils import predictions, release_facts
+from tests.hint_eval.submission_utils import predictions, release_facts
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("torch", "pymunk", "stable_baselines3", "gymnasium", "onnxruntime", "onnx", "sklearn", "yaml", "matplotlib")

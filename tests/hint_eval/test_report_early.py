@@ -10,7 +10,7 @@ from hint_eval.report.build import NO_RELIABILITY_NOTE, as_summary, build_report
 from hint_eval.report.data import Summary
 from hint_eval.report.figures import auc_label, reliability_diagrams
 from hint_eval.report.tables import table_early
-from tests.test_submission_utils import predictions, release_facts
+from tests.hint_eval.submission_utils import predictions, release_facts
 
 
 @pytest.fixture(scope="module")

@@ -13,9 +13,9 @@ import hint_data
 from hint_data import acquire
 from hint_data.errors import ChecksumError, DownloadError, RegenerateError, UnknownVersionError
 from hint_data.integrity import verify_release
-from tests.test_data_support import install, leftovers
+from tests.hint_data.support import install, leftovers
 
-pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def test_regenerate_builds_verifies_and_installs(fake_generator, hint_data_home):

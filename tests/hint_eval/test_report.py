@@ -19,7 +19,7 @@ from hint_eval.report.data import SUMMARY_COLUMNS, Estimate, Summary, check_summ
 from hint_eval.report.meta import latency_source, merge_meta, meta_from_json, registry_meta
 from hint_eval.report.paper import comparisons, paper_model, paper_results, ranking_checks
 from hint_eval.report.tables import ColumnSpec, ModelMeta, format_cell, table1, table2, table3
-from tests.test_report_fixtures import synthetic_rows, synthetic_summary
+from tests.hint_eval.report_fixtures import synthetic_rows, synthetic_summary
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -287,3 +287,16 @@ def test_report_names_models_without_a_confusion_matrix(summary_csv, tmp_path):
     none = build_report(summary_csv, tmp_path / "rep2", confusions={})
     assert "figures/confusion.png" not in {p.relative_to(none.out_dir).as_posix() for p in none.files}
     assert any("No confusion matrix for geo, lstm, fusion" in n for n in none.notes)
+
+def test_synthetic_summary_reads_back_with_empty_trigger_values(tmp_path):
+    path = synthetic_summary(tmp_path / "summary.csv")
+    text = path.read_text().splitlines()
+    assert text[0] == ",".join(SUMMARY_COLUMNS)
+    assert any(line.startswith("geo,reference,,0.0,,accuracy,") for line in text)
+    df = read_summary(path)
+    assert set(df["trigger_type"]) == {"reference", "spatial", "temporal", "all"}
+    summary = Summary(df)
+    assert summary.models() == ["geo", "lstm", "fusion"]
+    assert summary.get("fusion", "mtcp", "spatial", 1) is None
+    assert summary.latency("lstm", "gpu") is None
+    assert summary.latency("geo", "cuda:0").value == 0.005

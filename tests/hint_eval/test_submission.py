@@ -10,7 +10,7 @@ import pytest
 import hint_eval
 from hint_eval.errors import SubmissionError
 from hint_eval.submission.reading import read_predictions
-from tests.test_submission_utils import PROBA, predictions, release_facts
+from tests.hint_eval.submission_utils import PROBA, predictions, release_facts
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,7 @@ from hint_eval.leaderboard.ranking import (
     rank_entries,
     reference_correct,
 )
-from tests.test_report_fixtures import make_entries
+from tests.hint_eval.report_fixtures import make_entries
 
 # ---- small synthetic results (no release needed) ----------------------------------------------------------------
 

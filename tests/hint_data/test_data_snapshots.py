@@ -14,9 +14,9 @@ import pytest
 import hint_data
 from hint_data.errors import ChecksumError, CorruptFileError, InvalidParameterError, UnsafeFileError
 from hint_data.snapshots import decode_snapshot, safe_loads
-from tests.test_data_support import install
+from tests.hint_data.support import install
 
-pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def _first_snapshot(root):

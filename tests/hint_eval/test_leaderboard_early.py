@@ -13,7 +13,7 @@ from hint_eval.leaderboard.output import leaderboard_csv, leaderboard_markdown, 
 from hint_eval.leaderboard.ranking import EARLY_RANKING, PAPER_RANKING, Entry, rank_entries, ranking_for
 from hint_eval.scoring.metrics import accuracy_auc
 from hint_eval.scoring.results import STAMP_COLUMNS
-from tests.test_leaderboard import FakeResults
+from tests.hint_eval.test_leaderboard import FakeResults
 
 SPATIAL, TEMPORAL = (1, 2, 3, 4, 5), (1, 3, 5, 7, 9)
 
@@ -101,7 +101,7 @@ def test_inseparable_early_scores_share_a_rank_and_missing_sigma0_is_unranked(tm
 
 def test_end_to_end_board_on_a_non_paper_version(fake_release, tmp_path):
     from hint_eval.leaderboard.ranking import build_leaderboard
-    from tests.test_report_fixtures import make_entries
+    from tests.hint_eval.report_fixtures import make_entries
 
     root = make_entries(fake_release, tmp_path / "entries")
     board = build_leaderboard(root, data=fake_release, bootstrap=100, seed=0)

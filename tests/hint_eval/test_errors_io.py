@@ -18,9 +18,9 @@ from hint_eval.errors import SubmissionError
 from hint_eval.submission.validation import validate
 from schemas.kit.atomic import write_files_atomically
 from schemas.kit.clikit import reports_errors, run_cli
-from tests.test_submission_utils import PROBA, predictions, release_facts
+from tests.hint_eval.submission_utils import PROBA, predictions, release_facts
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

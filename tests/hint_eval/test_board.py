@@ -22,7 +22,7 @@ from click.testing import CliRunner
 
 from hint_eval.cli import cli
 from tests.board_servers import BoardServer, Postgres, hint_eval, request, upload
-from tests.test_report_fixtures import make_entries
+from tests.hint_eval.report_fixtures import make_entries
 
 pytestmark = pytest.mark.slow
 
@@ -349,7 +349,7 @@ def test_submit_reports_an_unreachable_board(tmp_path, entries):
 
 # ---- the page in a browser -----------------------------------------------------------------------------------------
 def test_the_served_board_opens_in_headless_chromium(shared, entries, tmp_path):
-    from tests.test_html_chromium import _chromium, _rows
+    from tests.hint_eval.test_html_chromium import _chromium, _rows
 
     token = add_team(shared.db, "epsilon")
     server = shared

@@ -10,9 +10,9 @@ import hint_data
 from hint_data import registry
 from hint_data.errors import DataError, ReleaseNotFoundError, UnknownVersionError
 from hint_data.integrity import verify_release
-from tests.test_data_support import install
+from tests.hint_data.support import install
 
-pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def test_registry_knows_the_three_releases():

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hint_eval.report.data import NOISE_LEVELS, SPATIAL, SUMMARY_COLUMNS, TEMPORAL, Summary, read_summary
+from hint_eval.report.data import NOISE_LEVELS, SPATIAL, SUMMARY_COLUMNS, TEMPORAL
 
 MODELS = {"geo": 0.58, "lstm": 0.745, "fusion": 0.894}
 
@@ -53,19 +53,6 @@ def synthetic_summary(path: Path) -> Path:
     pd.DataFrame(synthetic_rows(), columns=list(SUMMARY_COLUMNS)).to_csv(path, index=False)
     return path
 
-
-def test_synthetic_summary_reads_back_with_empty_trigger_values(tmp_path):
-    path = synthetic_summary(tmp_path / "summary.csv")
-    text = path.read_text().splitlines()
-    assert text[0] == ",".join(SUMMARY_COLUMNS)
-    assert any(line.startswith("geo,reference,,0.0,,accuracy,") for line in text)
-    df = read_summary(path)
-    assert set(df["trigger_type"]) == {"reference", "spatial", "temporal", "all"}
-    summary = Summary(df)
-    assert summary.models() == ["geo", "lstm", "fusion"]
-    assert summary.get("fusion", "mtcp", "spatial", 1) is None
-    assert summary.latency("lstm", "gpu") is None
-    assert summary.latency("geo", "cuda:0").value == 0.005
 
 
 # ---- synthetic leaderboard entries on the fake release ------------------------------------------------------------

@@ -27,7 +27,7 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")  # small batches: one t
 
 def assert_same_as_windows(model, episodes) -> None:
     """The frame path against plain eager PyTorch on causal windows (the ONNX window path equals it:
-    tests/test_batched_inference.py)."""
+    tests/hint_eval/test_batched_inference.py)."""
     e, f, fast = predict_episodes(model, episodes, frames=True)
     model.set_backend("eager")
     try:

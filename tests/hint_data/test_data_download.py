@@ -14,9 +14,9 @@ from hint_data.cli import cli
 from hint_data.download import download, published_sha256
 from hint_data.errors import ChecksumError, DownloadError, UnsafeFileError
 from hint_data.public import pack
-from tests.test_data_support import closed_port_url, leftovers, serve
+from tests.hint_data.support import closed_port_url, leftovers, serve
 
-pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 PAYLOAD = bytes(range(256)) * 4096  # 1 MiB
 

@@ -13,7 +13,7 @@ import schemas
 from hint_eval.errors import SubmissionError
 from hint_eval.submission.reading import meta_schema, row_schema
 from hint_eval.submission.validation import check_rows, validate
-from tests.test_submission_utils import predictions, release_facts
+from tests.hint_eval.submission_utils import predictions, release_facts
 
 
 @pytest.fixture(scope="module")
@@ -254,7 +254,7 @@ def test_docs_column_table_matches_the_schema():
 
     from hint_eval.submission.describe import columns_markdown
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "evaluation.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[2] / "docs" / "evaluation.md").read_text(encoding="utf-8")
     block = text.split("<!-- columns: generated from schemas/submission.schema.json -->\n")[1].split("\n<!-- end")[0]
     assert block.strip() == columns_markdown().strip(), "regenerate the table in docs/evaluation.md"
 

@@ -8,9 +8,9 @@ import pytest
 import hint_data
 from hint_data.errors import CorruptFileError, InvalidParameterError, ReleaseNotFoundError, UnknownVersionError
 from hint_data.release import SKELETON_COLUMNS, STATE_COLUMNS
-from tests.test_data_support import install
+from tests.hint_data.support import install
 
-pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def test_load_train_lidar_split(mini_installed):

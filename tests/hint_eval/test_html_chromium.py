@@ -18,7 +18,7 @@ import pytest
 
 from hint_eval.leaderboard.output import write_leaderboard
 from hint_eval.leaderboard.ranking import build_leaderboard
-from tests.test_report_fixtures import make_entries
+from tests.hint_eval.report_fixtures import make_entries
 
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

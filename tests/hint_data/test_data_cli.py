@@ -10,9 +10,9 @@ import sys
 from click.testing import CliRunner
 
 from hint_data.cli import cli
-from tests.test_data_support import leftovers
+from tests.hint_data.support import leftovers
 
-pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def run(*args: str):

@@ -17,7 +17,7 @@ import hint_eval
 from hint_eval.cli import cli
 from hint_eval.errors import ScoringError, SubmissionError
 from hint_eval.scoring.results import STAMP_COLUMNS, SUMMARY_COLUMNS
-from tests.test_submission_utils import predictions, release_facts
+from tests.hint_eval.submission_utils import predictions, release_facts
 
 B = 200  # resamples in tests: enough to check intervals, fast on two cores
 

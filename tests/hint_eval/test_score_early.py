@@ -8,7 +8,7 @@ import pytest
 
 import hint_eval
 from hint_eval.scoring import score as scoring
-from tests.test_submission_utils import PROBA, predictions, release_facts
+from tests.hint_eval.submission_utils import PROBA, predictions, release_facts
 
 B = 200
 HM_PERFECT = 2 * 0.96 / 1.96  # commit at frame 4 (t = 0.4 s): earliness 0.96, accuracy 1

@@ -8,7 +8,7 @@ import pytest
 from hint_eval.board.jobs import COVERAGE_RULE, check_complete, restrict
 from hint_eval.board.split import public_mask
 from hint_eval.errors import SubmissionError
-from tests.test_report_fixtures import _predictions
+from tests.hint_eval.report_fixtures import _predictions
 
 
 def test_halves_are_balanced_per_class_stable_and_depend_on_the_secret():

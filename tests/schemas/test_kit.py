@@ -30,6 +30,6 @@ def test_every_package_reports_the_one_version_of_pyproject():
     from hint_eval.scoring.results import toolkit_version
     from schemas.kit.version import package_version
 
-    written = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["version"]
+    written = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())["project"]["version"]
     assert package_version() == written
     assert generator.__version__ == hint_data.__version__ == hint_eval.__version__ == toolkit_version() == written

@@ -23,7 +23,7 @@ from hint_eval.models.train import train_models
 from hint_eval.scoring.results import STAMP_COLUMNS
 
 NAMES = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -17,9 +17,9 @@ from hint_data.cli import cli
 from hint_data.errors import ChecksumError, DataError, LabelsHiddenError, UnsafeFileError
 from hint_data.integrity import verify_release
 from hint_data.public import export_public, pack
-from tests.test_data_support import install
+from tests.hint_data.support import install
 
-pytest_plugins = ["tests.test_data_support"]  # its fixtures: mini_source, mini_installed, fake_generator
+pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
 def test_packing_twice_gives_the_same_bytes(mini_source, tmp_path):
