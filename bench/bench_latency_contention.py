@@ -27,7 +27,7 @@ from hint_data.windows import causal_windows, load_test_inputs
 from hint_eval.api import batch_keys
 from hint_eval.models import latency as lat
 from hint_eval.models.registry import create
-from hint_eval.models.runner import predict_episodes
+from hint_eval.run.runner import predict_episodes
 
 MODELS = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
 

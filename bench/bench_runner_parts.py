@@ -4,7 +4,7 @@
 
 On one thread in this process, for each model and its shipped weights:
 
-- **predict**: the runner's own prediction path (:func:`hint_eval.models.runner.predict_episodes`, the
+- **predict**: the runner's own prediction path (:func:`hint_eval.run.runner.predict_episodes`, the
   whole-episode path where a model has one) on the first ``--episodes`` test episodes of each noise
   level, scaled to every present test frame of the three levels (540,000 on 2.0);
 - **multiply-adds per frame** of that path, counted by ``torch.utils.flop_counter`` (for trans, on
@@ -38,7 +38,7 @@ from hint_data.windows import Episodes, causal_windows, load_test_inputs
 from hint_eval.api import batch_keys
 from hint_eval.models import latency as lat
 from hint_eval.models.registry import create
-from hint_eval.models.runner import predict_episodes
+from hint_eval.run.runner import predict_episodes
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]

@@ -12,7 +12,7 @@ The public names below are imported on first use, so ``import hint_data`` is che
 
 from __future__ import annotations
 
-from hint_data.lazy import lazy_exports
+from schemas.kit.lazy import lazy_exports
 
 # public name -> "module:attribute", imported lazily by __getattr__
 _LAZY: dict[str, str] = {

@@ -1,6 +1,6 @@
 """HINT-Bench evaluation: model plugins, submissions, metrics, scoring, runner, leaderboard."""
 
-from hint_data.lazy import lazy_exports
+from schemas.kit.lazy import lazy_exports
 
 # Public API, imported on first use so that ``import hint_eval`` stays light.
 # name -> "module:attribute"; each area adds its entries here.

@@ -1,6 +1,6 @@
 """``hint-eval run``, ``hint-eval train`` and ``hint-eval check-model``: argument parsing only.
 
-The work is done by :func:`hint_eval.models.runner.run`, :func:`hint_eval.models.train.train_models` and
+The work is done by :func:`hint_eval.run.runner.run`, :func:`hint_eval.models.train.train_models` and
 :mod:`hint_eval.models.checks`, which tests call directly.
 """
 
@@ -75,7 +75,7 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
 def run_command(models, noise, devices, data, out, submissions, latency_runs, latency_warmup, bootstrap, seed,
                 weights, threads) -> None:
     """Predict every test frame with each model, time it, write its submission, score all, write one summary."""
-    from hint_eval.models.runner import RunOptions, run
+    from hint_eval.run.runner import RunOptions, run
 
     try:
         levels = [float(v) for v in _split((noise,))]

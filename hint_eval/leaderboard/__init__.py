@@ -1,11 +1,11 @@
 """Leaderboards: ranking scored submissions and writing them as CSV, Markdown and an HTML page.
 
-The public names below are imported on first use (:func:`hint_data.lazy.lazy_exports`).
+The public names below are imported on first use (:func:`schemas.kit.lazy.lazy_exports`).
 """
 
 from __future__ import annotations
 
-from hint_data.lazy import lazy_exports
+from schemas.kit.lazy import lazy_exports
 
 _LAZY: dict[str, str] = {
     "build_leaderboard": "hint_eval.leaderboard.ranking:build_leaderboard",

@@ -1,11 +1,12 @@
-"""Models: the plugin registry, the model checks, and running, training and timing models.
+"""Models: the plugin registry, the model checks, training and timing models
+(running them is :mod:`hint_eval.run`).
 
-The public names below are imported on first use (:func:`hint_data.lazy.lazy_exports`).
+The public names below are imported on first use (:func:`schemas.kit.lazy.lazy_exports`).
 """
 
 from __future__ import annotations
 
-from hint_data.lazy import lazy_exports
+from schemas.kit.lazy import lazy_exports
 
 _LAZY: dict[str, str] = {
     "available": "hint_eval.models.registry:available",
@@ -18,8 +19,6 @@ _LAZY: dict[str, str] = {
     "run_checks": "hint_eval.models.checks:run_checks",
     "make_context": "hint_eval.models.checks:make_context",
     "CheckResult": "hint_eval.models.checks:CheckResult",
-    "run": "hint_eval.models.runner:run",
-    "RunResult": "hint_eval.models.runner:RunResult",
     "train_models": "hint_eval.models.train:train_models",
     "measure": "hint_eval.models.latency:measure",
     "Latency": "hint_eval.models.latency:Latency",

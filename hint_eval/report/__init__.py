@@ -1,11 +1,11 @@
 """Reports: the paper's tables and figures from score summaries, and the comparison with the paper.
 
-The public names below are imported on first use (:func:`hint_data.lazy.lazy_exports`).
+The public names below are imported on first use (:func:`schemas.kit.lazy.lazy_exports`).
 """
 
 from __future__ import annotations
 
-from hint_data.lazy import lazy_exports
+from schemas.kit.lazy import lazy_exports
 
 _LAZY: dict[str, str] = {
     "build_report": "hint_eval.report.build:build_report",

@@ -1,12 +1,12 @@
 """Scoring: per-episode metrics, cluster bootstrap intervals, the scorer and its results.
 
-The public names below are imported on first use (:func:`hint_data.lazy.lazy_exports`).
+The public names below are imported on first use (:func:`schemas.kit.lazy.lazy_exports`).
 ``hint_eval.scoring.score`` is the module; the public scoring function is ``hint_eval.score``.
 """
 
 from __future__ import annotations
 
-from hint_data.lazy import lazy_exports
+from schemas.kit.lazy import lazy_exports
 
 _LAZY: dict[str, str] = {
     "score_report": "hint_eval.scoring.score:score_report",

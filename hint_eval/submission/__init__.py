@@ -1,12 +1,12 @@
 """Submissions: reading files, validating them against the test set, writing and describing them.
 
-The public names below are imported on first use (:func:`hint_data.lazy.lazy_exports`).
+The public names below are imported on first use (:func:`schemas.kit.lazy.lazy_exports`).
 ``hint_eval.submission.describe`` is the module; the describe function is re-exported as ``describe_submission``.
 """
 
 from __future__ import annotations
 
-from hint_data.lazy import lazy_exports
+from schemas.kit.lazy import lazy_exports
 
 _LAZY: dict[str, str] = {
     "validate": "hint_eval.submission.validation:validate",

@@ -11,7 +11,7 @@ from hint_data.windows import causal_windows, load_test_inputs
 from hint_eval.api import batch_keys
 from hint_eval.models.latency import one_window
 from hint_eval.models.registry import create
-from hint_eval.models.runner import predict_episodes
+from hint_eval.run.runner import predict_episodes
 
 NAMES = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
 TOLERANCE = 1e-5  # float32 kernels may sum in another order at another batch size

@@ -11,7 +11,7 @@ import torch
 from hint_data.release import open_release
 from hint_data.windows import load_test_inputs
 from hint_eval.models.registry import create
-from hint_eval.models.runner import predict_episodes
+from hint_eval.run.runner import predict_episodes
 
 TOLERANCE = 1e-5
 FRAME_MODELS = ["stgcnn", "simlpe"]

@@ -13,7 +13,7 @@ import pytest
 
 from hint_eval import errors
 from hint_eval.errors import EvalError, Problem, SubmissionError
-from hint_eval.models.pool import run_jobs
+from hint_eval.run.pool import run_jobs
 
 PROBLEMS = [Problem(2, "p_neutral", "a number in [0, 1]", "-1", "clip it", "properties.p_neutral.minimum"),
             Problem(None, None, "a meta.json", "none", "write one", "required")]

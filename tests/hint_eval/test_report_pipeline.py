@@ -19,8 +19,8 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def runner_output(fake_release, tmp_path_factory):
-    from hint_eval.models.runner import run
     from hint_eval.models.train import train_models
+    from hint_eval.run.runner import run
 
     tmp = tmp_path_factory.mktemp("run")
     train_models(["geo"], data=fake_release, out=tmp / "weights", quick=True, progress=False, echo=lambda s: None)

@@ -18,8 +18,8 @@ from click.testing import CliRunner
 from hint_eval.api import Model
 from hint_eval.cli import cli
 from hint_eval.models.latency import gpu_available
-from hint_eval.models.runner import round_probabilities, run
 from hint_eval.models.train import train_models
+from hint_eval.run.runner import round_probabilities, run
 from hint_eval.scoring.results import STAMP_COLUMNS
 
 NAMES = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
@@ -193,7 +193,7 @@ def test_worker_processes_write_the_same_files_as_one_process(fake_release, tmp_
     """--threads 2 runs the models in two single-threaded workers; the predictions do not depend on it, and
     the fused model reuses the predictions its components made in other workers (shipped weights: the fake
     release is unregistered, so it gets the default version's)."""
-    from hint_eval.models import pool
+    from hint_eval.run import pool
 
     names = ["stgcnn", "geo", "lstm", "fusion"]
     handed: dict[str, set] = {}

@@ -8,7 +8,7 @@ each requested device, write ``<submissions>/<model>/predictions.parquet`` + ``m
 ``results/submissions/<version>/``) through :func:`hint_eval.write_submission`, score it with
 :func:`hint_eval.score`, and finally write one summary CSV (+ JSON) for all models. With
 ``threads`` > 1 and several models, the models predict side by side in single-threaded worker processes
-(:mod:`hint_eval.models.pool`), then their latencies are timed one at a time with nothing else running,
+(:mod:`hint_eval.run.pool`), then their latencies are timed one at a time with nothing else running,
 then they are written and scored side by side; otherwise one after the other in this process. A requested device
 that is absent is reported on the console and as a row with an empty value and the reason in the
 JSON notes, never dropped."""
@@ -200,7 +200,7 @@ class RunOptions:
     ``threads`` is the number of CPU threads for the predictions: None runs the models one after the
     other in this process with torch's current thread count; N runs them there with N torch (and so
     ONNX Runtime) threads, torch's previous count restored afterwards, except that N > 1 with several
-    models runs them in N single-threaded worker processes (:mod:`hint_eval.models.pool`). A model
+    models runs them in N single-threaded worker processes (:mod:`hint_eval.run.pool`). A model
     added with :func:`hint_eval.models.registry.register` is known in this process only, so a run
     that asks for one stays in this process. The workers are spawned, so a script that calls ``run``
     with ``threads`` > 1 needs the ``if __name__ == "__main__":`` guard (the ``hint-eval`` command has it).
@@ -404,8 +404,8 @@ def _run_in_workers(names: Sequence[str], release: Any, submissions: Path, opts:
     it (on 2 cores that made a latency up to 1.2x the one alone: bench/bench_latency_contention.py).
     Then the submissions are written and scored side by side.
     """
-    from hint_eval.models import pool
     from hint_eval.models.registry import model_class
+    from hint_eval.run import pool
 
     needs, classes = {}, {name: model_class(name) for name in names}
     for name in names:
