@@ -275,9 +275,9 @@ Scorer = Callable[..., Any]
 
 
 def _default_scorer() -> Scorer:
-    import hint_eval
+    from hint_eval.scoring.score import score
 
-    return hint_eval.score  # the public scoring API (hint_eval.scoring.score.score)
+    return score  # the public scoring API, hint_eval.score
 
 
 def score_entries(entries: Sequence[Entry], data: str | Path, bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0,

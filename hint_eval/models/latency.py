@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from hint_eval.api import Batch, Model
+from hint_eval.scoring.results import MEASURED_BY
 
-MEASURED_BY = "hint-eval run"
 DEVICES = ("cpu", "gpu")
 
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from hint_eval.models.latency import MEASURED_BY
 from hint_eval.report.data import normalise_device
 from hint_eval.report.tables import ModelMeta
+from hint_eval.scoring.results import MEASURED_BY
 
 RUNNER = MEASURED_BY
-"""``measured_by`` value the toolkit's runner writes (:data:`hint_eval.models.latency.MEASURED_BY`); anything else is
+"""``measured_by`` value the toolkit's runner writes (:data:`hint_eval.scoring.results.MEASURED_BY`); anything else is
 self-reported."""
 
 

@@ -531,10 +531,10 @@ def measure_latencies(model: Model, name: str, probe: dict[str, np.ndarray], opt
 def write_model_submission(model: Model, predictions: pd.DataFrame, latencies: Sequence[lat.Latency], version: str,
                            folder: Path, opts: RunOptions) -> Path:
     """``folder/predictions.parquet`` + ``meta.json`` of one model (through :func:`hint_eval.write_submission`)."""
-    import hint_eval
+    from hint_eval.submission.writer import write_submission
 
     path = folder / PREDICTIONS_FILE
-    hint_eval.write_submission(predictions, path, meta=build_meta(model, version, latencies, [opts.seed]))
+    write_submission(predictions, path, meta=build_meta(model, version, latencies, [opts.seed]))
     return path
 
 
@@ -552,10 +552,10 @@ class ScoredModel:
 def score_submission(name: str, path: Path, latencies: Sequence[lat.Latency], data_root: Path,
                      opts: RunOptions) -> ScoredModel:
     """Score the submission at ``path`` and add the runner's latency rows (measured and absent devices)."""
-    import hint_eval
+    from hint_eval.scoring.score import score
 
-    results = hint_eval.score(path, data=data_root, meta=path.parent / "meta.json", bootstrap=opts.bootstrap,
-                              seed=opts.seed, model=name)
+    results = score(path, data=data_root, meta=path.parent / "meta.json", bootstrap=opts.bootstrap,
+                    seed=opts.seed, model=name)
     summary = results.summary
     has_latency = summary["metric"].str.startswith("latency_").any()
     parts = [summary] if has_latency else [summary, _measured_rows(name, latencies)]

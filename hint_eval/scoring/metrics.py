@@ -72,16 +72,6 @@ def dense(
     return out
 
 
-def suffix_complete(code: np.ndarray, frame: np.ndarray, n_frames: np.ndarray) -> np.ndarray:
-    """``(episodes, max frames + 1)`` bool: True at ``[e, f]`` when frames ``f .. F_e - 1`` of episode e have rows."""
-    width = int(n_frames.max()) if n_frames.size else 0
-    present = np.zeros((n_frames.size, width), bool)
-    present[code, frame] = True
-    present |= np.arange(width)[None, :] >= n_frames[:, None]  # frames past the end need no row
-    gaps_from = np.cumsum((~present)[:, ::-1], axis=1)[:, ::-1]  # missing frames at f and after
-    return np.concatenate([gaps_from == 0, np.ones((n_frames.size, 1), bool)], axis=1)
-
-
 def next_stable_start(correct: np.ndarray, run: int = STABLE_RUN) -> np.ndarray:
     """For a dense ``(episodes, frames)`` correct matrix, the first frame >= f that starts ``run`` correct frames.
 

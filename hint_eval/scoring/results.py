@@ -20,6 +20,9 @@ SUMMARY_COLUMNS = ["model", "trigger_type", "trigger_value", "noise", "device", 
 """The columns of the summary CSV, in order (docs/design.md section 7)."""
 STAMP_COLUMNS = ["dataset_version", "manifest_sha256", "toolkit_version", "bootstrap", "seed"]
 """Provenance columns appended to every row of a written summary CSV (the same on every row of one scoring)."""
+MEASURED_BY = "hint-eval run"
+"""The ``measured_by`` of a meta.json latency entry that the toolkit's runner measured (written by
+:mod:`hint_eval.models.latency`); the scorer marks such latency ``measured``, any other ``self-reported``."""
 
 
 def toolkit_version() -> str:

@@ -25,9 +25,17 @@ from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import ScoringError
 from hint_eval.scoring import metrics as M
 from hint_eval.scoring.bootstrap import cluster_sums, one_blas_thread, percentile_interval, resample_counts
-from hint_eval.scoring.results import Results, toolkit_version
+from hint_eval.scoring.results import MEASURED_BY, Results, toolkit_version
 from hint_eval.submission.reading import meta_schema, schema_version
-from hint_eval.submission.testset import LABELS, RATE_HZ, REFERENCE_CONDITION, REFERENCE_NOISE, TestSet, load_testset
+from hint_eval.submission.testset import (
+    LABELS,
+    RATE_HZ,
+    REFERENCE_CONDITION,
+    REFERENCE_NOISE,
+    TestSet,
+    load_testset,
+    suffix_complete,
+)
 from hint_eval.submission.validation import Columns, ValidationReport, validate
 
 DEFAULT_BOOTSTRAP = 1000
@@ -191,7 +199,7 @@ def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, 
         row_at = M.dense(code, frame, rows, frames, -1)[scode, sframe]
         proba = columns.proba[row_at]
         spred = M.argmax_prediction(proba)
-        full = M.suffix_complete(code, frame, frames)[scode, sframe]
+        full = suffix_complete(code, frame, frames)[scode, sframe]
         correct = dense_pred == labels[:, None].astype(np.int8)
         delay, observed = M.time_to_correct(correct, frames, scode, sframe, rate_hz=RATE_HZ)
         flips = M.flip_rate(dense_pred, frames, scode, sframe, rate_hz=RATE_HZ)
@@ -472,8 +480,6 @@ def _row(trigger_type: str, trigger_value: float, noise: float, metric: str, val
 
 def _latency_rows(meta: dict[str, Any]) -> list[dict[str, Any]]:
     """Latency from meta.json: "measured" when the toolkit's runner wrote it, otherwise "self-reported"."""
-    from hint_eval.models.latency import MEASURED_BY
-
     rows = []
     for entry in meta.get("latency", []) or []:
         who = entry.get("measured_by", "the submitter")

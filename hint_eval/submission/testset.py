@@ -3,6 +3,8 @@
 Episodes (sorted ids and their frame counts), trigger snapshots and labels, read once through
 :class:`hint_data.release.Release` so the layout is interpreted in one place. Episodes are
 referred to by their index in :attr:`TestSet.episodes` ("codes") everywhere in hint_eval.
+:func:`suffix_complete` tells which frames of each episode a set of rows covers to the episode's end
+(the validator's MTCP coverage and the scorer's MTCP both use it).
 """
 
 from __future__ import annotations
@@ -117,3 +119,13 @@ def load_testset(data: str | Path | Release) -> TestSet:
         noise_levels=offered,
         every_frame=every_frame,
     )
+
+
+def suffix_complete(code: np.ndarray, frame: np.ndarray, n_frames: np.ndarray) -> np.ndarray:
+    """``(episodes, max frames + 1)`` bool: True at ``[e, f]`` when frames ``f .. F_e - 1`` of episode e have rows."""
+    width = int(n_frames.max()) if n_frames.size else 0
+    present = np.zeros((n_frames.size, width), bool)
+    present[code, frame] = True
+    present |= np.arange(width)[None, :] >= n_frames[:, None]  # frames past the end need no row
+    gaps_from = np.cumsum((~present)[:, ::-1], axis=1)[:, ::-1]  # missing frames at f and after
+    return np.concatenate([gaps_from == 0, np.ones((n_frames.size, 1), bool)], axis=1)

@@ -24,7 +24,7 @@ import pyarrow.compute as pc
 from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import Problem, SubmissionError
 from hint_eval.submission.reading import SubmissionTable, find_meta, read_meta, read_predictions, row_schema
-from hint_eval.submission.testset import TestSet, load_testset
+from hint_eval.submission.testset import TestSet, load_testset, suffix_complete
 
 DEFAULT_CAP = 50
 SUPPORTED_KEYWORDS = {"type", "minimum", "maximum", "enum", "minLength", "description", "x-fix"}
@@ -459,8 +459,6 @@ def _check_coverage(
 
 def _mtcp_coverage(columns: Columns, testset: TestSet, submitted: tuple[float, ...]) -> dict[float, float]:
     """For each submitted noise level, the share of snapshots whose frames run unbroken to the episode end."""
-    from hint_eval.scoring.metrics import suffix_complete
-
     out = {}
     for level in submitted:
         j = testset.noise_levels.index(level)

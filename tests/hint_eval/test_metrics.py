@@ -93,14 +93,6 @@ def test_mtcp_uses_each_episodes_own_length():
     np.testing.assert_array_equal(observed, [False, True])
 
 
-def test_suffix_complete_marks_unbroken_tails():
-    code = np.array([0, 0, 0, 1, 1])
-    frame = np.array([2, 3, 4, 0, 2])  # episode 0 has frames 2-4 of 5; episode 1 misses frame 1 of 3
-    full = M.suffix_complete(code, frame, np.array([5, 3]))
-    assert full[0, 2] and not full[0, 1] and not full[0, 0]
-    assert full[1, 2] and not full[1, 1] and not full[1, 0]
-
-
 def test_brier_and_log_loss_by_hand():
     proba = np.array([[0.8, 0.1, 0.1], [0.2, 0.5, 0.3]])
     label = np.array([0, 2])

@@ -12,6 +12,7 @@ from jsonschema import Draft202012Validator
 import schemas
 from hint_eval.errors import SubmissionError
 from hint_eval.submission.reading import meta_schema, row_schema
+from hint_eval.submission.testset import suffix_complete
 from hint_eval.submission.validation import check_rows, validate
 from tests.hint_eval.submission_utils import predictions, release_facts
 
@@ -286,3 +287,11 @@ def test_meta_with_nan_is_a_problem_not_a_crash(fake_release, good, tmp_path):
     with pytest.raises(SubmissionError, match="a value JSON cannot hold"):
         validate(good, data=fake_release, meta={"model": "m", "modality": "lidar", "dataset_version": "fake",
                                                 "latency": [{"device": "cpu", "mean_ms": float("inf")}]})
+
+
+def test_suffix_complete_marks_unbroken_tails():
+    code = np.array([0, 0, 0, 1, 1])
+    frame = np.array([2, 3, 4, 0, 2])  # episode 0 has frames 2-4 of 5; episode 1 misses frame 1 of 3
+    full = suffix_complete(code, frame, np.array([5, 3]))
+    assert full[0, 2] and not full[0, 1] and not full[0, 0]
+    assert full[1, 2] and not full[1, 1] and not full[1, 0]
