@@ -1,60 +1,74 @@
-"""The package layout of docs/deviations.md ("Project layout"): import direction, no cycles, commands apart.
+"""The package layout of docs/design.md section 1: import direction, one order inside every package,
+no cycles, commands apart.
 
-Reads every module's imports (function-level ones included, since a lazy import can hide a cycle
-just as well) with :mod:`ast`; nothing is imported or run.
+Reads every module's imports with :mod:`ast` (nothing is imported or run; tests/import_graph.py):
+function-level ones included, since a lazy import can hide a back import or a cycle just as well,
+and names reached through a package's lazy table resolved to the module that defines them.
 """
 
 from __future__ import annotations
 
 import ast
+import shutil
 from pathlib import Path
+
+import pytest
+
+from tests.import_graph import ImportGraph, order_problems, parts_of
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("generator", "hint_data", "hint_eval", "baselines", "schemas")
 
+# Each package's parts (its subpackages and modules), lowest layer first: a part imports only parts
+# of lower layers, never one above it or beside it, at module level or inside a function
+# (docs/design.md section 1). A new module gets a place here; splitting a part into a subpackage
+# keeps its name here, and the subpackage may get its own entry ("generator.release": [...]).
+ORDER: dict[str, list[str]] = {
+    "schemas": ["kit"],
+    "schemas.kit": ["atomic croissant extras hfcard lazy suggest version", "clikit"],
+    "generator": [
+        "errors sampling world world_stats",
+        "config episodes",
+        "behaviours policy_io sensors",
+        "batch render",
+        "env recorder",
+        "agents release",
+        "render_cli",
+        "cli",
+    ],
+    "hint_data": [
+        "errors hashing paths",
+        "archive download params registry",
+        "release",
+        "audit integrity loaders snapshots windows",
+        "acquire metadata torch_data triggers",
+        "public",
+        "commands",
+        "cli",
+    ],
+    "hint_eval": [
+        "errors",
+        "api",
+        "submission",
+        "scoring",
+        "models",
+        "run",
+        "report",  # the leaderboard writes the paper's report of its entries
+        "leaderboard",
+        "board",
+        "cli",
+    ],
+    "baselines": [
+        "features shipped stgcnn_frames training",
+        "geo torch_base",
+        "lstm simlpe stgcnn trans",
+        "fusion",
+    ],
+}
 
-def _modules() -> dict[str, Path]:
-    found = {}
-    for package in PACKAGES:
-        for path in (ROOT / package).rglob("*.py"):
-            parts = list(path.relative_to(ROOT).with_suffix("").parts)
-            if parts[-1] == "__init__":
-                parts = parts[:-1]
-            found[".".join(parts)] = path
-    return found
-
-
-MODULES = _modules()
-
-
-def _owner(name: str) -> str | None:
-    """The project module that ``import name`` loads (a name inside a module resolves to the module)."""
-    while name and name not in MODULES:
-        name = name.rpartition(".")[0]
-    return name or None
-
-
-def _imports(module: str) -> dict[str, tuple[int, bool]]:
-    """``{imported module: (line, at module level)}`` for the project modules ``module`` imports."""
-    tree = ast.parse(MODULES[module].read_text(encoding="utf-8"))
-    top = {id(node) for node in tree.body}
-    out: dict[str, tuple[int, bool]] = {}
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names = [f"{node.module}.{a.name}" for a in node.names]
-        else:
-            continue
-        for name in names:
-            target = _owner(name)
-            if target and target != module and not module.startswith(target + "."):  # own parents load anyway
-                line, level = out.get(target, (node.lineno, False))
-                out[target] = (min(line, node.lineno), level or id(node) in top)
-    return out
-
-
-GRAPH = {m: _imports(m) for m in MODULES}
+GRAPH_READ = ImportGraph.read(ROOT, PACKAGES)
+MODULES = GRAPH_READ.modules
+GRAPH = GRAPH_READ.edges
 PLUGIN_API = ("hint_eval", "hint_eval.api")
 # the hint_data modules that may import the generator (lazily): regeneration, the audit, the gate's trigger rule
 GENERATOR_USERS = ("hint_data.acquire", "hint_data.audit", "hint_data.triggers")
@@ -117,3 +131,59 @@ def test_commands_live_only_in_cli_modules():
         if uses_click and not is_cli:
             hosts.append(module)
     assert not hosts, f"click commands outside the command modules: {hosts}"
+
+
+def test_every_package_declares_one_place_for_each_of_its_parts():
+    wrong = [f"{p}: no order in ORDER" for p in PACKAGES if p not in ORDER]
+    for package, layers in ORDER.items():
+        declared = [part for layer in layers for part in layer.split()]
+        actual = parts_of(MODULES, package)
+        wrong += [f"{package}: {part} is listed {declared.count(part)} times" for part in set(declared)
+                  if declared.count(part) > 1]
+        wrong += [f"{package}: {part} is not in the order; give it a layer" for part in sorted(actual - {*declared})]
+        wrong += [f"{package}: {part} is in the order but not in the package" for part in sorted({*declared} - actual)]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_no_import_points_up_a_package_order_even_inside_a_function_or_through_a_lazy_table():
+    problems = order_problems(GRAPH, ORDER)
+    assert not problems, "\n".join(problems)
+
+
+def test_the_order_check_names_module_line_and_rule_of_a_back_import():
+    edges = {"pkg.low.mod": {"pkg.high.mod": (7, False)}, "pkg.high.mod": {"pkg.low.mod": (3, True)},
+             "pkg.peer": {"pkg.high": (9, True)}, "pkg": {"pkg.high.mod": (1, True)}}
+    assert order_problems(edges, {"pkg": ["low", "high peer"]}) == [
+        "pkg.low.mod line 7: imports pkg.high.mod inside a function; pkg order (low < high, peer): "
+        "low may not import high, above it",
+        "pkg.peer line 9: imports pkg.high at module level; pkg order (low < high, peer): "
+        "peer may not import high, beside it",
+    ]
+
+
+PLANTED = {  # a back import in hint_eval/submission/validation.py (submission is below scoring), three ways:
+    # the code appended, where it is, and the line of the code that loads hint_eval.scoring.score
+    "module level": ("from hint_eval.scoring.score import score_report\n", "at module level", 1),
+    "inside a function": ("def _planted():\n    from hint_eval.scoring import score\n    return score\n",
+                          "inside a function", 2),
+    "root lazy table": ("def _planted():\n    import hint_eval\n    return hint_eval.score\n", "inside a function", 3),
+}
+
+
+@pytest.mark.parametrize("way", PLANTED)
+def test_the_order_check_finds_a_back_import_planted_in_a_copy_of_hint_eval(tmp_path, way):
+    shutil.copytree(ROOT / "hint_eval", tmp_path / "hint_eval", ignore=shutil.ignore_patterns("__pycache__"))
+    module = tmp_path / "hint_eval" / "submission" / "validation.py"
+    source = module.read_text(encoding="utf-8")
+    code, where, offset = PLANTED[way]
+    module.write_text(source + "\n" + code, encoding="utf-8")
+    line = source.count("\n") + 1 + offset
+    before = set(order_problems(ImportGraph.read(ROOT, ["hint_eval"]).edges, ORDER))
+
+    problems = [p for p in order_problems(ImportGraph.read(tmp_path, ["hint_eval"]).edges, ORDER) if p not in before]
+
+    assert len(problems) == 1, problems
+    start = f"hint_eval.submission.validation line {line}: imports hint_eval.scoring.score {where}; "
+    assert problems[0].startswith(start)
+    assert "; hint_eval order (errors < api < submission < scoring < models" in problems[0]
+    assert problems[0].endswith("submission may not import scoring, above it")
