@@ -107,7 +107,7 @@ def main() -> None:
 
     torch.set_num_threads(1)
     from generator.release import build_release
-    from generator.release.scripted import scripted_episodes
+    from generator.release.build.scripted import scripted_episodes
 
     with tempfile.TemporaryDirectory(prefix="bench-data-") as tmp:
         tmp_path = Path(tmp)

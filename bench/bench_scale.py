@@ -43,11 +43,12 @@ ray_start = 0.0
 t0 = time.perf_counter()
 if executor == "ray":
     import ray
-    from generator.release.ray_executor import LOCAL_SYSTEM_CONFIG  # workers at the local executor's priority
+    from generator.release.build.ray_executor import LOCAL_SYSTEM_CONFIG  # workers at the local executor's priority
     ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING, configure_logging=False,
              _system_config=LOCAL_SYSTEM_CONFIG)
     ray_start = time.perf_counter() - t0
-from generator.release import build_release, writer
+from generator.release import build_release
+from generator.release.build import writer
 # The shortcut audit a 2.0 build runs after writing (its gate, issue 10) is not what is measured here:
 # replaced by a no-op in this child only, so the figures are simulation and writing.
 writer.audit_build = lambda root, plan, progress: ("", {}, None)

@@ -1,6 +1,6 @@
 """``hint-gen render``: draw a simulated episode, or a recorded test episode of a release, to PNG or GIF.
 
-The drawing lives in :mod:`generator.render` (and :mod:`generator.release.render_release`); this
+The drawing lives in :mod:`generator.render` (and :mod:`generator.release.card.figure`); this
 module only parses the command line and picks which episode to draw.
 """
 
@@ -49,7 +49,7 @@ def render_command(episode: str | None, out: str, intent: str | None, seed: int 
     EPISODE is a test episode id of that release and the picture shows what the sensors saw.
     """
     if release_dir is not None:
-        from generator.release.render_release import render_release_episode
+        from generator.release.card.figure import render_release_episode
 
         click.echo(str(render_release_episode(release_dir, out, episode)))
         return

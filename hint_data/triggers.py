@@ -1,7 +1,7 @@
 """Trigger snapshots of labelled episodes by the release gate's rule, for training and model selection.
 
 The triggers (spatial first crossings of 5..1 m, temporal 1..9 s) are located on the episodes' own
-tracked LiDAR state with the code the shortcut gate uses (:mod:`generator.release.audit_features`,
+tracked LiDAR state with the code the shortcut gate uses (:mod:`generator.release.audit.features`,
 imported lazily: the generator may import nothing of ``hint_data``), so model selection on the
 validation split reads the validation split only, never the test set. numpy only; the baselines
 turn the windows into tensors themselves.
@@ -18,7 +18,7 @@ from hint_data.windows import Episodes
 
 def gate_snapshots(episodes: Episodes) -> tuple[Any, Any]:
     """``(audit episodes, snapshots)`` of ``episodes`` by the release gate's rule."""
-    from generator.release.audit_features import AuditEpisodes, tracked_snapshots
+    from generator.release.audit.features import AuditEpisodes, tracked_snapshots
 
     skeleton = episodes.skeleton if episodes.skeleton is not None else np.zeros((*episodes.present.shape, 135),
                                                                                  np.float32)
@@ -41,8 +41,8 @@ def trigger_windows(episodes: Episodes) -> dict[str, Any]:
     Keys ``lidar``, ``skeleton``, ``valid``, ``label``, ``cell`` (N,) names ('spatial-3', ...) and
     ``reference`` (N,) bool, the reference condition's snapshots (spatial 3 m + temporal 5 s).
     """
-    from generator.release.audit import REFERENCE
-    from generator.release.audit_features import cut_windows
+    from generator.release.audit.features import cut_windows
+    from generator.release.audit.probes import REFERENCE
 
     audit, snaps = gate_snapshots(episodes)
     w = cut_windows(audit, snaps)

@@ -56,8 +56,9 @@ def _imports(module: str) -> dict[str, tuple[int, bool]]:
 
 GRAPH = {m: _imports(m) for m in MODULES}
 PLUGIN_API = ("hint_eval", "hint_eval.api")
-# the hint_data modules that may import the generator (lazily): regeneration, the audit, the gate's trigger rule
-GENERATOR_USERS = ("hint_data.acquire", "hint_data.audit", "hint_data.triggers")
+# the hint_data modules that may import the generator (lazily): regeneration, the audit, the gate's trigger rule,
+# and the release metadata builders (README.md, croissant.json) that a public export rewrites
+GENERATOR_USERS = ("hint_data.acquire", "hint_data.audit", "hint_data.triggers", "hint_data.metadata")
 
 
 def test_imports_point_one_way():

@@ -1,7 +1,9 @@
-"""Versioned dataset releases: presets, simulation in worker processes, writer, triggers, data card.
+"""Versioned dataset releases, in subpackages by job.
 
-The public entry point is :func:`build_release` (``hint-gen dataset`` calls it; ``hint-data get
---source regenerate`` calls it lazily).
+``versions`` (the presets and the seeds and ids derived from them) < ``card`` (data card, tool
+metadata, figure) < ``audit`` (shortcut probes and the build's gate) < ``build`` (simulation,
+executors, the writer). The public entry point is :func:`build_release` (``hint-gen dataset``
+calls it; ``hint-data get --source regenerate`` calls it lazily).
 """
 
 from __future__ import annotations
@@ -11,8 +13,8 @@ from typing import Any
 
 
 def build_release(version: str, out_dir: Path, **kwargs: Any) -> Path:
-    """Write ``out_dir/hint-<version>/``; see :func:`generator.release.writer.build_release`."""
-    from generator.release.writer import build_release as _build
+    """Write ``out_dir/hint-<version>/``; see :func:`generator.release.build.writer.build_release`."""
+    from generator.release.build.writer import build_release as _build
 
     return _build(version, out_dir, **kwargs)
 

@@ -19,7 +19,7 @@ def test_approach_phase_ends_at_each_episodes_last_trigger():
     # frames 10..90 are the temporal triggers (1-9 s at 10 Hz): every episode's phase reaches them
     assert phase[:, :91].all()
     # and stops at its last trigger (the gate's rule), so later frames (near the robot) are outside it
-    from generator.release.audit_features import AuditEpisodes, tracked_snapshots
+    from generator.release.audit.features import AuditEpisodes, tracked_snapshots
 
     snaps = tracked_snapshots(AuditEpisodes(eps.lidar, eps.track_valid, eps.skeleton, eps.present, eps.label))
     for e in range(eps.n_episodes):

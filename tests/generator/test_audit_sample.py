@@ -5,7 +5,7 @@ from __future__ import annotations
 import pyarrow.parquet as pq
 import pytest
 
-from generator.release import audit_data
+from generator.release.audit import folder as audit_data
 from tests.fakes import build_fake_release
 
 SIZE = {"train_per_class": 10, "test_per_class": 7, "frames": 60}
@@ -64,8 +64,8 @@ def test_a_build_above_the_cap_says_so_in_its_data_card(tmp_path, monkeypatch):
     import dataclasses
 
     from generator.release import build_release
-    from generator.release import writer as writer_mod
-    from generator.release.scripted import scripted_episodes
+    from generator.release.build import writer as writer_mod
+    from generator.release.build.scripted import scripted_episodes
     from generator.release.versions import preset
 
     gated = dataclasses.replace(preset("mini", 10), gate=True)

@@ -18,8 +18,8 @@ import pytest
 import schemas
 from generator.errors import ReleaseError
 from generator.release import build_release
-from generator.release import writer as writer_mod
-from generator.release.scripted import scripted_episodes
+from generator.release.build import writer as writer_mod
+from generator.release.build.scripted import scripted_episodes
 from generator.release.versions import episode_seed, preset, split_of
 from hint_data.release import open_release
 
@@ -300,8 +300,8 @@ def test_release_from_the_shipped_policies(tmp_path):
 
 
 def test_a_small_1_0_build_quotes_the_registered_releases_figures(tmp_path, monkeypatch):
-    from generator.release.datacard import Card
-    from generator.release.datacard_flaws import flaws_section
+    from generator.release.card.datacard import Card
+    from generator.release.card.flaws import flaws_section
 
     inputs: dict = {}
     render = writer_mod.render_datacard

@@ -10,9 +10,9 @@ import pytest
 
 from generator.errors import ReleaseError
 from generator.release import build_release
-from generator.release import writer as writer_mod
-from generator.release.gate import MIN_VAL_PER_CLASS, plan
-from generator.release.scripted import scripted_episodes
+from generator.release.audit.gate import MIN_VAL_PER_CLASS, plan
+from generator.release.build import writer as writer_mod
+from generator.release.build.scripted import scripted_episodes
 from generator.release.versions import preset
 
 PER_CLASS = 10  # 2 validation episodes per class: enough for the scripted classes to give themselves away

@@ -11,8 +11,8 @@ import pytest
 
 from generator.errors import ReleaseError
 from generator.release import build_release, versions
-from generator.release.scripted import scripted_episodes
-from generator.release.simulate import make_chunks
+from generator.release.build.scripted import scripted_episodes
+from generator.release.build.simulate import make_chunks
 
 PER_CLASS = 2
 

@@ -14,8 +14,8 @@ import pytest
 
 import schemas
 from generator.release import build_release
-from generator.release.datacard import MODELLING_NOTES
-from generator.release.scripted import scripted_episodes
+from generator.release.build.scripted import scripted_episodes
+from generator.release.card.datacard import MODELLING_NOTES
 from hint_data.public import export_public
 from hint_data.release import open_release
 

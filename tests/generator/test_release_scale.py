@@ -14,8 +14,8 @@ import pytest
 
 from generator.errors import ReleaseError
 from generator.release import build_release
-from generator.release import writer as writer_mod
-from generator.release.scripted import scripted_episodes
+from generator.release.build import writer as writer_mod
+from generator.release.build.scripted import scripted_episodes
 
 
 def build(out: Path, **kw) -> Path:
@@ -121,7 +121,7 @@ def test_cli_address_needs_the_ray_executor(tmp_path):
 
 def test_a_local_ray_instance_runs_its_workers_at_the_local_executors_priority():
     """Ray's default worker niceness (15) would let any other job take the CPU from a local Ray build."""
-    from generator.release import ray_executor
+    from generator.release.build import ray_executor
 
     calls = []
 
@@ -139,7 +139,7 @@ def test_a_local_ray_instance_runs_its_workers_at_the_local_executors_priority()
 
 
 def test_local_workers_are_forked_only_on_linux(monkeypatch):
-    from generator.release import executors
+    from generator.release.build import executors
 
     for platform, method in (("linux", "fork"), ("darwin", "spawn"), ("win32", "spawn")):
         monkeypatch.setattr(executors.sys, "platform", platform)
@@ -149,7 +149,7 @@ def test_local_workers_are_forked_only_on_linux(monkeypatch):
 @pytest.mark.slow
 def test_spawned_local_workers_build_the_same_release(local_mini, tmp_path, monkeypatch):
     """Off Linux the local workers are spawned, not forked; the build is the same file for file."""
-    from generator.release import executors
+    from generator.release.build import executors
 
     asked: list[str] = []
     monkeypatch.setattr(executors, "start_method", lambda: asked.append("spawn") or "spawn")

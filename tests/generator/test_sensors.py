@@ -9,7 +9,7 @@ import pytest
 
 from generator.config import load_config
 from generator.episodes import PHASES, EpisodeBatch
-from generator.release.scripted import scripted_episodes
+from generator.release.build.scripted import scripted_episodes
 from generator.sensors import gait as gm
 from generator.sensors.detection import detect_people
 from generator.sensors.lidar import leg_positions, lidar_geometry, scan_legs, window_size

@@ -138,7 +138,7 @@ def test_a_2_0_release_card_reports_the_world_section_and_its_frames_obey_the_al
     import pyarrow.parquet as pq
 
     from generator.recorder import record_episodes
-    from generator.release import writer
+    from generator.release.build import writer
     from generator.release.versions import preset
 
     small = dataclasses.replace(preset("mini", 2), config="2.0")
@@ -162,7 +162,7 @@ def test_mini_is_a_small_2_0_built_from_the_2_0_policies(tmp_path):
 
     from generator.agents import world_policy_dir
     from generator.policy_io import policy_paths, sha256_file
-    from generator.release.writer import build_release
+    from generator.release.build.writer import build_release
 
     root = build_release("mini", tmp_path, episodes_per_class=1, workers=1, progress=False)
     manifest = json.loads((root / "manifest.json").read_text())

@@ -66,7 +66,7 @@ def test_the_same_release_gives_the_same_figures(clean):
 
 
 def test_probes_fit_in_two_processes_give_the_figures_of_one(distinct):
-    from generator.release.audit_data import audit_folder
+    from generator.release.audit.folder import audit_folder
 
     one = audit_folder(distinct, ("val", "test"), resamples=50, workers=1)
     two = audit_folder(distinct, ("val", "test"), resamples=50, workers=2)
@@ -76,7 +76,7 @@ def test_probes_fit_in_two_processes_give_the_figures_of_one(distinct):
 
 @pytest.mark.parametrize("platform", ["darwin", "win32"])
 def test_probes_fit_here_where_fork_is_unsafe(monkeypatch, platform):
-    from generator.release.audit import probe_pool
+    from generator.release.audit.probes import probe_pool
 
     monkeypatch.setattr(sys, "platform", platform)
     # no pool: the fits run in the calling process, the path of workers=1 (same figures, see the test above)
@@ -84,7 +84,7 @@ def test_probes_fit_here_where_fork_is_unsafe(monkeypatch, platform):
 
 
 def test_probes_fork_on_linux(monkeypatch):
-    from generator.release.audit import probe_pool
+    from generator.release.audit.probes import probe_pool
 
     monkeypatch.setattr(sys, "platform", "linux")
     pool = probe_pool(2)
@@ -119,7 +119,7 @@ def test_an_unlabelled_release_is_refused_without_traceback(clean, tmp_path):
 
 
 def test_val_snapshots_follow_the_tracked_trigger_rule():
-    from generator.release.audit_features import AuditEpisodes, tracked_snapshots
+    from generator.release.audit.features import AuditEpisodes, tracked_snapshots
 
     lidar = np.zeros((1, 100, 9), np.float32)
     lidar[0, :, 0:2] = (3.0, 2.0)
@@ -138,7 +138,7 @@ def test_val_snapshots_follow_the_tracked_trigger_rule():
 
 def test_the_trigger_table_probe_is_reported_but_never_gated():
     """It reads future triggers, which only the private bundle holds (public exports withhold the table)."""
-    from generator.release.audit import gate_failures
+    from generator.release.audit.probes import gate_failures
 
     def entry(kind, acc):
         return {"kind": kind, "reference": {"accuracy": acc}}

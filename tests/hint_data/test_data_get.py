@@ -151,7 +151,7 @@ def test_regenerate_mini_with_the_real_release_writer(monkeypatch, hint_data_hom
     depend on trained policies; the layout and manifest are what is under test.
     """
     import generator.release as real
-    from generator.release.scripted import scripted_episodes
+    from generator.release.build.scripted import scripted_episodes
 
     monkeypatch.setattr(real, "build_release", functools.partial(real.build_release, recorder=scripted_episodes))
     result = acquire.obtain("mini", source="regenerate", workers=1, progress=False)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from generator.release.datacard_world import LABELS, world_bar_misses, world_shares
+from generator.release.card.world import LABELS, world_bar_misses, world_shares
 from generator.release.versions import Preset, preset
 from generator.world_stats import WALL_CONTACT_M
 

@@ -12,7 +12,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from generator.policy_io import sha256_file
-from generator.release.memory import give_back
+from generator.release.build.memory import give_back
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
 
 
@@ -23,11 +23,14 @@ class FileLog:
     root: Path
     entries: dict[str, dict[str, Any]] = field(default_factory=dict)
 
-    def write_bytes(self, relative: str, data: bytes, rows: int | None = None, sha256: str | None = None) -> None:
-        """Write ``data`` to ``root/relative`` through a temporary name and record it (``sha256`` if known)."""
+    def write_bytes(self, relative: str, data: bytes, rows: int | None = None,
+                    sha256: str | None = None) -> dict[str, Any]:
+        """Write ``data`` to ``root/relative`` through a temporary name, record it (``sha256`` if known) and
+        return its manifest entry."""
         write_bytes_atomically(self.root / relative, data)
         digest = sha256 or hashlib.sha256(data).hexdigest()
         self.entries[relative] = {"path": relative, "size": len(data), "sha256": digest, "rows": rows}
+        return self.entries[relative]
 
     def write_table(self, relative: str, table: pa.Table, metadata: dict[str, str]) -> None:
         """Write ``table`` as one Parquet row group with ``metadata`` merged into its key-value metadata."""

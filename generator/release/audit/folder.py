@@ -17,8 +17,8 @@ import pyarrow.parquet as pq
 
 import schemas
 from generator.errors import ReleaseError
-from generator.release.audit import RESAMPLES, probe_pool, run_audits
-from generator.release.audit_features import AuditEpisodes, Snapshots, snapshots_from_rows, tracked_snapshots
+from generator.release.audit.features import AuditEpisodes, Snapshots, snapshots_from_rows, tracked_snapshots
+from generator.release.audit.probes import RESAMPLES, probe_pool, run_audits
 
 LAYOUT = schemas.layout()
 FILES = LAYOUT["files"]

@@ -1,6 +1,6 @@
 """The shortcut audit (docs/design.md section 11): small probes fit on the training split, scored on snapshots.
 
-Each probe of :mod:`generator.release.audit_features` is a small gradient-boosted classifier
+Each probe of :mod:`generator.release.audit.features` is a small gradient-boosted classifier
 (scikit-learn's ``HistGradientBoostingClassifier``, fixed settings, no early stopping, so the
 same data give the same figures). It is fit on the training split's trigger snapshots (cut with
 the trigger rules on the episodes' tracked state) and scored on the evaluation snapshots: the
@@ -28,7 +28,7 @@ import numpy as np
 
 import schemas
 from generator.errors import ReleaseError
-from generator.release.audit_features import (
+from generator.release.audit.features import (
     PROBES,
     SHORTCUTS,
     WITHHELD,

@@ -6,7 +6,7 @@ camera's depth range, the share of frames with a valid laser track, and the walk
 distribution. The section 11 bars (wall contact at most 3 % per class; spreads between classes
 of at most 15 points for the camera and 10 for the track) are checked and the result printed.
 Release 1.0 (the ``default`` world) does not get this section: its card's "Known flaws" section
-(:mod:`generator.release.datacard_flaws`) gives the same shares against these bars.
+(:mod:`generator.release.card.flaws`) gives the same shares against these bars.
 """
 
 from __future__ import annotations

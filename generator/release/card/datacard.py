@@ -10,8 +10,8 @@ import numpy as np
 
 import generator
 import schemas
-from generator.release.datacard_flaws import flaws_section
-from generator.release.datacard_world import render_world_section
+from generator.release.card.flaws import flaws_section
+from generator.release.card.world import render_world_section
 
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
@@ -79,7 +79,7 @@ class Card:
     """What the data card's sections read: the writer's inputs, plus the manifest summary they fill.
 
     ``inputs`` holds ``preset, config, digest, rate_hz, behaviour, train, test, triggers`` (see
-    :func:`generator.release.writer.build_release`); a section that computes something the
+    :func:`generator.release.build.writer.build_release`); a section that computes something the
     manifest's ``counts`` needs stores it in ``summary``.
     """
 
@@ -261,7 +261,7 @@ def sensor_quality_section(card: Card) -> list[str]:
 
 def world_section(card: Card) -> list[str]:
     """Section 11's per-class world and sensor shares (named worlds only: 1.0's card gives its shares
-    in :func:`~generator.release.datacard_flaws.flaws_section`)."""
+    in :func:`~generator.release.card.flaws.flaws_section`)."""
     if card.preset.config == "default":
         return []
     text, summary = render_world_section(card.inputs)

@@ -1,7 +1,7 @@
 """Run a release's chunks: in this process, in local worker processes, or as Ray tasks.
 
-The chunk work itself is :func:`generator.release.simulate.run_chunk`; this module only decides
-where it runs, above both the local pool and :mod:`generator.release.ray_executor` (so neither of
+The chunk work itself is :func:`generator.release.build.simulate.run_chunk`; this module only decides
+where it runs, above both the local pool and :mod:`generator.release.build.ray_executor` (so neither of
 those imports the other).
 """
 
@@ -14,8 +14,8 @@ from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
-from generator.release.ray_executor import run_chunks_ray
-from generator.release.simulate import Chunk, Recorder, run_chunk, window_size
+from generator.release.build.ray_executor import run_chunks_ray
+from generator.release.build.simulate import Chunk, Recorder, run_chunk, window_size
 
 EXECUTORS: tuple[str, ...] = ("local", "ray")
 

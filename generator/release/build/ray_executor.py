@@ -1,7 +1,7 @@
 """Run a release's chunks as Ray tasks: on a local Ray instance, or on a cluster (``--address``).
 
-The seam is :func:`generator.release.executors.run_chunks`: each task runs the same
-:func:`~generator.release.simulate.run_chunk` as a local worker, and the parent process writes
+The seam is :func:`generator.release.build.executors.run_chunks`: each task runs the same
+:func:`~generator.release.build.simulate.run_chunk` as a local worker, and the parent process writes
 the results with the same writer, so a Ray build is byte-identical to a local one (same machine
 and package versions). Ray is an optional extra (``pip install 'hint-bench[scale]'``) and is
 imported only here.
@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from generator.errors import GeneratorError, ReleaseError
-from generator.release.simulate import Chunk, Recorder, run_chunk, window_size
+from generator.release.build.simulate import Chunk, Recorder, run_chunk, window_size
 
 INSTALL_HINT = "pip install 'hint-bench[scale]'"
 
@@ -106,7 +106,7 @@ def run_chunks_ray(chunks: list[Chunk], recorder: Recorder | None, config: dict[
     """Yield ``(index, result)`` for every chunk as its Ray task completes.
 
     ``workers`` is the number of CPUs of a local Ray instance; with ``address`` the cluster's CPUs are
-    used. At most :func:`~generator.release.simulate.window_size` tasks are in flight, so the object
+    used. At most :func:`~generator.release.build.simulate.window_size` tasks are in flight, so the object
     store holds a bounded number of results whatever the release's size.
     """
     ray = import_ray()

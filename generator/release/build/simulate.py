@@ -18,7 +18,7 @@ import numpy as np
 
 import schemas
 from generator.episodes import EpisodeBatch
-from generator.release.triggers import find_triggers, snapshot_bytes
+from generator.release.build.triggers import find_triggers, snapshot_bytes
 from generator.release.versions import episode_seed, test_episode_id, train_episode_id
 from generator.sensors.pipeline import observe
 from generator.world_stats import wall_distance

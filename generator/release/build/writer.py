@@ -23,16 +23,16 @@ import generator
 import schemas
 from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
-from generator.release import tables
-from generator.release.datacard import position_error, render_datacard, skeleton_counts
-from generator.release.executors import EXECUTORS, run_chunks
-from generator.release.files import FileLog
-from generator.release.gate import GatePlan, audit_build
-from generator.release.gate import plan as plan_gate
-from generator.release.memory import give_back
-from generator.release.metadata import write_metadata
-from generator.release.scratch import Scratch
-from generator.release.simulate import (
+from generator.release.build import tables
+from generator.release.card.datacard import position_error, render_datacard, skeleton_counts
+from generator.release.build.executors import EXECUTORS, run_chunks
+from generator.release.build.files import FileLog
+from generator.release.audit.gate import GatePlan, audit_build
+from generator.release.audit.gate import plan as plan_gate
+from generator.release.build.memory import give_back
+from generator.release.card.metadata import write_tool_metadata
+from generator.release.build.scratch import Scratch
+from generator.release.build.simulate import (
     Chunk,
     Recorder,
     behaviour_source,
@@ -40,7 +40,7 @@ from generator.release.simulate import (
     make_chunks,
     preload_policies,
 )
-from generator.release.triggers import find_triggers, trigger_table
+from generator.release.build.triggers import find_triggers, trigger_table
 from generator.release.versions import (
     SEED_RULE,
     SPLIT_OFFSET,
@@ -118,14 +118,14 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         workers: worker processes (default: all cores).
         progress: show progress bars on stderr.
         recorder: the episode source (default: :func:`generator.recorder.record_episodes` with the
-            shipped SAC policies); tests pass :func:`generator.release.scripted.scripted_episodes`.
+            shipped SAC policies); tests pass :func:`generator.release.build.scripted.scripted_episodes`.
         id_key_file: a file whose bytes key the test ids (a hidden-label release); without it a keyed
             version derives its key from its seed. The key is never written into the release.
         executor: ``"local"`` (worker processes) or ``"ray"`` (Ray tasks; the optional ``scale`` extra).
             Both give the same bytes.
         address: with ``executor="ray"``, the Ray cluster to run on (``host:port`` or ``"auto"``);
             default: a local Ray instance with ``workers`` CPUs.
-        gate: the shortcut gate (:mod:`generator.release.gate`): None follows the version's
+        gate: the shortcut gate (:mod:`generator.release.audit.gate`): None follows the version's
             declaration, True enforces it, False skips it (the audit still goes into the data card).
 
     If the folder already holds this exact release (same version, generator, config digest, seeds
@@ -157,7 +157,7 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         raise ReleaseError(f"--address {address} names a Ray cluster, but the executor is {executor!r}. Add "
                            f"--executor ray, or leave --address out.")
     if executor == "ray":
-        from generator.release.ray_executor import import_ray
+        from generator.release.build.ray_executor import import_ray
 
         import_ray()  # refuse before anything is written when Ray is missing
     partial = out_dir / f".hint-{version}.partial-{os.getpid()}"
@@ -274,7 +274,8 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
                    **summary},
         **({"audit": audit_entry} if audit_entry else {}),
     })
-    write_metadata(log, manifest, card)  # README.md and croissant.json: listed by the manifest, written last
+    # README.md and croissant.json: listed by the manifest, written last
+    write_tool_metadata(root, manifest, card, log.manifest_files(), log.write_bytes)
     manifest["files"] = log.manifest_files()
     text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     write_bytes_atomically(root / FILES["manifest"], text)

@@ -60,8 +60,8 @@ def audit_build(root: Path, gate: GatePlan, progress: bool) -> tuple[str, dict[s
     Returns the data card's section, the manifest's ``audit`` entry and, when the gate refuses,
     the one-paragraph reason (the caller raises it before writing the manifest).
     """
-    from generator.release.audit import audit_markdown, gate_message
-    from generator.release.audit_data import audit_folder, sample_note
+    from generator.release.audit.folder import audit_folder, sample_note
+    from generator.release.audit.probes import audit_markdown, gate_message
 
     if not gate.audit:
         note = f"## Shortcut audit\n\nNot run: gate {gate.state}.\n" if gate.state else ""
