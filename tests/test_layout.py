@@ -70,8 +70,9 @@ GRAPH_READ = ImportGraph.read(ROOT, PACKAGES)
 MODULES = GRAPH_READ.modules
 GRAPH = GRAPH_READ.edges
 PLUGIN_API = ("hint_eval", "hint_eval.api")
-# the hint_data modules that may import the generator (lazily): regeneration, the audit, the gate's trigger rule
-GENERATOR_USERS = ("hint_data.acquire", "hint_data.audit", "hint_data.triggers")
+# the hint_data modules that may import the generator (lazily): regeneration, the audit, the gate's trigger rule,
+# and the release metadata builders (README.md, croissant.json) that a public export rewrites
+GENERATOR_USERS = ("hint_data.acquire", "hint_data.audit", "hint_data.triggers", "hint_data.metadata")
 
 
 def test_imports_point_one_way():
