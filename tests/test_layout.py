@@ -25,7 +25,7 @@ PACKAGES = ("generator", "hint_data", "hint_eval", "baselines", "schemas")
 # keeps its name here, and the subpackage may get its own entry ("generator.release": [...]).
 ORDER: dict[str, list[str]] = {
     "schemas": ["kit"],
-    "schemas.kit": ["atomic croissant extras hfcard lazy suggest version", "clikit"],
+    "schemas.kit": ["atomic extras lazy suggest version", "clikit"],
     "generator": [
         "errors sampling world world_stats",
         "config episodes",
