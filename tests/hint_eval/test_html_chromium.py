@@ -85,6 +85,19 @@ def test_page_screenshot(page, tmp_path):
         shutil.copyfile(shot, keep)
 
 
+def test_page_says_what_it_ranks_by_and_its_table_fits_a_1400_px_window(page, tmp_path):
+    index, _ = page
+    result = _chromium(tmp_path, "--window-size=1400,900", "--dump-dom", index.as_uri())
+    assert result.returncode == 0, result.stderr[-2000:]
+    dom = result.stdout
+    intro = " ".join(re.findall(r'<p class="lede">(.*?)</p>', dom, flags=re.S))
+    assert "Ranked by the early-recognition score" in intro
+    assert "Ranks are by" not in intro  # one statement of the ranking, not two that disagree
+    width = int(re.search(r'data-width="(\d+)"', dom).group(1))
+    room = int(re.search(r'data-room="(\d+)"', dom).group(1))
+    assert 1000 < room <= 1400 and width <= room, f"the table needs {width} px and has {room}: it scrolls sideways"
+
+
 def test_missing_chromium_fails_with_the_setup_instruction(tmp_path, monkeypatch):
     monkeypatch.setattr(f"{__name__}.CHROMIUM", tmp_path / "no-chromium")
     with pytest.raises(pytest.fail.Exception, match=r"tests/system_setup\.sh"):
