@@ -59,7 +59,8 @@ def test_checks_catch_a_model_that_peeks_at_the_batch():
 def test_stgcnn_graph_is_bridged_and_partitioned():
     from baselines.stgcnn import BRIDGES, POSE_EDGES, hop_distance, spatial_partitions
 
-    assert len(POSE_EDGES) == 35
+    assert {j for edge in POSE_EDGES for j in edge} == set(range(33))  # every landmark is in the graph
+    assert len({frozenset(edge) for edge in POSE_EDGES}) == len(POSE_EDGES)  # no edge twice
     assert np.isinf(hop_distance(POSE_EDGES)).any()  # face, mouth and body are apart without bridges
     with pytest.raises(ValueError, match="disconnected"):
         spatial_partitions(POSE_EDGES)

@@ -7,10 +7,10 @@ import sys
 import pytest
 from click.testing import CliRunner
 
-from hint_eval.api import Model
 from hint_eval.cli import cli
 from hint_eval.errors import ModelLoadError, UnknownModelError
 from hint_eval.models.registry import available, canonical_name, create, model_class, register, unregister
+from tests.stubs import UniformModel, registered
 
 BASELINES = ["fusion", "geo", "lstm", "simlpe", "stgcnn", "trans"]
 
@@ -92,37 +92,25 @@ def test_weights_of_another_model_are_refused(tmp_path):
 
 
 def test_registered_class_is_usable():
-    class Constant(Model):
-        name, modality, window = "constant", "lidar", 1
+    class Constant(UniformModel):
+        name = "constant"
 
-        def fit(self, train, val=None, seed=0):
-            return self
-
-        def predict_proba(self, batch):
-            import numpy as np
-
-            return np.full((len(batch["valid"]), 3), 1 / 3)
-
-        def save(self, path):
-            pass
-
-        @classmethod
-        def load(cls, path):
-            return cls()
-
-    register("constant", Constant)
-    try:
+    with registered(Constant):
         assert "constant" in available()
         assert isinstance(create("constant"), Constant)
-    finally:
-        unregister("constant")
     assert "constant" not in available()
 
 
-def test_cli_check_model_unknown_name_exits_1_with_suggestion():
+def test_cli_check_model_unknown_name_exits_1_with_suggestion(monkeypatch, capsys):
+    from hint_eval.cli import main
+
     result = CliRunner().invoke(cli, ["check-model", "simple"], standalone_mode=False, catch_exceptions=True)
     assert isinstance(result.exception, UnknownModelError)
-    assert "Did you mean 'simlpe'?" in str(result.exception)
+    monkeypatch.setattr(sys, "argv", ["hint-eval", "check-model", "simple"])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code == 1
+    assert "Did you mean 'simlpe'?" in capsys.readouterr().err
 
 
 def test_cli_main_reports_unknown_model_without_traceback(monkeypatch, capsys):

@@ -20,6 +20,7 @@ from hint_eval.report.meta import latency_source, merge_meta, meta_from_json, re
 from hint_eval.report.paper import comparisons, paper_model, paper_results, ranking_checks
 from hint_eval.report.tables import ColumnSpec, ModelMeta, format_cell, table1, table2, table3
 from tests.hint_eval.report_fixtures import synthetic_rows, synthetic_summary
+from tests.stubs import UniformModel, registered
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -208,35 +209,17 @@ def test_meta_from_json_marks_latency_sources_and_merges():
 
 
 def test_registry_meta_reads_registered_plugin_and_skips_unknown():
-    from hint_eval import models
-    from hint_eval.api import Model
 
-    class FakeHeuristic(Model):
+    class FakeHeuristic(UniformModel):
         """Tiny heuristic for a test.
 
         More text that is not the architecture line.
         """
 
-        name, modality, window, trainable = "fake-report-model", "skeleton", 1, False
+        name, modality = "fake-report-model", "skeleton"
 
-        def fit(self, train, val=None, seed=0):
-            return self
-
-        def predict_proba(self, batch):
-            return np.full((len(batch["valid"]), 3), 1 / 3)
-
-        def save(self, path):
-            pass
-
-        @classmethod
-        def load(cls, path):
-            return cls()
-
-    models.register("fake-report-model", FakeHeuristic)
-    try:
+    with registered(FakeHeuristic):
         found = registry_meta(["fake-report-model", "not-registered"])
-    finally:
-        models.unregister("fake-report-model")
     assert set(found) == {"fake-report-model"}
     meta = found["fake-report-model"]
     assert (meta.modality, meta.architecture, meta.trainable) == ("skeleton", "Tiny heuristic for a test", False)

@@ -21,6 +21,7 @@ from hint_eval.models.latency import gpu_available
 from hint_eval.models.train import train_models
 from hint_eval.run.runner import round_probabilities, run
 from hint_eval.scoring.results import STAMP_COLUMNS
+from tests.stubs import UniformModel, registered
 
 NAMES = ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"]
 ROOT = Path(__file__).resolve().parents[2]
@@ -246,14 +247,11 @@ def test_an_error_in_a_worker_reaches_the_caller_as_itself(fake_release, tmp_pat
             echo=lambda s: None, threads=2)
 
 
-class ThreadSpy(Model):
-    """Tiny heuristic for a test: uniform probabilities; notes torch's thread count when it predicts."""
+class ThreadSpy(UniformModel):
+    """The uniform stub, noting torch's thread count when it predicts."""
 
-    name, modality, window, trainable = "threadspy", "lidar", 1, False
+    name = "threadspy"
     seen: ClassVar[list[int]] = []
-
-    def fit(self, train, val=None, seed=0):
-        return self
 
     def predict_frames(self, episodes):
         import torch
@@ -261,25 +259,12 @@ class ThreadSpy(Model):
         ThreadSpy.seen.append(torch.get_num_threads())
         return np.full((int(episodes.present.sum()), 3), 1 / 3)
 
-    def predict_proba(self, batch):
-        return np.full((len(batch["valid"]), 3), 1 / 3)
-
-    def save(self, path):
-        pass
-
-    @classmethod
-    def load(cls, path):
-        return cls()
-
 
 @pytest.fixture
 def thread_spy():
-    from hint_eval.models.registry import register, unregister
-
     ThreadSpy.seen.clear()
-    register(ThreadSpy.name, ThreadSpy)
-    yield ThreadSpy
-    unregister(ThreadSpy.name)
+    with registered(ThreadSpy):
+        yield ThreadSpy
 
 
 def _quick_run(names, fake_release, folder, **options):
@@ -320,10 +305,7 @@ class BatchSpy(ThreadSpy):
 
 
 def test_the_runner_sends_each_model_its_own_batch_size_unless_one_is_asked_for(fake_release, tmp_path):
-    from hint_eval.models.registry import register, unregister
-
-    register(BatchSpy.name, BatchSpy)
-    try:
+    with registered(BatchSpy):
         BatchSpy.sizes.clear()
         _quick_run(["batchspy"], fake_release, tmp_path / "a", echo=lambda s: None)
         predicted = [n for n in BatchSpy.sizes if n > 1]  # the latency calls are batch 1
@@ -331,5 +313,3 @@ def test_the_runner_sends_each_model_its_own_batch_size_unless_one_is_asked_for(
         BatchSpy.sizes.clear()
         _quick_run(["batchspy"], fake_release, tmp_path / "b", echo=lambda s: None, batch_size=5)
         assert max(BatchSpy.sizes) == 5
-    finally:
-        unregister(BatchSpy.name)
