@@ -1,5 +1,6 @@
-"""JSON documents shared by every HINT-Bench package: the release layout and the JSON Schemas.
+"""JSON documents shared by every HINT-Bench package: the release layout, the versions and the JSON Schemas.
 
+:mod:`schemas.registry` is the one reader of ``versions.json`` (checked against ``versions.schema.json``).
 The subpackage :mod:`schemas.kit` holds the few code helpers every package shares (see its docstring).
 
 This is a data package (it ships inside the wheel). Any package may read it: it imports
@@ -34,17 +35,3 @@ def load(name: str) -> dict[str, Any]:
 def layout() -> dict[str, Any]:
     """The release layout (labels, noise levels, triggers, columns, file names)."""
     return load("layout.json")
-
-
-def versions() -> dict[str, dict[str, Any]]:
-    """The release versions of ``versions.json`` by name, in file order (without its ``$`` keys).
-
-    The one reader of that file: the generator takes the episode counts, seeds and config of an
-    entry, ``hint_data.registry`` the hosting fields and the checks.
-    """
-    return {name: entry for name, entry in load("versions.json").items() if not name.startswith("$")}
-
-
-def default_version() -> str:
-    """The version every command uses when none is given (``"$default"`` of ``versions.json``)."""
-    return str(load("versions.json")["$default"])

@@ -33,3 +33,22 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(threads)
+
+
+@pytest.fixture
+def versions_document(monkeypatch):
+    """Make the one versions reader (schemas.registry) read a document of the test's own for the test.
+
+    Returns ``use(document)``: from then on the generator's presets and hint_data's registry both
+    see ``document`` (a parsed versions.json, checked by the schema as the file would be). Undone
+    after the test.
+    """
+    import copy
+
+    from schemas import registry
+
+    def use(document):
+        document = copy.deepcopy(document)
+        monkeypatch.setattr(registry, "table", lambda: registry.parse(document))
+
+    return use

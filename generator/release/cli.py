@@ -6,11 +6,11 @@ from pathlib import Path
 
 import click
 
-import schemas
+from schemas import registry
 
 
 @click.command("dataset")
-@click.option("--version", "version", default=schemas.default_version(), show_default=True,
+@click.option("--version", "version", default=registry.default_version(), show_default=True,
               help="Dataset version of schemas/versions.json (2.0, 1.0 or mini).")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Parent folder; the release is written to OUT/hint-<version>/.")

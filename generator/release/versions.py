@@ -1,7 +1,8 @@
 """Release version presets (``schemas/versions.json``) and the seeds and ids derived from them.
 
-``schemas/versions.json`` is data shared with ``hint_data`` (which adds the hosting fields); the
-generator reads only ``episodes_per_class``, ``seed`` and ``config``.
+``schemas/versions.json`` is data shared with ``hint_data`` (which reads the hosting fields), read
+and checked against its schema by the one reader :mod:`schemas.registry`; the generator reads
+``episodes_per_class``, ``seed``, ``config``, ``ids`` and ``gate``.
 
 Per-episode seeds are arithmetic, so they are disjoint by construction and easy to reproduce::
 
@@ -26,68 +27,53 @@ from __future__ import annotations
 
 import hashlib
 import hmac
-from dataclasses import dataclass
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
-import schemas
 from generator.errors import ReleaseError
-from schemas.kit.suggest import did_you_mean
+from schemas import registry
+from schemas.kit.params import Interval, Param
 
 SPLIT_OFFSET = {"train": 0, "test": 500_000}
-MAX_EPISODES_PER_CLASS = 10_000
-ID_RULES = ("keyed", "recipe")
+MAX_EPISODES_PER_CLASS: int = registry.field_schema("episodes_per_class", "train")["maximum"]
 MIN_KEY_BYTES = 16
 SEED_RULE = "episode seed = base * 1000000 + split_offset[split] + label * 100000 + k (k: index within the class)"
 
+#: What to generate for one release version: its registry entry (one dataclass for the generator and
+#: hint_data, :class:`schemas.registry.ReleaseVersion`), with the overrides of :func:`preset` applied.
+Preset = registry.ReleaseVersion
 
-@dataclass(frozen=True)
-class Preset:
-    """What to generate for one release version."""
+EPISODES_PER_CLASS = Param("episodes_per_class", Interval(int, 1, MAX_EPISODES_PER_CLASS), caller="preset",
+                           fix="Leave --episodes-per-class out to use the version's own counts ('hint-data list').")
+_SEED_FIELD = registry.field_schema("seed")  # an override obeys the bounds of the file's own seeds
+SEED = Param("seed", Interval(int, _SEED_FIELD["minimum"], _SEED_FIELD["maximum"]), caller="preset",
+             fix="Leave --seed out to use the version's own seed ('hint-data list').")
 
-    version: str
-    train_per_class: int
-    test_per_class: int
-    seed: int
-    config: str
-    description: str
-    ids: str = "keyed"
-    gate: bool = False  # audited for shortcuts while it is built (generator/release/gate.py)
+
+def _table() -> dict[str, Preset]:
+    try:
+        return registry.versions()
+    except registry.VersionsFileError as exc:
+        raise ReleaseError(str(exc)) from None
 
 
 def known_versions() -> list[str]:
     """Every version in ``schemas/versions.json``."""
-    return sorted(schemas.versions())
+    return sorted(_table())
 
 
 def preset(version: str, episodes_per_class: int | None = None, seed: int | None = None) -> Preset:
-    """The preset of ``version``, with the optional overrides; unknown versions raise :class:`ReleaseError`."""
-    table: dict[str, Any] = schemas.versions()
+    """The preset of ``version``, with the optional overrides; unknown versions and bad overrides raise ReleaseError."""
+    table = _table()
     if version not in table:
-        known = known_versions()
-        hint = did_you_mean(version, known)
-        raise ReleaseError(f"unknown dataset version {version!r}.{hint} Known versions: {', '.join(known)} "
-                           f"(schemas/versions.json). Pass one of them to --version.")
-    entry = table[version]
-    counts = entry["episodes_per_class"]
-    train, test = int(counts["train"]), int(counts["test"])
+        raise ReleaseError(f"{registry.unknown_version(version, list(table))} Pass one of them to --version.")
+    changes: dict[str, object] = {}
     if episodes_per_class is not None:
-        if isinstance(episodes_per_class, bool) or not 1 <= int(episodes_per_class) <= MAX_EPISODES_PER_CLASS:
-            raise ReleaseError(f"--episodes-per-class must be an integer in [1, {MAX_EPISODES_PER_CLASS}], got "
-                               f"{episodes_per_class!r}. Leave it out to use the preset of {version!r} "
-                               f"({train} training and {test} test episodes per class).")
-        train = test = int(episodes_per_class)
-    base = int(entry["seed"]) if seed is None else seed
-    if isinstance(base, bool) or not 0 <= base <= 2**32 - 1:
-        raise ReleaseError(f"--seed must be an integer in [0, 4294967295], got {seed!r}. Leave it out to use "
-                           f"the seed of version {version!r} ({entry['seed']}).")
-    ids = str(entry.get("ids", "keyed"))
-    if ids not in ID_RULES:
-        raise ReleaseError(f"version {version!r} has ids {ids!r}; expected one of {', '.join(ID_RULES)}. Fix "
-                           f"schemas/versions.json.")
-    return Preset(version=version, train_per_class=train, test_per_class=test, seed=base,
-                  config=str(entry.get("config", "default")), description=str(entry.get("description", "")), ids=ids,
-                  gate=bool(entry.get("gate", False)))
+        n = EPISODES_PER_CLASS.check(episodes_per_class, ReleaseError)
+        changes["episodes_per_class"] = {"train": n, "test": n}
+    if seed is not None:
+        changes["seed"] = SEED.check(seed, ReleaseError)
+    return replace(table[version], **changes)
 
 
 def episode_seed(base: int, split: str, label: int, k: int) -> int:

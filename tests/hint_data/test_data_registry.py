@@ -7,6 +7,7 @@ import json
 import pytest
 
 import hint_data
+import schemas
 from hint_data import registry
 from hint_data.errors import DataError, ReleaseNotFoundError, UnknownVersionError
 from hint_data.integrity import verify_release
@@ -37,19 +38,38 @@ def test_unknown_version_says_did_you_mean_and_lists_known(name, suggestion):
 
 
 @pytest.mark.parametrize(
-    ("entry", "message"),
+    ("change", "words"),
     [
-        ({"episodes_per_class": {"train": 0}, "seed": 1}, "positive integers"),
-        ({"episodes_per_class": {"train": 1}, "seed": "x"}, "'seed' must be an integer"),
-        ({"episodes_per_class": {"train": 1}, "seed": 1, "archive_sha256": "abc"}, "64 lowercase hex"),
-        ({"episodes_per_class": {"train": 1}, "seed": 1, "mirrors": "http://x"}, "list of URL strings"),
+        (lambda e: e.update(seed="x"), ["field 'seed': expected an integer in [0, 4294967295], got 'x'"]),
+        (lambda e: e["episodes_per_class"].update(train=0), ["field 'episodes_per_class.train'", "got 0"]),
+        (lambda e: e.update(archive_sha256="abc"), ["field 'archive_sha256'", "^[0-9a-f]{64}$", "got 'abc'"]),
+        (lambda e: e.update(mirrors="http://x"), ["field 'mirrors': expected a list", "got 'http://x'"]),
+        (lambda e: e.pop("seed"), ["field 'seed'", "the field is missing"]),
     ],
-    ids=["counts", "seed", "sha", "mirrors"],
+    ids=["seed", "counts", "sha", "mirrors", "missing"],
 )
-def test_malformed_registry_entries_are_named(entry, message):
-    with pytest.raises(DataError, match=message) as err:
-        registry._parse_entry("bad", entry)
-    assert "'bad'" in str(err.value)
+def test_malformed_registry_entries_are_named(versions_document, change, words):
+    document = json.loads(json.dumps(schemas.load("versions.json")))
+    change(document["mini"])
+    versions_document(document)
+    with pytest.raises(DataError) as err:
+        registry.get_version("2.0")  # any lookup reads the whole file
+    text = str(err.value)
+    assert "schemas/versions.json, entry 'mini'" in text and all(w in text for w in words), text
+    assert "schemas/versions.schema.json declares every field" in text or "Add it" in text
+
+
+def test_a_malformed_registry_stops_the_cli_with_one_paragraph(versions_document):
+    from click.testing import CliRunner
+
+    from hint_data.cli import cli
+
+    document = json.loads(json.dumps(schemas.load("versions.json")))
+    document["v 3"] = document["2.0"]
+    versions_document(document)
+    result = CliRunner().invoke(cli, ["list"])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert "entry 'v 3': expected a version id" in result.output and "Rename the entry" in result.output
 
 
 def test_verify_ok(mini_source):

@@ -11,15 +11,6 @@ def test_did_you_mean_names_the_closest_choice_or_nothing():
     assert did_you_mean(1.1, [1.0, "mini"], cutoff=0.4) == " Did you mean '1.0'?"
 
 
-def test_versions_reader_leaves_out_the_dollar_keys_and_knows_the_default():
-    import schemas
-
-    table = schemas.versions()
-    assert table and not any(name.startswith("$") for name in table)
-    assert schemas.default_version() in table
-    assert list(table) == [k for k in schemas.load("versions.json") if not k.startswith("$")]  # file order
-
-
 def test_every_package_reports_the_one_version_of_pyproject():
     import tomllib
     from pathlib import Path
