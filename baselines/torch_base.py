@@ -25,10 +25,14 @@ from baselines.shipped import CODE_URL, shipped_weights
 from baselines.training import TRAIN_DEFAULTS
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
+from schemas.kit.params import OneOf, Param
 from schemas.kit.version import package_version
 
 FORMAT_VERSION = 1
 BACKENDS = ("onnx", "jit", "eager")
+BACKEND = Param("backend", OneOf(BACKENDS),  # the caller names the model class
+                fix="'onnx' runs ONNX Runtime, 'jit' a frozen TorchScript trace, 'eager' plain PyTorch.")
+DEVICE = Param("device", OneOf(("cpu", "gpu")), fix="'gpu' runs on CUDA.")
 
 
 class TorchBaseline(Model):
@@ -141,8 +145,7 @@ class TorchBaseline(Model):
 
     def set_backend(self, backend: str) -> TorchBaseline:
         """Choose the CPU inference path: 'onnx' (ONNX Runtime), 'jit' (TorchScript trace+freeze) or 'eager'."""
-        if backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+        BACKEND.check(backend, ValueError, caller=f"{type(self).__name__}.set_backend")
         self._backend = backend
         return self
 
@@ -150,8 +153,7 @@ class TorchBaseline(Model):
         """Run on 'cpu' or 'gpu' (CUDA, eager PyTorch in inference mode)."""
         if device == "gpu" and not torch.cuda.is_available():
             raise ValueError("no CUDA device is available")
-        if device not in ("cpu", "gpu"):
-            raise ValueError(f"device must be 'cpu' or 'gpu', got {device!r}")
+        DEVICE.check(device, ValueError, caller=f"{type(self).__name__}.to")
         self.device = device
         self.net.to("cuda" if device == "gpu" else "cpu")
         return self

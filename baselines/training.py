@@ -25,6 +25,7 @@ import torch
 from hint_data import triggers as gate_triggers
 from hint_data.torch_data import WindowDataset
 from hint_data.windows import Episodes
+from schemas.kit.params import Interval, OneOf, Param
 
 TRAIN_DEFAULTS: dict[str, Any] = {
     "lr": 2e-3, "weight_decay": 1e-4, "batch_size": 256, "max_epochs": 40, "patience": 8,
@@ -32,6 +33,11 @@ TRAIN_DEFAULTS: dict[str, Any] = {
     "noise_augment": 0.1, "velocity_noise_factor": 3.0, "approach_share": 0.8, "select_on": "triggers",
 }
 SELECT_ON: tuple[str, ...] = ("triggers", "reference", "frames")
+# hyper-parameters checked when training starts (the model's config; the caller is the model's fit)
+SELECT_ON_PARAM = Param("select_on", OneOf(SELECT_ON),
+                        fix="It names the validation score that keeps the best epoch (default 'triggers').")
+APPROACH_SHARE = Param("approach_share", Interval(float, 0, 1),
+                       fix="It is the share of training windows drawn from approaches (default 0.8).")
 
 
 def augment(batch: dict[str, torch.Tensor], max_sigma: float, velocity_factor: float,
@@ -68,10 +74,9 @@ def augment(batch: dict[str, torch.Tensor], max_sigma: float, velocity_factor: f
 
 def _settings(model: Any) -> dict[str, Any]:
     settings = {k: model.cfg.get(k, v) for k, v in TRAIN_DEFAULTS.items()}
-    if settings["select_on"] not in SELECT_ON:
-        raise ValueError(f"select_on must be one of {', '.join(SELECT_ON)}, got {settings['select_on']!r}")
-    if not 0.0 <= float(settings["approach_share"]) <= 1.0:
-        raise ValueError(f"approach_share must be between 0 and 1, got {settings['approach_share']!r}")
+    caller = f"{type(model).__name__}.fit"
+    SELECT_ON_PARAM.check(settings["select_on"], ValueError, caller=caller)
+    settings["approach_share"] = APPROACH_SHARE.check(settings["approach_share"], ValueError, caller=caller)
     return settings
 
 

@@ -49,11 +49,14 @@ import numpy as np
 from generator import behaviours as bh
 from generator.errors import GeneratorError
 from generator.world import LabWorld
+from schemas.kit.params import OneOf, Param
 
 OBS_DIM = 12
 OBS_SCALE = 0.2
 OBS_BOUND = 5.0
 MODES = ("record", "train")
+MODE = Param("mode", OneOf(MODES), caller="LabBatch",
+             fix="Use 'record' for data generation or 'train' for agent training.")
 
 
 @dataclass
@@ -99,8 +102,7 @@ class LabBatch:
     """
 
     def __init__(self, config: dict[str, Any], n: int, mode: str = "record", duration_s: float | None = None) -> None:
-        if mode not in MODES:
-            raise GeneratorError(f"unknown batch mode {mode!r}; expected one of {', '.join(MODES)}.")
+        MODE.check(mode, GeneratorError)
         self.config = config
         self.n = int(n)
         self.mode = mode

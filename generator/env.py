@@ -71,7 +71,7 @@ class LabEnv(gym.Env):
                  config_path: str | Path | None = None, mode: str = "record", duration_s: float | None = None,
                  render_mode: str | None = None) -> None:
         self.intent = intent
-        self.label = check_intent(intent)
+        self.label = check_intent(intent, caller="LabEnv")
         self.config = config if config is not None else load_config(config_path)
         self.batch = LabBatch(self.config, 1, mode=mode, duration_s=duration_s)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)

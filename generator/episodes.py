@@ -13,9 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from generator.errors import GeneratorError
-from schemas.kit.suggest import did_you_mean
+from schemas.kit.params import OneOf, Param
 
 INTENTS: tuple[str, ...] = ("adversarial", "collaborative", "neutral")  # label order, docs/design.md section 2
+
+INTENT = Param("intent", OneOf(INTENTS), fix="Name one of the three intents (labels 0, 1, 2 in that order).")
 
 # Behaviour phases recorded per frame (ground truth only, in test/truth.parquet).
 PHASES: tuple[str, ...] = ("approach", "engaged", "deliver", "explore", "failed")
@@ -26,12 +28,9 @@ def intent_label(intent: str) -> int:
     return INTENTS.index(intent)
 
 
-def check_intent(intent: str) -> int:
-    """The label of ``intent``; an unknown name raises :class:`GeneratorError` with a suggestion."""
-    if intent in INTENTS:
-        return INTENTS.index(intent)
-    hint = did_you_mean(intent, INTENTS)
-    raise GeneratorError(f"unknown intent {intent!r}.{hint} Expected one of: {', '.join(INTENTS)}.")
+def check_intent(intent: str, caller: str = "check_intent") -> int:
+    """The label of ``intent``; an unknown name raises :class:`GeneratorError` naming ``caller``, with a suggestion."""
+    return INTENTS.index(INTENT.check(intent, GeneratorError, caller=caller))
 
 
 @dataclass

@@ -170,5 +170,5 @@ def load_policies(intents: list[str] | tuple[str, ...] = INTENTS,
                   directory: str | Path | None = None) -> dict[str, Any]:
     """Load the SAC policy of each of ``intents`` from ``directory`` (default: the shipped ones)."""
     for intent in intents:
-        check_intent(intent)
+        check_intent(intent, caller="load_policies")
     return {intent: load_policy(intent, directory) for intent in intents}

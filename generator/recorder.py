@@ -24,6 +24,11 @@ from generator.episodes import INTENTS, EpisodeBatch
 from generator.errors import GeneratorError
 from generator.policy_io import load_policies
 from generator.sampling import policy_actions
+from schemas.kit.params import Param, Satisfies
+
+LABELS = Param("labels", Satisfies(lambda a: bool(np.isin(np.asarray(a), np.arange(len(INTENTS))).all()),
+                                   f"intent labels in 0..{len(INTENTS) - 1}", [3]), caller="record_episodes",
+               fix=f"Every label is an intent's index: {', '.join(f'{k} {n}' for k, n in enumerate(INTENTS))}.")
 
 
 def record_episodes(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | None = None,
@@ -62,9 +67,8 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
     if labels.ndim != 1 or seeds.shape != labels.shape:
         raise GeneratorError(f"record_episodes needs 1-D labels and seeds of the same length, got shapes "
                              f"{labels.shape} and {seeds.shape}.")
-    if labels.size and (labels.min() < 0 or labels.max() >= len(INTENTS)):
-        raise GeneratorError(f"labels must be in 0..{len(INTENTS) - 1} ({', '.join(INTENTS)}), "
-                             f"got values {sorted(set(labels.tolist()))}.")
+    if not LABELS.constraint.accepts(labels):
+        raise GeneratorError(LABELS.message(sorted(set(labels.tolist()))))  # the distinct values: it may be long
     needed = [INTENTS[k] for k in sorted(set(labels.tolist()))]
     if policies is None:
         policies = load_policies(needed)

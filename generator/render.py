@@ -20,8 +20,11 @@ from generator.behaviours import approach_point, dropoffs
 from generator.episodes import INTENTS, PHASES, EpisodeBatch
 from generator.errors import GeneratorError
 from schemas.kit.atomic import write_atomically
+from schemas.kit.params import EndsWith, Param
 
 FORMATS = (".png", ".gif")
+OUT = Param("out", EndsWith(FORMATS), caller="render_episode",
+            fix="Name the file e.g. episode.png (the whole path) or episode.gif (an animation).")
 
 
 def _sensor(config: dict[str, Any], section: str, key: str, default: float) -> float:
@@ -138,10 +141,8 @@ def render_episode(batch: EpisodeBatch, index: int, out: str | Path, config: dic
     import matplotlib.pyplot as plt
 
     out = Path(out)
+    OUT.check(str(out), GeneratorError)
     suffix = out.suffix.lower()
-    if suffix not in FORMATS:
-        raise GeneratorError(f"render output {str(out)!r} has an unsupported extension {out.suffix!r}; "
-                             f"expected one of {', '.join(FORMATS)}. Name the file e.g. episode.png or episode.gif.")
     xy, yaw, target = batch.human_xy[index], batch.human_yaw[index], batch.target_xy[index]
     last = batch.n_frames - 1
     fig, ax = plt.subplots(figsize=(4.6, 6.6), dpi=110)

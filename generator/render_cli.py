@@ -6,24 +6,24 @@ module only parses the command line and picks which episode to draw.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 import numpy as np
 
 from generator.episodes import INTENTS, check_intent
 from generator.errors import GeneratorError
-from generator.render import FORMATS, render_episode
+from generator.render import OUT, render_episode
 from schemas.kit.clikit import reports_errors
+from schemas.kit.params import Matches, Param
+
+EPISODE = Param("episode", Matches(r"[^:]*:\s*-?\d+\s*", "INTENT:SEED, e.g. 'adversarial:0'"), caller="hint-gen render",
+                fix=f"The intents are {', '.join(INTENTS)}; the seed is an integer.")
 
 
 def parse_episode(text: str) -> tuple[str, int]:
     """``"INTENT:SEED"`` -> (intent, seed); a bad spec raises :class:`GeneratorError`."""
-    intent, sep, seed = str(text).partition(":")
-    if not sep or not seed.strip().lstrip("-").isdigit():
-        raise GeneratorError(f"episode {text!r} is not INTENT:SEED; expected e.g. adversarial:0 "
-                             f"(intents: {', '.join(INTENTS)}; the seed is an integer).")
-    check_intent(intent)
+    EPISODE.check(str(text), GeneratorError)
+    intent, _, seed = str(text).partition(":")
+    check_intent(intent, caller="hint-gen render")
     return intent, int(seed)
 
 
@@ -62,9 +62,7 @@ def render_command(episode: str | None, out: str, intent: str | None, seed: int 
             raise click.UsageError("give EPISODE as INTENT:SEED (e.g. adversarial:0), or --intent and --seed.")
         episode = f"{intent}:{0 if seed is None else seed}"
     name, episode_seed = parse_episode(episode)
-    if Path(out).suffix.lower() not in FORMATS:
-        raise GeneratorError(f"render output {out!r} has an unsupported extension; expected one of "
-                             f"{', '.join(FORMATS)}. Name the file e.g. episode.png or episode.gif.")
+    OUT.check(str(out), GeneratorError, caller="hint-gen render")  # before the episode is simulated
     config = load_config(config_path)
     batch = record_episodes(np.array([INTENTS.index(name)]), np.array([episode_seed]), config=config,
                             policies=load_policies((name,), policy_dir))

@@ -27,11 +27,15 @@ from hint_data.errors import (
     UnsafeFileError,
 )
 from hint_data.integrity import VerifyReport, verify_open_release
-from hint_data.params import SOURCES, check_choice
+from hint_data.params import SOURCE, check
 from hint_data.paths import data_root, release_dir
 from hint_data.registry import VERSION_RE, VersionInfo, archive_name, get_version, is_registered
 from hint_data.release import open_release
+from schemas.kit.params import Matches, Param
 
+VERSION = Param("version", Matches(VERSION_RE.pattern, "a version id like '1.0' or 'mini' (letters, digits, '.', '_' "
+                                                       "and '-', starting with a letter or a digit)"),
+                caller="get", fix="'hint-data list' shows the registered versions; another one needs --url.")
 _FAILED = (DownloadError, ChecksumError, UnsafeFileError, CorruptFileError, ReleaseNotFoundError)
 
 
@@ -165,12 +169,9 @@ def obtain(
     progress: bool = True, workers: int | None = None, retries: int = 3, timeout: float = 30.0,
 ) -> Acquired:
     """Make release ``version`` available and verified in the data root; say how (see :func:`get`)."""
-    check_choice(source, "source", "get", SOURCES)
+    check(SOURCE, source, "get")
     version = str(version)
-    if not VERSION_RE.match(version):
-        raise InvalidParameterError(
-            f"The 'version' parameter of get must be a version name like '1.0' or 'mini'. Got {version!r} instead."
-        )
+    check(VERSION, version, "get")
     if sha256 is not None and url is None:
         raise InvalidParameterError("The 'sha256' parameter of get needs 'url': it is the digest of that URL.")
     if url is not None and source == "regenerate":

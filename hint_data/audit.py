@@ -15,11 +15,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hint_data.errors import DataError, LabelsHiddenError
+from hint_data.errors import DataError, InvalidParameterError, LabelsHiddenError
 from hint_data.release import Release, open_release
 from schemas.kit.atomic import write_bytes_atomically
+from schemas.kit.params import OneOf, Param
 
 AUDIT_SPLITS: tuple[str, ...] = ("test", "val")
+SPLIT = Param("split", OneOf(AUDIT_SPLITS), caller="audit_release",
+              fix="'val' audits a public export, which has no test labels.")
 
 
 def _core() -> Any:
@@ -38,8 +41,7 @@ def audit_release(data: str | Path | Release, split: str = "test", resamples: in
 
     Returns the ``audit.json`` document (with ``version`` and ``release`` added).
     """
-    if split not in AUDIT_SPLITS:
-        raise DataError(f"--split must be one of {', '.join(AUDIT_SPLITS)}, got {split!r}.")
+    SPLIT.check(split, InvalidParameterError)
     probes, audit_folder, generator_error = _core()
     release = open_release(data)
     if split == "test" and (release.public or not release.path("test_labels").is_file()):

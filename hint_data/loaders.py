@@ -18,7 +18,7 @@ import pandas as pd
 import pyarrow as pa
 
 from hint_data.errors import CorruptFileError, LabelsHiddenError
-from hint_data.params import MODALITIES, SPLITS, check_choice, check_noise
+from hint_data.params import MODALITY, SPLIT, check, check_noise
 from hint_data.release import SKELETON_COLUMNS, Release, open_release
 
 KEYS: tuple[str, ...] = ("episode_id", "frame")
@@ -67,8 +67,8 @@ def load_train(version: str | Path, modality: str = "lidar", split: str = "train
     track_valid, a1, a2; ``"skeleton"`` gives k000..k134 instead of the state; ``"both"`` joins the
     two on (episode_id, frame).
     """
-    check_choice(modality, "modality", "load_train", MODALITIES)
-    check_choice(split, "split", "load_train", SPLITS)
+    check(MODALITY, modality, "load_train")
+    check(SPLIT, split, "load_train")
     release = open_release(version)
     return _modality_tables(
         release, modality, "train_lidar", "train_skeleton", filters=[("split", "==", split)]
@@ -77,7 +77,7 @@ def load_train(version: str | Path, modality: str = "lidar", split: str = "train
 
 def load_test_inputs(version: str | Path, noise: float = 0.0, modality: str = "lidar") -> pd.DataFrame:
     """The model inputs of every test episode at noise level ``noise`` (no label columns)."""
-    check_choice(modality, "modality", "load_test_inputs", MODALITIES)
+    check(MODALITY, modality, "load_test_inputs")
     level = check_noise(noise, "load_test_inputs")
     return _modality_tables(open_release(version), modality, "test_lidar", "test_skeleton", noise=level)
 

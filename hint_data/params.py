@@ -1,15 +1,20 @@
-"""Argument checks for the public functions, with one message grammar (scikit-learn's).
+"""Argument checks for hint_data's public functions, in the project's one wording (schemas.kit.params).
 
-"The 'split' parameter of load_train must be one of 'train', 'val', 'test'. Got 'tran' instead."
+"The 'split' parameter of load_train must be one of 'train', 'val', 'test'. Got 'tran' instead.
+Did you mean 'train'? ..."
+
+The constraints are declared here as data (:class:`schemas.kit.params.Param`) for the loaders,
+:func:`hint_data.get` and :func:`hint_data.iter_snapshots` that check them; other packages check
+a noise level against the same declaration, :data:`NOISE` (the runner does).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import schemas
 from hint_data.errors import InvalidParameterError
+from schemas.kit.params import Near, OneOf, Param
 
 LAYOUT: dict[str, Any] = schemas.layout()  # not hint_data.release: keep the CLI's --help free of pandas
 NOISE_LEVELS: tuple[float, ...] = tuple(LAYOUT["noise_levels"])
@@ -19,35 +24,35 @@ SPLITS: tuple[str, ...] = tuple(LAYOUT["splits"])
 TRIGGER_TYPES: tuple[str, ...] = tuple(LAYOUT["triggers"])
 SOURCES: tuple[str, ...] = ("auto", "download", "regenerate")
 
+#: A released noise level (sigma, m); every function that takes one checks it against this.
+NOISE = Param("noise", Near(NOISE_LEVELS), fix="The test inputs are released at these sigmas only.")
+MODALITY = Param("modality", OneOf(MODALITIES), fix="'both' joins the lidar and skeleton columns.")
+SPLIT = Param("split", OneOf(SPLITS), caller="load_train",
+              fix="The training corpus is split 60/20/20 by episode; the test set is load_test_inputs.")
+SOURCE = Param("source", OneOf(SOURCES), caller="get",
+               fix="'auto' downloads when a mirror is registered and regenerates otherwise.")
+TRIGGER_TYPE = Param("trigger_type", OneOf(TRIGGER_TYPES), caller="iter_snapshots", optional=True,
+                     fix="None selects both kinds.")
+#: The released trigger values of each trigger type (None: of either).
+TRIGGER_VALUE: dict[str | None, Param] = {
+    kind: Param("trigger_value", OneOf(tuple(sorted({v for t, vals in LAYOUT["triggers"].items()
+                                                     if kind in (None, t) for v in vals}))),
+                caller="iter_snapshots", optional=True,
+                fix="Spatial values are metres, temporal values seconds; None selects every value.")
+    for kind in (None, *TRIGGER_TYPES)
+}
 
-def _fail(name: str, caller: str, allowed: str, value: Any) -> InvalidParameterError:
-    return InvalidParameterError(f"The {name!r} parameter of {caller} must be {allowed}. Got {value!r} instead.")
 
-
-def check_choice(value: Any, name: str, caller: str, choices: Sequence[Any], *, optional: bool = False) -> Any:
-    """Return ``value`` when it is one of ``choices`` (or None when ``optional``), else raise."""
-    if value is None and optional:
-        return None
-    if isinstance(value, str | int | float) and value in choices and type(value) is not bool:
-        return value
-    allowed = "one of " + ", ".join(repr(c) for c in choices) + (" or None" if optional else "")
-    raise _fail(name, caller, allowed, value)
+def check(param: Param, value: Any, caller: str) -> Any:
+    """``value`` when ``param`` allows it (normalized), else :class:`InvalidParameterError` naming ``caller``."""
+    return param.check(value, InvalidParameterError, caller=caller)
 
 
 def check_noise(value: Any, caller: str, name: str = "noise") -> float:
     """Return the released noise level equal to ``value`` (within 1e-9), else raise."""
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        for level in NOISE_LEVELS:
-            if abs(float(value) - level) < 1e-9:
-                return level
-    raise _fail(name, caller, "one of " + ", ".join(repr(level) for level in NOISE_LEVELS), value)
+    return NOISE.check(value, InvalidParameterError, caller=caller, name=name)
 
 
 def check_trigger_value(trigger_type: str | None, value: Any, caller: str) -> int | None:
     """Return ``value`` when it is a released threshold of ``trigger_type`` (None passes), else raise."""
-    if value is None:
-        return None
-    allowed: list[int] = sorted(
-        {v for t, vals in LAYOUT["triggers"].items() if trigger_type in (None, t) for v in vals}
-    )
-    return check_choice(value, "trigger_value", caller, allowed, optional=True)
+    return check(TRIGGER_VALUE[trigger_type], value, caller)

@@ -21,6 +21,7 @@ import schemas
 from hint_data.errors import CorruptFileError, ReleaseNotFoundError, UnsupportedFormatError
 from hint_data.paths import release_dir
 from hint_data.registry import is_registered, unknown_version_error
+from schemas.kit.params import Param, Satisfies
 
 LAYOUT: dict[str, Any] = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
@@ -116,6 +117,11 @@ class Release:
         return self.read_arrow(key, columns, filters, **fields).to_pandas()
 
 
+VERSION_OR_PATH = Param("version_or_path", Satisfies(lambda v: isinstance(v, str | Path), "a version string, a folder "
+                                                     "path or a Release", 3), caller="open_release",
+                        fix="Pass a registered version such as '2.0' ('hint-data list') or a release folder.")
+
+
 def open_release(version_or_path: str | Path | Release) -> Release:
     """Open a complete release given a version (looked up in the data root) or a folder path.
 
@@ -123,9 +129,7 @@ def open_release(version_or_path: str | Path | Release) -> Release:
     """
     if isinstance(version_or_path, Release):
         return version_or_path
-    if not isinstance(version_or_path, str | Path):
-        raise TypeError(f"open_release expects a version string, a folder path or a Release, got "
-                        f"{type(version_or_path).__name__}")
+    VERSION_OR_PATH.check(version_or_path, TypeError)
     candidate = Path(version_or_path)
     looks_like_path = isinstance(version_or_path, Path) or "/" in str(version_or_path) or candidate.is_dir()
     root = candidate if looks_like_path else release_dir(str(version_or_path))

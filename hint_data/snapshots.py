@@ -34,7 +34,7 @@ import pyarrow.compute as pc
 import schemas
 from hint_data.errors import ChecksumError, CorruptFileError, ReleaseNotFoundError, UnsafeFileError
 from hint_data.hashing import sha256_bytes
-from hint_data.params import TRIGGER_TYPES, check_choice, check_noise, check_trigger_value
+from hint_data.params import TRIGGER_TYPE, check, check_noise, check_trigger_value
 from hint_data.release import LAYOUT, Release, open_release
 
 MANIFEST = LAYOUT["files"]["manifest"]
@@ -265,7 +265,7 @@ def iter_snapshots(
             ...
     """
     level = check_noise(noise, "iter_snapshots")
-    check_choice(trigger_type, "trigger_type", "iter_snapshots", TRIGGER_TYPES, optional=True)
+    check(TRIGGER_TYPE, trigger_type, "iter_snapshots")
     check_trigger_value(trigger_type, trigger_value, "iter_snapshots")
     release = open_release(version)
     index = release.read_arrow("test_triggers", columns=["snapshot_id", "trigger_type", "trigger_value"])

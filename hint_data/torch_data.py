@@ -12,6 +12,7 @@ from collections.abc import Iterator
 import numpy as np
 import torch
 
+from hint_data.params import MODALITY, check
 from hint_data.windows import Episodes
 
 MODALITY_KEYS = {"lidar": ("lidar",), "skeleton": ("skeleton",), "both": ("lidar", "skeleton")}
@@ -37,8 +38,7 @@ class WindowDataset(torch.utils.data.Dataset):
                  future: int = 0, min_frame: int = 0) -> None:
         if episodes.label is None:
             raise ValueError("WindowDataset needs labelled episodes")
-        if modality not in MODALITY_KEYS:
-            raise ValueError(f"modality must be one of {', '.join(MODALITY_KEYS)}, got {modality!r}")
+        check(MODALITY, modality, "WindowDataset")
         self.window, self.future, self.keys = window, future, MODALITY_KEYS[modality]
         self.arrays: dict[str, torch.Tensor] = {}
         for key in self.keys:

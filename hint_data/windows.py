@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from hint_data.errors import CorruptFileError
+from hint_data.params import SPLIT, check
 from hint_data.release import SKELETON_COLUMNS, STATE_COLUMNS, Release
 
 SPLITS: tuple[str, ...] = ("train", "val", "test")
@@ -118,8 +119,7 @@ def episodes_from_tables(lidar: pd.DataFrame | None, skeleton: pd.DataFrame | No
 
 def load_split(release: Release, split: str, modalities: tuple[str, ...] = ("lidar", "skeleton")) -> Episodes:
     """The ``split`` (train | val | test) episodes of the release's ``train/`` tables."""
-    if split not in SPLITS:
-        raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    check(SPLIT, split, "load_split")
     filt = [("split", "==", split)]
     lidar = skeleton = None
     if "lidar" in modalities:

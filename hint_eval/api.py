@@ -36,6 +36,7 @@ import numpy as np
 
 from hint_eval.errors import ModelLoadError
 from schemas import layout
+from schemas.kit.params import OneOf, Param
 
 __all__ = [
     "LABELS", "MODALITIES", "Batch", "Model", "ModelLoadError", "batch_keys", "last_frames", "validate_model_class",
@@ -45,6 +46,7 @@ LABELS: tuple[str, ...] = tuple(layout()["labels"])
 MODALITIES: tuple[str, ...] = ("lidar", "skeleton", "both")
 LIDAR_DIM: int = len(layout()["lidar_state_columns"])
 SKELETON_DIM: int = int(layout()["skeleton_columns_count"])
+CPU_ONLY = Param("device", OneOf(("cpu",)), fix="This model runs only on the CPU: its 'devices' attribute says so.")
 Modality = Literal["lidar", "skeleton", "both"]
 Batch = dict[str, np.ndarray]
 
@@ -111,8 +113,7 @@ class Model(ABC):
 
     def to(self, device: str) -> Model:
         """Run on ``device`` ('cpu' or 'gpu'); the default supports only 'cpu'."""
-        if device != "cpu":
-            raise ValueError(f"model {self.name!r} runs only on cpu, not {device!r}")
+        CPU_ONLY.check(device, ValueError, caller=f"{type(self).__name__}.to")
         return self
 
     def predict_frames(self, episodes: Any) -> np.ndarray | None:

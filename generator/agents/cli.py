@@ -19,7 +19,7 @@ def intent_option(value: str | None) -> list[str]:
     """The intents named by ``--intent`` (all three when omitted); unknown names get a suggestion."""
     if value is None:
         return list(INTENTS)
-    check_intent(value)
+    check_intent(value, caller="hint-gen agents --intent")
     return [value]
 
 

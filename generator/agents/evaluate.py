@@ -23,12 +23,16 @@ import numpy as np
 
 from generator.config import load_config
 from generator.episodes import INTENTS
+from generator.errors import GeneratorError
 from generator.world_stats import WORLD_BARS
+from schemas.kit.params import Interval, Param
 
 EVAL_SEED_BASE = 900_000_000
 REACH_WITHIN_S = 30.0
 BARS = {("collaborative", "reach_rate"): 0.95, ("adversarial", "delivery_rate"): 0.90,
         ("adversarial", "clearance_rate"): 0.95, ("neutral", "waypoint3_rate"): 0.90}
+EPISODES = Param("episodes", Interval(int, 1), caller="evaluate_agents",
+                 fix="Pass --episodes 1 or more (50 by default).")
 
 
 def eval_seeds(episodes: int, seed: int) -> np.ndarray:
@@ -43,10 +47,7 @@ def evaluate_agents(episodes: int = 50, seed: int = 0, config: dict[str, Any] | 
     from generator.recorder import simulate
 
     config = config if config is not None else load_config()
-    if episodes < 1:
-        from generator.errors import GeneratorError
-
-        raise GeneratorError(f"--episodes must be at least 1, got {episodes}.")
+    episodes = EPISODES.check(episodes, GeneratorError)
     seeds_one = eval_seeds(episodes, seed)
     labels = np.repeat([INTENTS.index(name) for name in intents], episodes)
     seeds = np.tile(seeds_one, len(intents))

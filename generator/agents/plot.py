@@ -8,6 +8,9 @@ from generator.episodes import INTENTS
 from generator.errors import GeneratorError, PolicyError
 from generator.policy_io import policy_paths
 from schemas.kit.atomic import write_atomically
+from schemas.kit.params import EndsWith, Param
+
+OUT = Param("out", EndsWith((".png",)), caller="plot_curves", fix="Name it e.g. training-curves.png.")
 
 PANELS = (("actor_loss", "actor loss"), ("critic_q", "critic Q-value"), ("episode_return", "episodic return"))
 COLOURS = {"adversarial": "tab:red", "collaborative": "tab:green", "neutral": "tab:blue"}
@@ -22,9 +25,7 @@ def plot_curves(out: str | Path, directory: str | Path | None = None, intents: t
     import pandas as pd
 
     out = Path(out)
-    if out.suffix.lower() != ".png":
-        raise GeneratorError(f"plot output {str(out)!r} must be a .png file, got extension {out.suffix!r}. "
-                             "Name it e.g. training-curves.png.")
+    OUT.check(str(out), GeneratorError)
     curves = {}
     for intent in intents:
         path = policy_paths(intent, directory)["curves"]

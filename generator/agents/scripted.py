@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from generator.batch import OBS_SCALE
-from generator.episodes import INTENTS
+from generator.episodes import INTENT, INTENTS
 
 # Keep-out radius (m) around the robot centre per intent: clearance + margin for adversarial.
 KEEP_OUT = {"adversarial": 1.4, "collaborative": 0.0, "neutral": 0.75}
@@ -50,8 +50,7 @@ class ScriptedPolicy:
     """
 
     def __init__(self, intent: str, config: dict[str, Any], noise: float = 0.0, seed: int = 0) -> None:
-        if intent not in INTENTS:
-            raise ValueError(f"unknown intent {intent!r}; expected one of {INTENTS}")
+        INTENT.check(intent, ValueError, caller="ScriptedPolicy")
         self.intent = intent
         self.keep_out = KEEP_OUT[intent]
         self.noise = float(noise)

@@ -52,7 +52,7 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
     demonstrations): a world that changes the dynamics but not the task, such as 2.0 after 1.0,
     fine-tunes in a fraction of the steps.
     """
-    check_intent(intent)
+    check_intent(intent, caller="train_agent")
     import pandas as pd
     import stable_baselines3
     import torch

@@ -21,9 +21,13 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from hint_eval.board.db import Submission, Team, now, transaction
 from hint_eval.board.errors import BoardError
+from schemas.kit.params import Matches, Param
 
 TOKEN_PATTERN = re.compile(r"^hb_([0-9a-f]{16})_([A-Za-z0-9_-]{43})$")
 TEAM_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9 ._-]{0,63}$")
+TEAM = Param("name", Matches(TEAM_NAME.pattern, "a team name of 1-64 characters: letters, digits, space, '.', '_' "
+                                                "or '-', starting with a letter or a digit"),
+             caller="add_team", fix="For example 'vision-lab'.")
 
 
 def hash_token(token: str) -> str:
@@ -50,9 +54,7 @@ def team_for_token(session: Session, token: str) -> Team | None:
 
 def add_team(factory: sessionmaker[Session], name: str) -> str:
     """Create team ``name`` and return its token (shown once)."""
-    if not TEAM_NAME.match(name or ""):
-        raise BoardError(f"team name {name!r} is not allowed. Expected 1-64 characters: letters, digits, space, "
-                         "'.', '_' or '-', starting with a letter or digit (e.g. 'vision-lab').")
+    TEAM.check(name, BoardError)
     key_id, token = new_token()
     try:
         with transaction(factory) as session:

@@ -22,6 +22,7 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from hint_eval.board.errors import BoardError
+from schemas.kit.params import Param, Satisfies
 
 CHUNK = 1 << 20
 FINAL = ("scored", "invalid", "failed")
@@ -35,14 +36,21 @@ class Answer:
     body: dict[str, Any]
 
 
+def _is_board_url(url: str) -> bool:
+    parts = urlsplit(url if "://" in url else f"http://{url}")
+    return parts.scheme in ("http", "https") and bool(parts.hostname)
+
+
+SERVER = Param("server_url", Satisfies(_is_board_url, "a board URL, http://HOST:PORT or https://HOST", "ftp://board"),
+               caller="submit", fix="Pass (with --server) the URL that 'hint-eval serve' printed.")
+
+
 class _Server:
     """Where the board is, and how to open a connection to it."""
 
     def __init__(self, url: str, token: str, timeout: float) -> None:
+        SERVER.check(url, BoardError)
         parts = urlsplit(url if "://" in url else f"http://{url}")
-        if parts.scheme not in ("http", "https") or not parts.hostname:
-            raise BoardError(f"--server {url!r} is not a board URL. Expected http://HOST:PORT or https://HOST "
-                             "(what 'hint-eval serve' printed).")
         self.url = f"{parts.scheme}://{parts.netloc}{parts.path.rstrip('/')}"
         self.scheme, self.host, self.port = parts.scheme, parts.hostname, parts.port
         self.base = parts.path.rstrip("/")

@@ -17,8 +17,11 @@ import numpy as np
 
 from hint_eval.api import Batch, Model
 from hint_eval.scoring.results import MEASURED_BY
+from schemas.kit.params import OneOf, Param
 
 DEVICES = ("cpu", "gpu")
+DEVICE = Param("device", OneOf(DEVICES), caller="measure",
+               fix="'gpu' means CUDA; without it the latency is reported absent, not refused.")
 
 
 @dataclass(frozen=True)
@@ -105,8 +108,7 @@ def one_window(batch: Batch, index: int = 0) -> Batch:
 def measure(model: Model, batch: Batch, device: str = "cpu", runs: int = 10_000, warmup: int = 500,
             fn: Callable[[Batch], Any] | None = None) -> Latency:
     """Latency of ``model.predict_proba`` (or ``fn``) at batch size 1 on ``device``; absent devices are reported."""
-    if device not in DEVICES:
-        raise ValueError(f"device must be one of {', '.join(DEVICES)}, got {device!r}")
+    DEVICE.check(device, ValueError)
     one = one_window(batch)
     sync = None
     if device == "gpu":

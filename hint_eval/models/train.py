@@ -22,6 +22,10 @@ from hint_data.windows import load_split
 from hint_eval.api import Model
 from hint_eval.errors import EvalError
 from hint_eval.models.registry import call_with_version, canonical_name, model_class
+from schemas.kit.params import Param, Satisfies
+
+NAMES = Param("names", Satisfies(lambda v: len(v) > 0, "a non-empty list of model names", []),
+              caller="train_models", fix="Name at least one model with --models, e.g. --models lstm.")
 
 
 def _fit(model: Model, train: Any, val: Any, seed: int, progress: bool) -> Model:
@@ -77,6 +81,7 @@ def train_models(
     """
     from schemas.kit.extras import require_extra
 
+    names = NAMES.check(names, EvalError)
     require_extra("baselines", "torch", what="hint-eval train")
     import torch
 
@@ -123,6 +128,4 @@ def train_models(
 
     for name in wanted:
         train_one(name)
-    if not trained:
-        raise EvalError("no model to train; name at least one with --models.")
     return {n: trained[n] for n in wanted}

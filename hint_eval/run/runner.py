@@ -27,6 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
+from hint_data.params import NOISE
 from hint_data.registry import DEFAULT_VERSION
 from hint_data.release import NOISE_LEVELS, open_release
 from hint_data.windows import Episodes, causal_windows, load_test_inputs
@@ -35,10 +36,17 @@ from hint_eval.errors import EvalError, ModelLoadError
 from hint_eval.models import latency as lat
 from hint_eval.models.registry import canonical_name, create, registered_here
 from schemas.kit.atomic import write_files_atomically
+from schemas.kit.params import Interval, Param, SomeOf
 
 PROBA_DECIMALS = 4  # rows still sum to 1 within 2e-4; keeps each submission a few MB
 PREDICTIONS_FILE = "predictions.parquet"
 DEFAULT_SUBMISSIONS = Path("results") / "submissions"  # never the shipped submissions/ unless named
+# what RunOptions.checked refuses, declared (a noise level is checked against hint_data's NOISE)
+DEVICES = Param("devices", SomeOf(lat.DEVICES), caller="run", fix="Pass --devices cpu, gpu or both.")
+BATCH_SIZE = Param("batch_size", Interval(int, 1), caller="run", optional=True,
+                   fix="Leave it out (None) to use each model's own batch_windows.")
+THREADS = Param("threads", Interval(int, 1), caller="run", optional=True,
+                fix="Leave it out (None) to keep torch's thread count, or pass --threads 1 or more.")
 
 
 @dataclass
@@ -224,19 +232,11 @@ class RunOptions:
 
     def checked(self) -> RunOptions:
         """A copy with the noise levels as floats and ``weights`` a dict; unknown levels or devices refused."""
-        levels = [float(s) for s in self.noise]
-        for s in levels:
-            if not any(abs(s - n) < 1e-9 for n in NOISE_LEVELS):
-                raise EvalError(f"noise level {s!r} is not released; expected some of "
-                                f"{', '.join(map(str, NOISE_LEVELS))}.")
-        bad = [d for d in self.devices if d not in lat.DEVICES]
-        if bad:
-            raise EvalError(f"unknown device(s) {', '.join(bad)}; expected cpu and/or gpu.")
-        if self.batch_size is not None and self.batch_size < 1:
-            raise EvalError(f"batch_size must be at least 1 window, got {self.batch_size}.")
-        if self.threads is not None and self.threads < 1:
-            raise EvalError(f"threads must be at least 1, got {self.threads}.")
-        return replace(self, noise=levels, devices=list(self.devices), weights=dict(self.weights or {}))
+        levels = [NOISE.check(s, EvalError, caller="run") for s in self.noise]  # the released levels, snapped
+        devices = DEVICES.check(self.devices, EvalError)
+        BATCH_SIZE.check(self.batch_size, EvalError)
+        THREADS.check(self.threads, EvalError)
+        return replace(self, noise=levels, devices=devices, weights=dict(self.weights or {}))
 
 
 Cache = dict[tuple[str, float], tuple[np.ndarray, np.ndarray, np.ndarray]]  # (model, noise) -> shipped-weight output

@@ -12,7 +12,6 @@ commitment metrics (``trigger_type`` ``episode``) from one commit per test episo
 from __future__ import annotations
 
 import math
-import numbers
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -37,6 +36,7 @@ from hint_eval.submission.testset import (
     suffix_complete,
 )
 from hint_eval.submission.validation import Columns, ValidationReport, validate
+from schemas.kit.params import Interval, Param
 
 DEFAULT_BOOTSTRAP = 1000
 _N_CLASSES = len(LABELS)
@@ -59,6 +59,9 @@ _PUBLIC = ("release {root} is a public export: it holds the test inputs but no l
            "submit the file to the hidden-label board (hint-eval submit).")
 
 
+BOOTSTRAP = Param("bootstrap", Interval(int, 0), caller="score",
+                  fix="It counts bootstrap resamples: 1000 (the default) for intervals, 0 for none.")
+
 def score(
     predictions: str | Path | pd.DataFrame | pa.Table,
     data: str | Path = DEFAULT_VERSION,
@@ -72,9 +75,7 @@ def score(
     Raises SubmissionError (listing every problem) for an invalid submission and ScoringError
     when the release carries no labels. ``model`` overrides the name from meta.json.
     """
-    if isinstance(bootstrap, bool) or not isinstance(bootstrap, numbers.Integral) or bootstrap < 0:
-        raise ScoringError(f"bootstrap must be a whole number >= 0 (resamples), got {bootstrap!r}; use 1000.")
-    bootstrap = int(bootstrap)
+    bootstrap = BOOTSTRAP.check(bootstrap, ScoringError)
     testset = data if isinstance(data, TestSet) else load_testset(data)
     if testset.every_frame or testset.labels is None:
         raise ScoringError(_PUBLIC.format(root=testset.root))  # before validating: no file can be scored here

@@ -82,5 +82,6 @@ def test_progress_bar_names_the_selection_figures():
 
 def test_unknown_selection_is_refused():
     model = model_class("lstm")(select_on="test")
-    with pytest.raises(ValueError, match="select_on must be one of"):
+    with pytest.raises(ValueError, match=r"The 'select_on' parameter of LSTMModel\.fit must be one of 'triggers', .*"
+                                         r"Got 'test' instead\. It names the validation score"):
         train_model(model, synthetic_episodes(1, 40, 0), None)

@@ -155,12 +155,15 @@ def test_plot_cli_draws_the_curves(tmp_path, tiny_policies):
 
 
 @pytest.mark.parametrize(("args", "words"), [
-    (["agents", "eval", "--intent", "adversary"], ["unknown intent 'adversary'", "Did you mean 'adversarial'"]),
-    (["agents", "train", "--intent", "friendly"], ["unknown intent 'friendly'", "adversarial, collaborative"]),
+    (["agents", "eval", "--intent", "adversary"],
+     ["The 'intent' parameter of hint-gen agents --intent", "Got 'adversary' instead", "Did you mean 'adversarial'"]),
+    (["agents", "train", "--intent", "friendly"],
+     ["'intent'", "must be one of 'adversarial', 'collaborative', 'neutral'", "Got 'friendly' instead"]),
     (["agents", "eval", "--policies", "{empty}"], ["is missing", "hint-gen agents train"]),
     (["agents", "eval", "--config", "{bad_config}"], ["unknown config key 'human.speed'"]),
     (["agents", "plot", "--out", "{empty}/x.png", "--policies", "{empty}"], ["training curves", "missing"]),
-    (["agents", "plot", "--out", "curves.jpg"], ["must be a .png"]),
+    (["agents", "plot", "--out", "curves.jpg"], ["'out' parameter of plot_curves must be a path ending in .png",
+                                                 "Got 'curves.jpg' instead", "training-curves.png"]),
 ])
 def test_bad_input_gets_one_paragraph_and_exit_1(tmp_path, args, words):
     bad_config = tmp_path / "bad.yaml"

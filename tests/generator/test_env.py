@@ -167,8 +167,11 @@ def test_recorder_fills_every_field_deterministically():
 
 
 def test_recorder_refuses_bad_arguments():
-    with pytest.raises(GeneratorError, match="labels must be in"):
+    with pytest.raises(GeneratorError) as err:
         record_episodes(np.array([3]), np.array([0]), CONFIG, policies=scripted_policies(CONFIG))
+    text = str(err.value)  # the name, the rule, the value and the fix
+    assert text.startswith("The 'labels' parameter of record_episodes must be intent labels in 0..2. Got [3] instead.")
+    assert text.endswith("Every label is an intent's index: 0 adversarial, 1 collaborative, 2 neutral.")
     with pytest.raises(GeneratorError, match="no policy given for intent"):
         record_episodes(np.array([0]), np.array([0]), CONFIG, policies={"neutral": None})
 
@@ -203,3 +206,15 @@ def test_importing_the_package_registers_the_env_id():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(12,)"
+
+
+def test_batch_mode_and_scripted_intent_are_checked_with_the_house_message():
+    from generator.agents.scripted import ScriptedPolicy
+    from generator.batch import LabBatch
+
+    with pytest.raises(GeneratorError, match=r"^The 'mode' parameter of LabBatch must be one of 'record', 'train'\. "
+                                             r"Got 'play' instead\. Use 'record'"):
+        LabBatch(CONFIG, 1, mode="play")
+    with pytest.raises(ValueError, match=r"^The 'intent' parameter of ScriptedPolicy must be one of 'adversarial', "
+                                         r"'collaborative', 'neutral'\. Got 'friendly' instead\."):
+        ScriptedPolicy("friendly", CONFIG)

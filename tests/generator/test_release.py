@@ -238,7 +238,8 @@ def test_render_draws_a_release_episode(mini, tmp_path):
     assert result.exit_code == 0, result.output
     assert Image.open(out).size[0] > 800
     bad = CliRunner().invoke(cli, ["render", "not-an-id", "--release", str(mini), "--out", str(out)])
-    assert bad.exit_code == 1 and "is not a test episode" in bad.output
+    assert bad.exit_code == 1 and "The 'episode_id' parameter of render_release_episode must be a test episode of " \
+        "hint-mini. Got 'not-an-id' instead." in bad.output
 
 
 @pytest.mark.slow

@@ -103,7 +103,8 @@ def test_an_address_without_the_ray_executor_is_refused(tmp_path):
 def test_an_unreachable_cluster_is_refused_quickly(tmp_path):
     with pytest.raises(ReleaseError, match=r"no Ray cluster answers at 127\.0\.0\.1:9"):
         build(tmp_path, executor="ray", address="127.0.0.1:9")
-    with pytest.raises(ReleaseError, match="is not host:port"):
+    with pytest.raises(ReleaseError, match=r"The 'address' parameter of build_release must be host:port .*"
+                                           r"Got 'head-node' instead\. Pass the address"):
         build(tmp_path, executor="ray", address="head-node")
     assert list(tmp_path.iterdir()) == []
 

@@ -39,13 +39,14 @@ def test_gif_animates_the_episode(tmp_path, short_batch):
 
 
 def test_bad_extension_is_refused(tmp_path, short_batch):
-    with pytest.raises(GeneratorError, match="unsupported extension"):
+    with pytest.raises(GeneratorError, match=r"'out' parameter of render_episode must be a path ending in \.png or "
+                                             r"\.gif\. Got '.*ep\.bmp' instead\. Name the file e\.g\. episode\.png"):
         render_episode(short_batch, 0, tmp_path / "ep.bmp", CONFIG)
 
 
 def test_episode_spec_parsing():
     assert parse_episode("neutral:12") == ("neutral", 12)
-    with pytest.raises(GeneratorError, match="INTENT:SEED"):
+    with pytest.raises(GeneratorError, match=r"'episode' parameter of hint-gen render must be INTENT:SEED.*'neutral'"):
         parse_episode("neutral")
     with pytest.raises(GeneratorError, match="Did you mean 'collaborative'"):
         parse_episode("colaborative:1")
@@ -54,7 +55,7 @@ def test_episode_spec_parsing():
 @pytest.mark.parametrize(("args", "code", "word"), [
     (["render", "adversary:1", "--out", "x.png"], 1, "Did you mean 'adversarial'"),
     (["render", "adversarial:x", "--out", "x.png"], 1, "INTENT:SEED"),
-    (["render", "adversarial:1", "--out", "x.bmp"], 1, "unsupported extension"),
+    (["render", "adversarial:1", "--out", "x.bmp"], 1, "must be a path ending in .png or .gif. Got 'x.bmp' instead"),
     (["render", "--out", "x.png"], 2, "INTENT:SEED"),
 ])
 def test_render_cli_bad_input(tmp_path, args, code, word):

@@ -6,8 +6,9 @@ import pandas as pd
 import pytest
 
 import hint_data
+from hint_data.audit import audit_release
 from hint_data.errors import CorruptFileError, InvalidParameterError, ReleaseNotFoundError, UnknownVersionError
-from hint_data.release import SKELETON_COLUMNS, STATE_COLUMNS
+from hint_data.release import SKELETON_COLUMNS, STATE_COLUMNS, open_release
 from tests.hint_data.support import install
 
 pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
@@ -76,22 +77,28 @@ def test_a_folder_path_works_as_the_version(mini_source):
     assert len(hint_data.load_train(str(mini_source))) > 0
 
 
+NOISE_FIX = " The test inputs are released at these sigmas only."
+
+
 @pytest.mark.parametrize(
     ("call", "message"),
     [
         (lambda: hint_data.load_train("mini", split="tran"),
-         "The 'split' parameter of load_train must be one of 'train', 'val', 'test'. Got 'tran' instead."),
+         "The 'split' parameter of load_train must be one of 'train', 'val', 'test'. Got 'tran' instead. "
+         "Did you mean 'train'? The training corpus is split 60/20/20 by episode; the test set is load_test_inputs."),
         (lambda: hint_data.load_train("mini", modality="video"),
-         "The 'modality' parameter of load_train must be one of 'lidar', 'skeleton', 'both'. Got 'video' instead."),
+         "The 'modality' parameter of load_train must be one of 'lidar', 'skeleton', 'both'. Got 'video' instead. "
+         "'both' joins the lidar and skeleton columns."),
         (lambda: hint_data.load_test_inputs("mini", noise=0.3),
-         "The 'noise' parameter of load_test_inputs must be one of 0.0, 0.05, 0.1. Got 0.3 instead."),
+         "The 'noise' parameter of load_test_inputs must be one of 0.0, 0.05, 0.1. Got 0.3 instead." + NOISE_FIX),
         (lambda: hint_data.load_test_inputs("mini", noise="0.05"),
-         "The 'noise' parameter of load_test_inputs must be one of 0.0, 0.05, 0.1. Got '0.05' instead."),
+         "The 'noise' parameter of load_test_inputs must be one of 0.0, 0.05, 0.1. Got '0.05' instead." + NOISE_FIX),
         (lambda: hint_data.load_test_inputs("mini", modality="Lidar"),
          "The 'modality' parameter of load_test_inputs must be one of 'lidar', 'skeleton', 'both'. "
-         "Got 'Lidar' instead."),
+         "Got 'Lidar' instead. Did you mean 'lidar'? 'both' joins the lidar and skeleton columns."),
         (lambda: hint_data.get("mini", source="web"),
-         "The 'source' parameter of get must be one of 'auto', 'download', 'regenerate'. Got 'web' instead."),
+         "The 'source' parameter of get must be one of 'auto', 'download', 'regenerate'. Got 'web' instead. "
+         "'auto' downloads when a mirror is registered and regenerates otherwise."),
     ],
     ids=["split", "modality", "noise-level", "noise-type", "test-modality", "source"],
 )
@@ -100,6 +107,24 @@ def test_each_bad_argument_gets_the_standard_message(mini_installed, call, messa
         call()
     assert str(err.value) == message
     assert isinstance(err.value, ValueError)
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "start"),
+    [
+        (lambda: hint_data.get("v 3"), InvalidParameterError,
+         "The 'version' parameter of get must be a version id like '1.0' or 'mini'"),
+        (lambda: open_release(3), TypeError, "The 'version_or_path' parameter of open_release must be a version "
+                                             "string, a folder path or a Release. Got 3 instead."),
+        (lambda: audit_release("mini", split="train"), InvalidParameterError,
+         "The 'split' parameter of audit_release must be one of 'test', 'val'. Got 'train' instead."),
+    ],
+    ids=["get-version", "open-release", "audit-split"],
+)
+def test_other_bad_arguments_name_the_function_before_any_work(call, error, start):
+    with pytest.raises(error) as err:
+        call()
+    assert str(err.value).startswith(start) and str(err.value).endswith(".")
 
 
 def test_noise_is_matched_to_the_released_level(mini_installed):

@@ -171,12 +171,14 @@ def test_iter_snapshots_follows_the_trigger_index(mini_source):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"noise": 0.2}, "The 'noise' parameter of iter_snapshots must be one of 0.0, 0.05, 0.1. Got 0.2 instead."),
+        ({"noise": 0.2}, "The 'noise' parameter of iter_snapshots must be one of 0.0, 0.05, 0.1. Got 0.2 instead. "
+                         "The test inputs are released at these sigmas only."),
         ({"trigger_type": "spacial"},
          "The 'trigger_type' parameter of iter_snapshots must be one of 'spatial', 'temporal' or None. "
-         "Got 'spacial' instead."),
+         "Got 'spacial' instead. Did you mean 'spatial'? None selects both kinds."),
         ({"trigger_type": "temporal", "trigger_value": 2},
-         "The 'trigger_value' parameter of iter_snapshots must be one of 1, 3, 5, 7, 9 or None. Got 2 instead."),
+         "The 'trigger_value' parameter of iter_snapshots must be one of 1, 3, 5, 7, 9 or None. Got 2 instead. "
+         "Spatial values are metres, temporal values seconds; None selects every value."),
     ],
     ids=["noise", "trigger_type", "trigger_value"],
 )

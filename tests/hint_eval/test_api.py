@@ -10,6 +10,9 @@ from hint_data.release import open_release
 from hint_data.torch_data import WindowDataset
 from hint_data.windows import Episodes, causal_windows, episodes_from_tables, load_split, load_test_inputs
 from hint_eval.api import Model, batch_keys, last_frames, validate_model_class
+from hint_eval.errors import EvalError
+from hint_eval.models.latency import measure
+from hint_eval.models.train import train_models
 
 
 def _episodes(lengths=(5, 3), features=2) -> Episodes:
@@ -112,3 +115,39 @@ def test_validate_model_class_names_every_problem():
     assert "'name'" in text and "'modality'" in text and "'window'" in text and "predict_proba" in text
     with pytest.raises(TypeError, match="subclass"):
         validate_model_class(dict)
+
+
+class _CpuOnly(Model):
+    name = "cpu-only"
+    modality = "lidar"
+    window = 1
+
+    def fit(self, train, val=None, seed=0):
+        return self
+
+    def predict_proba(self, batch):
+        return np.full((len(batch["valid"]), 3), 1 / 3)
+
+    def save(self, path):
+        pass
+
+    def load(self, path):
+        return self
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "start"),
+    [
+        (lambda: _CpuOnly().to("gpu"), ValueError, "The 'device' parameter of _CpuOnly.to must be one of 'cpu'. "
+                                                   "Got 'gpu' instead."),
+        (lambda: measure(_CpuOnly(), {}, device="tpu"),
+         ValueError, "The 'device' parameter of measure must be one of 'cpu', 'gpu'. Got 'tpu' instead."),
+        (lambda: train_models([], data="nowhere"),
+         EvalError, "The 'names' parameter of train_models must be a non-empty list of model names. Got [] instead."),
+    ],
+    ids=["model-to", "latency-device", "train-names"],
+)
+def test_bad_arguments_get_the_house_message(call, error, start):
+    with pytest.raises(error) as err:
+        call()
+    assert str(err.value).startswith(start)

@@ -44,3 +44,16 @@ def test_check_complete_names_missing_frames_and_restrict_keeps_one_half(fake_re
     assert err.value.total == 3 and err.value.counts == {COVERAGE_RULE: 3}
     first = full.iloc[free[0]]
     assert f"episode {first['episode_id']!r}, frame {first['frame']}, noise 0" in str(err.value.problems[0])
+
+
+def test_a_bad_team_name_or_server_url_gets_the_house_message():
+    from hint_eval.board.auth import add_team
+    from hint_eval.board.client import _Server
+    from hint_eval.board.errors import BoardError
+
+    with pytest.raises(BoardError, match=r"^The 'name' parameter of add_team must be a team name of 1-64 characters.* "
+                                         r"Got '-lab' instead\. For example 'vision-lab'\.$"):
+        add_team(None, "-lab")  # refused before the database is touched
+    with pytest.raises(BoardError, match=r"^The 'server_url' parameter of submit must be a board URL.* Got 'ftp://b' "
+                                         r"instead\. Pass \(with --server\)"):
+        _Server("ftp://b", "token", timeout=1.0)

@@ -97,9 +97,9 @@ def test_run_end_to_end(fake_release, quick_weights, tmp_path):
 def test_run_refuses_unknown_noise_and_device(fake_release, quick_weights, tmp_path):
     from hint_eval.errors import EvalError
 
-    with pytest.raises(EvalError, match=r"noise level 0\.2"):
+    with pytest.raises(EvalError, match=r"The 'noise' parameter of run must be one of 0\.0, 0\.05, 0\.1\. Got 0\.2 "):
         run(["geo"], data=fake_release, noise=[0.2], out=None, submissions=tmp_path)
-    with pytest.raises(EvalError, match="tpu"):
+    with pytest.raises(EvalError, match=r"The 'devices' parameter of run must be .*'cpu', 'gpu'\. Got \['tpu'\]"):
         run(["geo"], data=fake_release, devices=["tpu"], out=None, submissions=tmp_path)
 
 

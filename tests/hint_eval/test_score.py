@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import shutil
 
 import numpy as np
@@ -248,5 +249,6 @@ def test_latency_written_by_the_runner_is_marked_measured(fake_release, facts):
 
 @pytest.mark.parametrize("bad", [-1, 2.5, True, "100"])
 def test_bad_bootstrap_counts_are_refused(fake_release, facts, bad):
-    with pytest.raises(ScoringError, match="bootstrap must be a whole number"):
+    with pytest.raises(ScoringError, match=rf"The 'bootstrap' parameter of score must be an integer >= 0\. "
+                                           rf"Got {re.escape(repr(bad))} instead\. It counts bootstrap resamples"):
         hint_eval.score(predictions(facts, "oracle"), data=fake_release, bootstrap=bad)

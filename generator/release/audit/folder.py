@@ -19,12 +19,15 @@ import schemas
 from generator.errors import ReleaseError
 from generator.release.audit.features import AuditEpisodes, Snapshots, snapshots_from_rows, tracked_snapshots
 from generator.release.audit.probes import RESAMPLES, probe_pool, run_audits
+from schemas.kit.params import Param, SomeOf
 
 LAYOUT = schemas.layout()
 FILES = LAYOUT["files"]
 STATE = list(LAYOUT["lidar_state_columns"])
 SKELETON = [LAYOUT["skeleton_column_format"].format(i) for i in range(132)]  # the 3 padding zeros say nothing
 SPLITS = ("test", "val")
+AUDIT_SPLITS = Param("splits", SomeOf(SPLITS), caller="audit_folder",
+                    fix="'test' scores the probes on the test snapshots, 'val' on the validation split's.")
 MAX_PER_CLASS = 100
 """Episodes per class and split the audit reads at most (2.0's size: 60 training, 20 validation and 100
 test episodes per class, so a registered release is audited whole). A larger custom build is audited
@@ -182,9 +185,7 @@ def audit_folder(root: str | Path, splits: tuple[str, ...] = ("test",), resample
     """Audit the release folder ``root``: probes fit on its training split, scored on each of ``splits``;
     ``workers`` processes fit the probes (None: one per core)."""
     root = Path(root)
-    unknown = [s for s in splits if s not in SPLITS]
-    if unknown:
-        raise ReleaseError(f"unknown audit split(s) {', '.join(unknown)}; expected test and/or val.")
+    splits = tuple(AUDIT_SPLITS.check(splits, ReleaseError))
     pool = probe_pool(workers)  # its processes import scikit-learn while the tables are read
     try:
         train, train_snaps = read_split(root, "train")

@@ -16,8 +16,11 @@ from typing import Any
 
 from generator.release.build.ray_executor import run_chunks_ray
 from generator.release.build.simulate import Chunk, Recorder, run_chunk, window_size
+from schemas.kit.params import OneOf, Param
 
 EXECUTORS: tuple[str, ...] = ("local", "ray")
+EXECUTOR = Param("executor", OneOf(EXECUTORS), caller="run_chunks",
+                 fix="Pass --executor local (worker processes) or ray (Ray tasks: the 'scale' extra).")
 
 
 def _init_worker() -> None:
@@ -46,8 +49,7 @@ def run_chunks(chunks: list[Chunk], recorder: Recorder | None, config: dict[str,
     if executor == "ray":
         yield from run_chunks_ray(chunks, recorder, config, workers, address, world)
         return
-    if executor != "local":
-        raise ValueError(f"unknown executor {executor!r}; expected one of {EXECUTORS}")
+    EXECUTOR.check(executor, ValueError)
     if workers <= 1 or len(chunks) <= 1:
         for i, chunk in enumerate(chunks):
             yield i, run_chunk(chunk, recorder, config, world)

@@ -16,8 +16,13 @@ from typing import Any
 
 from generator.errors import GeneratorError, ReleaseError
 from generator.release.build.simulate import Chunk, Recorder, run_chunk, window_size
+from schemas.kit.params import Matches, Param
 
 INSTALL_HINT = "pip install 'hint-bench[scale]'"
+ADDRESS = Param("address", Matches(r"(ray://)?.+:\d+|auto", "host:port of a Ray cluster, or 'auto'"),
+                caller="build_release",
+                fix="Pass the address that 'ray start --head' printed (for example 10.0.0.5:6379), or 'auto' on a "
+                    "node of the cluster.")
 
 
 def import_ray() -> Any:
@@ -35,10 +40,8 @@ def _check_reachable(address: str) -> None:
     """Refuse an address whose port does not answer within seconds (Ray itself retries for minutes)."""
     if address == "auto":
         return  # Ray looks for the cluster of this node and says so at once when there is none
+    ADDRESS.check(address, ReleaseError)
     host, _, port = address.removeprefix("ray://").rpartition(":")
-    if not host or not port.isdigit():
-        raise ReleaseError(f"--address {address!r} is not host:port. Pass the address that 'ray start --head' "
-                           f"printed (for example 10.0.0.5:6379), or 'auto' on a node of the cluster.")
     try:
         socket.create_connection((host, int(port)), timeout=5).close()
     except OSError as exc:

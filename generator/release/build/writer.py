@@ -25,7 +25,7 @@ from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
 from generator.release.build import tables
 from generator.release.card.datacard import position_error, render_datacard, skeleton_counts
-from generator.release.build.executors import EXECUTORS, run_chunks
+from generator.release.build.executors import EXECUTOR, run_chunks
 from generator.release.build.files import FileLog
 from generator.release.audit.gate import GatePlan, audit_build
 from generator.release.audit.gate import plan as plan_gate
@@ -52,11 +52,14 @@ from generator.release.versions import (
 )
 from generator.world_stats import person_in_frame
 from schemas.kit.atomic import write_bytes_atomically
+from schemas.kit.params import Interval, Param
 
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
 NOISE_LEVELS: tuple[float, ...] = tuple(float(s) for s in LAYOUT["noise_levels"])
 FILES = LAYOUT["files"]
+WORKERS = Param("workers", Interval(int, 1), caller="build_release", optional=True,
+                fix="Leave --workers out to use one process per core.")
 
 
 def _identity(p: Preset, digest: str, recorder: Recorder | None, ids: dict[str, str]) -> dict[str, Any]:
@@ -148,11 +151,8 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
         if progress:
             print(f"{final} already holds this complete release; nothing to do.", file=sys.stderr)
         return final
-    n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    if n_workers < 1:
-        raise ReleaseError(f"--workers must be at least 1, got {workers}. Leave it out to use all cores.")
-    if executor not in EXECUTORS:
-        raise ReleaseError(f"unknown executor {executor!r}; expected one of {', '.join(EXECUTORS)}.")
+    n_workers = WORKERS.check(workers, ReleaseError) or os.cpu_count() or 1
+    EXECUTOR.check(executor, ReleaseError, caller="build_release")
     if address is not None and executor != "ray":
         raise ReleaseError(f"--address {address} names a Ray cluster, but the executor is {executor!r}. Add "
                            f"--executor ray, or leave --address out.")

@@ -16,9 +16,12 @@ import pyarrow.parquet as pq
 import schemas
 from generator.errors import ReleaseError
 from schemas.kit.atomic import write_atomically
+from schemas.kit.params import EndsWith, Param, must_be
 
 LAYOUT = schemas.layout()
 FILES = LAYOUT["files"]
+OUT = Param("out", EndsWith((".png",)), caller="render_release_episode",
+            fix="A release episode is drawn as a .png: name it e.g. episode.png.")
 # MediaPipe Pose connections (35 edges).
 BONES = ((0, 1), (1, 2), (2, 3), (3, 7), (0, 4), (4, 5), (5, 6), (6, 8), (9, 10), (11, 12), (11, 13), (13, 15),
          (15, 17), (15, 19), (15, 21), (17, 19), (12, 14), (14, 16), (16, 18), (16, 20), (16, 22), (18, 20), (11, 23),
@@ -52,16 +55,14 @@ def render_release_episode(release: str | Path, out: str | Path, episode_id: str
         raise ReleaseError(f"{root} is not a complete release (no manifest.json). Expected a folder written by "
                            f"'hint-gen dataset'; generate one with 'hint-gen dataset --version mini --out DIR'.")
     out = Path(out)
-    if out.suffix.lower() != ".png":
-        raise ReleaseError(f"render output {str(out)!r}: a release episode is drawn as a .png; name it e.g. "
-                           f"episode.png.")
+    OUT.check(str(out), ReleaseError)
     labels = pq.read_table(root / FILES["test_labels"]).to_pandas()
     ids = labels["episode_id"].tolist()
     if episode_id is None:
         episode_id = ids[0]
-    if episode_id not in ids:
-        raise ReleaseError(f"episode {episode_id!r} is not a test episode of {root.name}; expected one of its "
-                           f"{len(ids)} test episode ids, e.g. {', '.join(ids[:3])}.")
+    if episode_id not in ids:  # the bounds of this check and the next are known only here: must_be, no Param
+        raise ReleaseError(must_be("episode_id", "render_release_episode", f"a test episode of {root.name}",
+                                   episode_id, f"Its {len(ids)} test episode ids include {', '.join(ids[:3])}."))
     label = LAYOUT["labels"][int(labels.loc[labels["episode_id"] == episode_id, "label"].iloc[0])]
     truth = _episode_rows(root / FILES["test_truth"], episode_id)
     lidar = _episode_rows(root / FILES["test_lidar"].format(noise=noise), episode_id)
@@ -71,7 +72,9 @@ def render_release_episode(release: str | Path, out: str | Path, episode_id: str
     if frame is None:
         frame = int(np.argmax((vis[..., 3] > 0).sum(-1)))
     if not 0 <= frame < len(skel):
-        raise ReleaseError(f"--frame {frame} is outside episode {episode_id} (0..{len(skel) - 1}).")
+        raise ReleaseError(must_be("frame", "render_release_episode", f"a frame of episode {episode_id}, in "
+                                   f"[0, {len(skel) - 1}]", frame, "Leave --frame out to draw the frame where most "
+                                   "landmarks are visible."))
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 6.5), gridspec_kw={"width_ratios": [1, 1.1]})
     draw_lab(ax, cfg)
