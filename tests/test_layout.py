@@ -24,8 +24,8 @@ PACKAGES = ("generator", "hint_data", "hint_eval", "baselines", "schemas")
 # (docs/design.md section 1). A new module gets a place here; splitting a part into a subpackage
 # keeps its name here, and the subpackage may get its own entry ("generator.release": [...]).
 ORDER: dict[str, list[str]] = {
-    "schemas": ["kit"],
-    "schemas.kit": ["atomic extras lazy suggest version", "clikit"],
+    "schemas": ["kit", "registry"],
+    "schemas.kit": ["atomic extras lazy suggest version", "clikit params"],
     "generator": [
         "errors sampling world world_stats",
         "config episodes",
