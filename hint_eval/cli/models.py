@@ -9,7 +9,7 @@ from __future__ import annotations
 import click
 
 from hint_data.registry import DEFAULT_VERSION
-from hint_eval.errors import EvalError, ModelCheckError
+from hint_eval.errors import EvalError
 
 MODEL_HELP = "model names (registered plugins; aliases tran stg mlp fuse work too), space separated"
 
@@ -19,26 +19,37 @@ def _split(values: tuple[str, ...]) -> list[str]:
 
 
 class _Many(click.Option):
-    """An option taking several space-separated values: ``--models geo trans lstm``."""
+    """An option that takes several space-separated values: ``--models geo trans lstm``."""
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self._previous_parser_process = None
 
-    def add_to_parser(self, parser, ctx):
-        super().add_to_parser(parser, ctx)
-        option = parser._long_opt.get(self.opts[0]) or parser._short_opt.get(self.opts[0])
-        if option is None:  # pragma: no cover - click internals changed
-            return
-        previous = option.process
+class _ManyCommand(click.Command):
+    """A command whose :class:`_Many` options take the words after them up to the next option.
 
-        def process(value, state):
-            values = [value]
-            while state.rargs and not state.rargs[0].startswith("-"):
-                values.append(state.rargs.pop(0))
-            previous(" ".join(values), state)
+    click options take a fixed number of values, so before parsing, ``--models geo trans`` (or
+    ``--models=geo trans``) becomes the single value ``--models "geo trans"``, which :func:`_split` splits.
+    """
 
-        option.process = process
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        many = {name for p in self.params if isinstance(p, _Many) for name in p.opts}
+        joined: list[str] = []
+        rest = list(args)
+        while rest:
+            arg = rest.pop(0)
+            if arg == "--":
+                joined += [arg, *rest]
+                break
+            name, eq, first = arg.partition("=")
+            if name not in many:
+                joined.append(arg)
+                continue
+            if not eq and not rest:
+                joined.append(arg)  # click says the option needs a value
+                continue
+            words = [first if eq else rest.pop(0)]  # the first value is taken as click takes it
+            while rest and not rest[0].startswith("-"):
+                words.append(rest.pop(0))
+            joined += [name, " ".join(words)]
+        return super().parse_args(ctx, joined)
 
 
 def _weights(values: tuple[str, ...]) -> dict[str, str]:
@@ -51,7 +62,7 @@ def _weights(values: tuple[str, ...]) -> dict[str, str]:
     return out
 
 
-@click.command("run")
+@click.command("run", cls=_ManyCommand)
 @click.option("--models", "models", cls=_Many, required=True, help=MODEL_HELP)
 @click.option("--noise", "noise", cls=_Many, default="0.0 0.05 0.1", show_default=True,
               help="noise levels to predict (space separated)")
@@ -101,7 +112,7 @@ def _print_leaderboard(summary) -> None:
                    f"{100 * row['ci_high']:.1f}]  {lat_text}")
 
 
-@click.command("train")
+@click.command("train", cls=_ManyCommand)
 @click.option("--models", "models", cls=_Many, required=True, help=MODEL_HELP)
 @click.option("--data", default=DEFAULT_VERSION, show_default=True, help="dataset version or release folder")
 @click.option("--seed", default=0, show_default=True, type=int)
@@ -123,32 +134,19 @@ def train_command(models, data, seed, out, threads, quick) -> None:
 @click.option("--fresh", is_flag=True, help="check a quick fit on synthetic data, ignoring shipped weights")
 def check_model_command(name, weights, fresh) -> None:
     """Run the conformance checks on model NAME (shapes, probabilities, determinism, causality, save/load)."""
-    from hint_eval.errors import ModelLoadError
-    from hint_eval.models.checks import make_context, run_checks
-    from hint_eval.models.registry import call_with_version, create, model_class
+    from hint_eval.models.checks import make_context, model_to_check, require_passed, run_checks
 
-    cls = model_class(name)
-    model = None
-    if weights is not None:
-        model = create(name, weights=weights)
-    elif not fresh:
-        try:
-            model = call_with_version(cls.pretrained, None)
-        except NotImplementedError:
-            pass
-        except ModelLoadError as exc:
-            click.echo(f"note: no usable shipped weights ({exc})")
-    ctx = make_context(cls, model)
+    subject = model_to_check(name, weights=weights, fresh=fresh)
+    if subject.note:
+        click.echo(f"note: {subject.note}")
+    cls = subject.cls
     click.echo(f"checking {cls.name} ({cls.__module__}:{cls.__qualname__}), "
-               f"{'a quick fit on synthetic data' if model is None else 'its loaded weights'}")
-    results = run_checks(ctx)
+               f"{'a quick fit on synthetic data' if subject.model is None else 'its loaded weights'}")
+    results = run_checks(make_context(cls, subject.model))
     for r in results:
         click.echo(f"  {'PASS' if r.passed else 'FAIL'}  {r.name:<28} {r.seconds:6.2f} s"
                    + ("" if r.passed else f"\n        {r.message}"))
-    failed = [r.name for r in results if not r.passed]
-    if failed:
-        raise ModelCheckError(f"model {cls.name!r} failed {len(failed)} of {len(results)} checks: "
-                              f"{', '.join(failed)}. See the messages above and docs/adding-a-model.md.")
+    require_passed(cls, results)
     click.echo(f"all {len(results)} checks passed")
 
 

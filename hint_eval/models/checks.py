@@ -267,3 +267,39 @@ def run_checks(ctx: CheckContext, checks: tuple[Callable[[CheckContext], None], 
             results.append(CheckResult(check.__name__, False, f"{type(exc).__name__}: {exc}",
                                        time.perf_counter() - start))
     return results
+
+
+@dataclass
+class CheckSubject:
+    """The model that ``hint-eval check-model`` checks."""
+
+    cls: type[Model]
+    model: Model | None  # None: make_context fits cls.for_checks() on synthetic data
+    note: str | None = None  # why shipped weights that exist could not be used
+
+
+def model_to_check(name: str, weights: str | Path | None = None, fresh: bool = False) -> CheckSubject:
+    """Model ``name`` as ``check-model`` checks it: with ``weights`` if given, else (unless ``fresh``) its
+    shipped weights, else a quick fit. Shipped weights that fail to load give a note, not an error."""
+    from hint_eval.errors import ModelLoadError
+    from hint_eval.models.registry import call_with_version, create, model_class
+
+    cls = model_class(name)
+    if weights is not None:
+        return CheckSubject(cls, create(name, weights=weights))
+    if fresh:
+        return CheckSubject(cls, None)
+    try:
+        return CheckSubject(cls, call_with_version(cls.pretrained, None))
+    except NotImplementedError:  # no shipped weights
+        return CheckSubject(cls, None)
+    except ModelLoadError as exc:
+        return CheckSubject(cls, None, f"no usable shipped weights ({exc})")
+
+
+def require_passed(cls: type[Model], results: list[CheckResult]) -> None:
+    """Raise :class:`~hint_eval.errors.ModelCheckError` naming the failed checks of ``cls``, if any."""
+    failed = [r.name for r in results if not r.passed]
+    if failed:
+        raise ModelCheckError(f"model {cls.name!r} failed {len(failed)} of {len(results)} checks: "
+                              f"{', '.join(failed)}. See the messages above and docs/adding-a-model.md.")

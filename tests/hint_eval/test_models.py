@@ -8,7 +8,8 @@ import pytest
 from click.testing import CliRunner
 
 from hint_eval.cli import cli
-from hint_eval.errors import ModelLoadError, UnknownModelError
+from hint_eval.errors import ModelCheckError, ModelLoadError, UnknownModelError
+from hint_eval.models.checks import CheckResult, model_to_check, require_passed
 from hint_eval.models.registry import available, canonical_name, create, model_class, register, unregister
 from tests.stubs import UniformModel, registered
 
@@ -99,6 +100,33 @@ def test_registered_class_is_usable():
         assert "constant" in available()
         assert isinstance(create("constant"), Constant)
     assert "constant" not in available()
+
+
+class _ShippedButBroken(UniformModel):
+    name = "shippedbroken"
+
+    @classmethod
+    def pretrained(cls, version=None):
+        raise ModelLoadError("weights file is corrupt")
+
+
+def test_model_to_check_takes_given_weights_else_shipped_ones_else_a_quick_fit(tmp_path):
+    shipped = model_to_check("geo")
+    assert shipped.model is not None and shipped.note is None
+    assert model_to_check("geo", fresh=True).model is None
+    shipped.model.save(tmp_path / "geo")
+    given = model_to_check("geo", weights=tmp_path / "geo", fresh=True)
+    assert isinstance(given.model, shipped.cls) and given.model is not shipped.model
+    with registered(_ShippedButBroken):
+        broken = model_to_check("shippedbroken")
+    assert broken.model is None and broken.note == "no usable shipped weights (weights file is corrupt)"
+
+
+def test_require_passed_names_the_failed_checks():
+    cls = model_class("geo")
+    require_passed(cls, [CheckResult("check_a", True, "ok", 0.0)])
+    with pytest.raises(ModelCheckError, match=r"model 'geo' failed 1 of 2 checks: check_b\."):
+        require_passed(cls, [CheckResult("check_a", True, "ok", 0.0), CheckResult("check_b", False, "bad", 0.0)])
 
 
 def test_cli_check_model_unknown_name_exits_1_with_suggestion(monkeypatch, capsys):

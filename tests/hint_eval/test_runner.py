@@ -138,6 +138,18 @@ def test_cli_run_and_train(fake_release, quick_weights, tmp_path):
     assert set(summary["noise"].dropna()) == {0.0, 0.1}
 
 
+@pytest.mark.parametrize("args, models, noise", [
+    (["--models", "geo", "trans", "--noise", "0.0", "0.05"], "geo trans", "0.0 0.05"),
+    (["--noise", "0.0", "0.05", "--models=geo", "trans", "--data", "1.0"], "geo trans", "0.0 0.05"),
+    (["--models", "geo,trans", "lstm"], "geo,trans lstm", "0.0 0.05 0.1"),
+])
+def test_run_options_take_every_value_up_to_the_next_option(args, models, noise):
+    from hint_eval.cli.models import run_command
+
+    params = run_command.make_context("run", args).params
+    assert (params["models"], params["noise"]) == (models, noise)
+
+
 @pytest.mark.slow
 def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tmp_path):
     """The walk of docs/adding-a-model.md: own package, entry point, check-model, run."""
