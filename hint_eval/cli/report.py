@@ -38,25 +38,15 @@ def _progress(name: str) -> None:
 def report_command(summary: Path, out: Path, submissions: Path | None, data: str, bootstrap: int, seed: int,
                    registry: bool) -> None:
     """Render the paper's Tables 1-3, the figures and the side-by-side with the paper from SUMMARY (a CSV)."""
-    from hint_eval.report.build import as_summary, build_report
-    from hint_eval.report.meta import merge_meta, registry_meta
+    from hint_eval.leaderboard.summary_report import report_summary
 
-    table = as_summary(summary)
-    meta = registry_meta(table.models()) if registry else {}
-    confusions = None
-    if submissions is not None:
-        from hint_eval.leaderboard.ranking import build_leaderboard
-        from hint_eval.leaderboard.ranking import confusions as board_confusions
-
-        board = build_leaderboard(submissions, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)
-        meta = merge_meta({s.entry.name: s.meta for s in board.standings}, meta)
-        confusions = {k: v for k, v in board_confusions(board).items() if k in table.models()}
-        for entry in board.rejected:
-            click.echo(f"skipped {entry.folder.name}: {entry.reason}", err=True)
-    written = build_report(table, out, meta=meta, confusions=confusions, source=str(summary))
-    for note in written.notes:
+    written = report_summary(summary, out, submissions=submissions, data=data, bootstrap=bootstrap, seed=seed,
+                             registry=registry, progress=_progress)
+    for entry in written.skipped:
+        click.echo(f"skipped {entry.folder.name}: {entry.reason}", err=True)
+    for note in written.output.notes:
         click.echo(f"note: {note}", err=True)
-    click.echo(f"wrote {len(written.files)} files to {out} (start with {out / 'report.md'})")
+    click.echo(f"wrote {len(written.output.files)} files to {out} (start with {out / 'report.md'})")
 
 
 @click.command("leaderboard")

@@ -1,4 +1,5 @@
-"""Leaderboards: ranking scored submissions and writing them as CSV, Markdown and an HTML page.
+"""Leaderboards: ranking scored submissions and writing them as CSV, Markdown and an HTML page;
+the report of a summary whose entries are scored (:func:`report_summary`).
 
 The public names below are imported on first use (:func:`schemas.kit.lazy.lazy_exports`).
 """
@@ -15,6 +16,7 @@ _LAZY: dict[str, str] = {
     "write_leaderboard": "hint_eval.leaderboard.output:write_leaderboard",
     "LeaderboardOutput": "hint_eval.leaderboard.output:LeaderboardOutput",
     "render_page": "hint_eval.leaderboard.html:render_page",
+    "report_summary": "hint_eval.leaderboard.summary_report:report_summary",
 }
 
 __all__ = sorted(_LAZY)

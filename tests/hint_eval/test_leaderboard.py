@@ -269,6 +269,18 @@ def test_cli_report_with_submissions_draws_confusions_and_fills_metadata(board_a
     assert "| oracle | LiDAR |" in table1 and "self-reported" in table1
 
 
+@pytest.mark.slow
+def test_report_summary_fills_metadata_from_the_entries_and_lists_the_skipped_ones(board_and_release, tmp_path):
+    from hint_eval.leaderboard import report_summary
+
+    board, release, root = board_and_release
+    written = report_summary(board.summary, tmp_path / "rep", submissions=root, data=release, bootstrap=100,
+                             registry=False)
+    assert sorted(e.folder.name for e in written.skipped) == sorted(e.folder.name for e in board.rejected)
+    assert written.skipped and tmp_path / "rep" / "figures" / "confusion.png" in written.output.files
+    assert "| oracle | LiDAR |" in (tmp_path / "rep" / "table1.md").read_text()
+
+
 def test_public_export_cannot_host_a_leaderboard(fake_release, tmp_path):
     import shutil
 
