@@ -106,14 +106,14 @@ def main() -> None:
     import torch
 
     torch.set_num_threads(1)
-    from generator.release import build_release
+    from generator.release import ReleaseOptions, build_release
     from generator.release.build.scripted import scripted_episodes
 
     with tempfile.TemporaryDirectory(prefix="bench-data-") as tmp:
         tmp_path = Path(tmp)
         start = time.perf_counter()
-        root = build_release("mini", tmp_path, episodes_per_class=args.episodes_per_class, workers=1,
-                             progress=False, recorder=scripted_episodes)
+        root = build_release("mini", tmp_path, ReleaseOptions(episodes_per_class=args.episodes_per_class, workers=1,
+                                                              progress=False, recorder=scripted_episodes))
         build_s = time.perf_counter() - start
         files = [p for p in root.rglob("*") if p.is_file()]
         total = sum(p.stat().st_size for p in files)

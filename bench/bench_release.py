@@ -26,7 +26,7 @@ import time
 CHILD = r"""
 import functools, json, resource, sys, time
 from pathlib import Path
-from generator.release import build_release
+from generator.release import ReleaseOptions, build_release
 version, out, workers, source = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 recorder = None
 if source == "scripted-policies":
@@ -35,7 +35,7 @@ if source == "scripted-policies":
     from generator.recorder import record_episodes
     recorder = functools.partial(record_episodes, policies=scripted_policies(load_config()))
 t0 = time.perf_counter()
-path = build_release(version, out, workers=workers, progress=False, recorder=recorder)
+path = build_release(version, out, ReleaseOptions(workers=workers, progress=False, recorder=recorder))
 wall = time.perf_counter() - t0
 manifest = json.loads((path / "manifest.json").read_text())
 size = sum(f["size"] for f in manifest["files"])

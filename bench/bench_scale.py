@@ -47,13 +47,13 @@ if executor == "ray":
     ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING, configure_logging=False,
              _system_config=LOCAL_SYSTEM_CONFIG)
     ray_start = time.perf_counter() - t0
-from generator.release import build_release
+from generator.release import ReleaseOptions, build_release
 from generator.release.build import writer
 # The shortcut audit a 2.0 build runs after writing (its gate, issue 10) is not what is measured here:
 # replaced by a no-op in this child only, so the figures are simulation and writing.
 writer.audit_build = lambda root, plan, progress: ("", {}, None)
-path = build_release(version, out, episodes_per_class=per_class, workers=workers, progress=False, executor=executor,
-                     gate=False)
+path = build_release(version, out, ReleaseOptions(episodes_per_class=per_class, workers=workers, progress=False,
+                                                  executor=executor, gate=False))
 wall = time.perf_counter() - t0
 if executor == "ray":
     ray.shutdown()

@@ -146,7 +146,7 @@ def _regenerate(version: str, info: VersionInfo, notes: list[str], progress: boo
                   what=f"regenerating release {version!r}")
     try:
         from generator.errors import GeneratorError
-        from generator.release import build_release
+        from generator.release import ReleaseOptions, build_release
     except ImportError as exc:
         raise RegenerateError(
             f"cannot regenerate {version!r}: the generator's release writer is not available ({exc}). Install the "
@@ -156,7 +156,7 @@ def _regenerate(version: str, info: VersionInfo, notes: list[str], progress: boo
     try:
         try:
             # counts and seeds come from the same schemas/versions.json entry (the generator reads it too)
-            built = build_release(version, staging, workers=workers, progress=progress)
+            built = build_release(version, staging, ReleaseOptions(workers=workers, progress=progress))
         except GeneratorError as exc:
             raise RegenerateError(f"regenerating release {version!r} failed: {exc}") from None
         return _install(Path(built), version, info, "regenerate", notes)

@@ -35,9 +35,9 @@ from schemas import registry
 def dataset(version: str, out_dir: Path, episodes_per_class: int | None, workers: int | None, seed: int | None,
             id_key: Path | None, executor: str, address: str | None, gate: bool | None, quiet: bool) -> None:
     """Generate dataset release VERSION (train, test, triggers at three noise levels, data card, manifest)."""
-    from generator.release.build.writer import build_release
+    from generator.release import ReleaseOptions, build_release
 
-    path = build_release(version, out_dir, episodes_per_class=episodes_per_class, seed=seed, workers=workers,
-                         progress=not quiet, id_key_file=id_key, executor=executor, address=address,
-                         gate=gate)
+    options = ReleaseOptions(episodes_per_class=episodes_per_class, seed=seed, workers=workers, progress=not quiet,
+                             id_key_file=id_key, executor=executor, address=address, gate=gate)
+    path = build_release(version, out_dir, options)
     click.echo(str(path))

@@ -63,7 +63,7 @@ def test_a_build_above_the_cap_says_so_in_its_data_card(tmp_path, monkeypatch):
     """The gate of a (scripted) build larger than the cap audits the sample and its data card names it."""
     import dataclasses
 
-    from generator.release import build_release
+    from generator.release import ReleaseOptions, build_release
     from generator.release.build import writer as writer_mod
     from generator.release.build.scripted import scripted_episodes
     from generator.release.versions import preset
@@ -71,8 +71,8 @@ def test_a_build_above_the_cap_says_so_in_its_data_card(tmp_path, monkeypatch):
     gated = dataclasses.replace(preset("mini", 10), gate=True)
     monkeypatch.setattr(writer_mod, "preset", lambda *a, **k: gated)
     monkeypatch.setattr(audit_data, "MAX_PER_CLASS", 3)
-    root = build_release("mini", tmp_path, recorder=scripted_episodes, progress=False, workers=1,
-                         episodes_per_class=10, gate=False)
+    root = build_release("mini", tmp_path, ReleaseOptions(recorder=scripted_episodes, progress=False, workers=1,
+                                                          episodes_per_class=10, gate=False))
     card = (root / "DATACARD.md").read_text()
     assert "Audited on a fixed sample of at most 3 episodes per class and split" in card
     assert "9 of the 18 train episodes" in card and "9 of the 30 test episodes" in card

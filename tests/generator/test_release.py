@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import hashlib
 import json
@@ -17,7 +18,7 @@ import pytest
 
 import schemas
 from generator.errors import ReleaseError
-from generator.release import build_release
+from generator.release import ReleaseOptions, build_release
 from generator.release.build import writer as writer_mod
 from generator.release.build.scripted import scripted_episodes
 from generator.release.versions import episode_seed, preset, split_of
@@ -30,7 +31,7 @@ NOISES = LAYOUT["noise_levels"]
 
 def build(out: Path, **kw) -> Path:
     kw.setdefault("workers", 2)
-    return build_release("mini", out, recorder=scripted_episodes, progress=False, **kw)
+    return build_release("mini", out, ReleaseOptions(recorder=scripted_episodes, progress=False, **kw))
 
 
 @pytest.fixture(scope="module")
@@ -194,7 +195,7 @@ def interrupting(labels, seeds, **kw):
 
 def test_ctrl_c_leaves_no_release_behind(tmp_path):
     with pytest.raises(KeyboardInterrupt):
-        build_release("mini", tmp_path, recorder=interrupting, workers=1, progress=False)
+        build_release("mini", tmp_path, ReleaseOptions(recorder=interrupting, workers=1, progress=False))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -252,7 +253,8 @@ def test_release_from_the_physics_recorder(tmp_path):
     from generator.recorder import record_episodes
 
     recorder = functools.partial(record_episodes, policies=scripted_policies(load_config()))
-    root = build_release("mini", tmp_path, episodes_per_class=1, workers=1, recorder=recorder, progress=False)
+    root = build_release("mini", tmp_path, ReleaseOptions(episodes_per_class=1, workers=1, recorder=recorder,
+                                                          progress=False))
     rel = open_release(root)
     truth = rel.read_numpy_table("test_truth")
     lidar = rel.read_numpy_table("test_lidar", noise=0.0)
@@ -263,14 +265,13 @@ def test_release_from_the_physics_recorder(tmp_path):
 
 
 def test_cli_writes_a_release_and_prints_its_folder(tmp_path, monkeypatch):
-    import functools
-
     from click.testing import CliRunner
 
     from generator.cli import cli
 
-    monkeypatch.setattr(writer_mod, "build_release",
-                        functools.partial(writer_mod.build_release, recorder=scripted_episodes))
+    build = writer_mod.build_release  # the command builds its own options: put the scripted recorder into them
+    monkeypatch.setattr(writer_mod, "build_release", lambda version, out, options: build(
+        version, out, dataclasses.replace(options, recorder=scripted_episodes)))
     result = CliRunner().invoke(cli, ["dataset", "--version", "mini", "--out", str(tmp_path), "--episodes-per-class",
                                       "1", "--workers", "1"])
     assert result.exit_code == 0, result.output
@@ -288,7 +289,7 @@ def test_release_from_the_shipped_policies(tmp_path):
     import torch
 
     threads = torch.get_num_threads()
-    root = build_release("1.0", tmp_path, episodes_per_class=1, workers=2, progress=False)
+    root = build_release("1.0", tmp_path, ReleaseOptions(episodes_per_class=1, workers=2, progress=False))
     assert torch.get_num_threads() == threads
     manifest = open_release(root).manifest
     assert manifest["behaviour"]["recorder"] == "generator.recorder.record_episodes"
@@ -308,7 +309,8 @@ def test_a_small_1_0_build_quotes_the_registered_releases_figures(tmp_path, monk
     render = writer_mod.render_datacard
     monkeypatch.setattr(writer_mod, "render_datacard", lambda card_inputs: (inputs.update(card_inputs),
                                                                             render(card_inputs))[1])
-    root = build_release("1.0", tmp_path, episodes_per_class=1, recorder=scripted_episodes, progress=False, workers=1)
+    root = build_release("1.0", tmp_path, ReleaseOptions(episodes_per_class=1, recorder=scripted_episodes,
+                                                         progress=False, workers=1))
     card = (root / "DATACARD.md").read_text()
     flaws = card[card.index("## Known flaws of this release"):card.index("## Frames per class")]
     # the 301 frames and the probe figures were measured on the registered release, not on this build

@@ -9,7 +9,7 @@ import re
 import pytest
 
 from generator.errors import ReleaseError
-from generator.release import build_release
+from generator.release import ReleaseOptions, build_release
 from generator.release.audit.gate import MIN_VAL_PER_CLASS, plan
 from generator.release.build import writer as writer_mod
 from generator.release.build.scripted import scripted_episodes
@@ -20,8 +20,8 @@ PER_CLASS = 10  # 2 validation episodes per class: enough for the scripted class
 
 def test_the_gate_refuses_a_leaky_build_and_writes_no_manifest(tmp_path):
     with pytest.raises(ReleaseError) as err:
-        build_release("mini", tmp_path, recorder=scripted_episodes, progress=False, workers=1,
-                      episodes_per_class=PER_CLASS, gate=True)
+        build_release("mini", tmp_path, ReleaseOptions(recorder=scripted_episodes, progress=False, workers=1,
+                                                       episodes_per_class=PER_CLASS, gate=True))
     text = str(err.value)
     assert "shortcut audit" in text and "validation split" in text and "No manifest was written" in text
     named = re.findall(r"(presence|position|speed|metadata|ceiling) probe (\d+\.\d) % > (50|92) %", text)
@@ -30,13 +30,13 @@ def test_the_gate_refuses_a_leaky_build_and_writes_no_manifest(tmp_path):
 
 
 def test_the_cli_reports_the_refusal_in_one_paragraph(tmp_path, monkeypatch, capsys):
-    import functools
     import sys
 
     from generator.cli import main
 
-    monkeypatch.setattr(writer_mod, "build_release",
-                        functools.partial(writer_mod.build_release, recorder=scripted_episodes))
+    build = writer_mod.build_release  # the command builds its own options: put the scripted recorder into them
+    monkeypatch.setattr(writer_mod, "build_release", lambda version, out, options: build(
+        version, out, dataclasses.replace(options, recorder=scripted_episodes)))
     monkeypatch.setattr(sys, "argv", ["hint-gen", "dataset", "--version", "mini", "--out", str(tmp_path),
                                       "--episodes-per-class", str(PER_CLASS), "--workers", "1", "--gate", "--quiet"])
     with pytest.raises(SystemExit) as done:
@@ -53,8 +53,8 @@ def test_an_ungated_build_carries_the_audit_and_hint_data_audit_reproduces_it(tm
 
     gated = dataclasses.replace(preset("mini", PER_CLASS), gate=True)
     monkeypatch.setattr(writer_mod, "preset", lambda *a, **k: gated)
-    root = build_release("mini", tmp_path, recorder=scripted_episodes, progress=False, workers=1,
-                         episodes_per_class=PER_CLASS, gate=False)
+    root = build_release("mini", tmp_path, ReleaseOptions(recorder=scripted_episodes, progress=False, workers=1,
+                                                          episodes_per_class=PER_CLASS, gate=False))
     manifest = json.loads((root / "manifest.json").read_text())
     assert manifest["audit_gate"] == manifest["audit"]["gate"] == "skipped (--no-gate)"
     assert manifest["audit"]["passed"] is False  # the scripted classes are a shortcut, said, not hidden

@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from generator.errors import ReleaseError
-from generator.release import build_release, versions
+from generator.release import ReleaseOptions, build_release, versions
 from generator.release.build.scripted import scripted_episodes
 from generator.release.build.simulate import make_chunks
 
@@ -18,8 +18,8 @@ PER_CLASS = 2
 
 
 def build(out: Path, key: Path | None = None) -> Path:
-    return build_release("mini", out, recorder=scripted_episodes, progress=False, workers=1,
-                         episodes_per_class=PER_CLASS, id_key_file=key)
+    return build_release("mini", out, ReleaseOptions(recorder=scripted_episodes, progress=False, workers=1,
+                                                     episodes_per_class=PER_CLASS, id_key_file=key))
 
 
 def all_files(root: Path) -> dict[str, bytes]:
@@ -101,5 +101,6 @@ def test_bad_key_files_and_a_key_for_1_0_are_refused(tmp_path, keys):
     with pytest.raises(ReleaseError, match="cannot read the id key file"):
         build(tmp_path / "out", tmp_path / "missing.key")
     with pytest.raises(ReleaseError, match=r"recipe ids of 1\.0"):
-        build_release("1.0", tmp_path / "out", recorder=scripted_episodes, progress=False, id_key_file=keys[0])
+        build_release("1.0", tmp_path / "out", ReleaseOptions(recorder=scripted_episodes, progress=False,
+                                                              id_key_file=keys[0]))
     assert not (tmp_path / "out" / "hint-mini").exists()

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 import schemas
-from generator.release import build_release
+from generator.release import ReleaseOptions, build_release
 from generator.release.build.scripted import scripted_episodes
 from generator.release.card.datacard import MODELLING_NOTES
 from hint_data.public import export_public
@@ -25,8 +25,8 @@ FILES = LAYOUT["files"]
 
 @pytest.fixture(scope="module")
 def mini(tmp_path_factory) -> Path:
-    return build_release("mini", tmp_path_factory.mktemp("meta"), recorder=scripted_episodes, progress=False,
-                         workers=2)
+    return build_release("mini", tmp_path_factory.mktemp("meta"), ReleaseOptions(recorder=scripted_episodes,
+                                                                                 progress=False, workers=2))
 
 
 @pytest.fixture(scope="module")

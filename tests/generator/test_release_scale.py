@@ -13,14 +13,14 @@ import pyarrow.parquet as pq
 import pytest
 
 from generator.errors import ReleaseError
-from generator.release import build_release
+from generator.release import ReleaseOptions, build_release
 from generator.release.build import writer as writer_mod
 from generator.release.build.scripted import scripted_episodes
 
 
 def build(out: Path, **kw) -> Path:
     kw.setdefault("workers", 2)
-    return build_release("mini", out, recorder=scripted_episodes, progress=False, **kw)
+    return build_release("mini", out, ReleaseOptions(recorder=scripted_episodes, progress=False, **kw))
 
 
 def digests(root: Path) -> dict[str, str]:
@@ -56,7 +56,7 @@ def test_a_failed_ray_task_is_one_paragraph_and_leaves_nothing(tmp_path, ray_ses
     import numpy as np
 
     with pytest.raises(ReleaseError, match=r"a Ray task failed on a chunk of the (test|train) split \(TypeError: "):
-        build_release("mini", tmp_path, recorder=np.zeros, progress=False, workers=2, executor="ray")
+        build_release("mini", tmp_path, ReleaseOptions(recorder=np.zeros, progress=False, workers=2, executor="ray"))
     assert list(tmp_path.iterdir()) == []
 
 

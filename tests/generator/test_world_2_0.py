@@ -138,13 +138,14 @@ def test_a_2_0_release_card_reports_the_world_section_and_its_frames_obey_the_al
     import pyarrow.parquet as pq
 
     from generator.recorder import record_episodes
+    from generator.release import ReleaseOptions
     from generator.release.build import writer
     from generator.release.versions import preset
 
     small = dataclasses.replace(preset("mini", 2), config="2.0")
     monkeypatch.setattr(writer, "preset", lambda *args, **kwargs: small)
     recorder = functools.partial(record_episodes, policies=scripted_policies(WORLD, noise=0.15))
-    root = writer.build_release("mini", tmp_path, recorder=recorder, workers=1, progress=False)
+    root = writer.build_release("mini", tmp_path, ReleaseOptions(recorder=recorder, workers=1, progress=False))
     card = (root / "DATACARD.md").read_text()
     assert "## World and sensors per class (docs/design.md section 11)" in card
     manifest = json.loads((root / "manifest.json").read_text())
@@ -162,9 +163,10 @@ def test_mini_is_a_small_2_0_built_from_the_2_0_policies(tmp_path):
 
     from generator.agents import world_policy_dir
     from generator.policy_io import policy_paths, sha256_file
+    from generator.release import ReleaseOptions
     from generator.release.build.writer import build_release
 
-    root = build_release("mini", tmp_path, episodes_per_class=1, workers=1, progress=False)
+    root = build_release("mini", tmp_path, ReleaseOptions(episodes_per_class=1, workers=1, progress=False))
     manifest = json.loads((root / "manifest.json").read_text())
     folder = world_policy_dir("2.0")
     assert manifest["behaviour"]["policies"] == {i: sha256_file(policy_paths(i, folder)["zip"]) for i in INTENTS}

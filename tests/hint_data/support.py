@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from generator.release.options import ReleaseOptions
 from tests.fakes import build_fake_release
 
 SMALL = {"train_per_class": 2, "test_per_class": 2, "frames": 60}
@@ -47,12 +48,12 @@ class FakeGenerator:
     """Stands in for ``generator.release``: builds the synthetic release and records its calls."""
 
     def __init__(self) -> None:
-        self.calls: list[tuple[str, Path, dict]] = []
+        self.calls: list[tuple[str, Path, ReleaseOptions]] = []
         self.fail_with: BaseException | None = None
 
-    def build_release(self, version: str, out_dir: Path, **kwargs) -> Path:
+    def build_release(self, version: str, out_dir: Path, options: ReleaseOptions) -> Path:
         """Like ``generator.release.build_release``: writes ``out_dir/hint-<version>/`` and returns it."""
-        self.calls.append((version, Path(out_dir), kwargs))
+        self.calls.append((version, Path(out_dir), options))
         if self.fail_with is not None:
             partial = Path(out_dir) / f".hint-{version}.partial"
             partial.mkdir(parents=True, exist_ok=True)
@@ -66,7 +67,7 @@ def fake_generator(monkeypatch) -> FakeGenerator:
     """Replace ``generator.release`` (imported lazily by the regenerate path) with :class:`FakeGenerator`."""
     fake = FakeGenerator()
     module = types.ModuleType("generator.release")
-    module.build_release = fake.build_release
+    module.ReleaseOptions, module.build_release = ReleaseOptions, fake.build_release
     monkeypatch.setitem(sys.modules, "generator.release", module)
     return fake
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import functools
+import dataclasses
 import json
 import sys
 import types
@@ -10,6 +10,7 @@ import types
 import pytest
 
 import hint_data
+from generator.release.options import ReleaseOptions
 from hint_data import acquire
 from hint_data.errors import ChecksumError, DownloadError, RegenerateError, UnknownVersionError
 from hint_data.integrity import verify_release
@@ -23,9 +24,9 @@ def test_regenerate_builds_verifies_and_installs(fake_generator, hint_data_home)
     assert result.how == "regenerate" and result.report.ok
     assert result.path == hint_data_home / "hint-mini"
     assert (result.path / "manifest.json").is_file()
-    version, out_dir, kwargs = fake_generator.calls[0]
+    version, out_dir, options = fake_generator.calls[0]
     assert version == "mini" and out_dir.parent == hint_data_home and out_dir.name.startswith(".tmp-hint-mini-")
-    assert kwargs == {"workers": None, "progress": False}
+    assert options == ReleaseOptions(workers=None, progress=False)
     assert "seed 0, 2 train, 2 test episodes per class" in result.describe(), "what the manifest says was built"
     assert leftovers(hint_data_home) == []
 
@@ -90,13 +91,13 @@ def test_failed_replacement_keeps_the_old_copy(fake_generator, mini_source, hint
 def test_generator_output_that_does_not_verify_is_not_installed(monkeypatch, hint_data_home):
     from tests.fakes import build_fake_release
 
-    def broken_build(version, out_dir, **kwargs):
+    def broken_build(version, out_dir, options):
         root = build_fake_release(out_dir, version=version, train_per_class=2, test_per_class=2, frames=60)
         (root / "DATACARD.md").write_text("changed after the manifest was written\n")
         return root
 
     module = types.ModuleType("generator.release")
-    module.build_release = broken_build
+    module.ReleaseOptions, module.build_release = ReleaseOptions, broken_build
     monkeypatch.setitem(sys.modules, "generator.release", module)
     with pytest.raises(ChecksumError, match="does not match its manifest"):
         acquire.obtain("mini", source="regenerate", progress=False)
@@ -106,12 +107,12 @@ def test_generator_output_that_does_not_verify_is_not_installed(monkeypatch, hin
 def test_wrong_version_from_the_generator_is_refused(monkeypatch, hint_data_home):
     from tests.fakes import build_fake_release
 
-    def other_version(version, out_dir, **kwargs):
+    def other_version(version, out_dir, options):
         root = build_fake_release(out_dir, version="other", train_per_class=2, test_per_class=2, frames=60)
         return root
 
     module = types.ModuleType("generator.release")
-    module.build_release = other_version
+    module.ReleaseOptions, module.build_release = ReleaseOptions, other_version
     monkeypatch.setitem(sys.modules, "generator.release", module)
     with pytest.raises(ChecksumError, match="says it is version 'other'"):
         acquire.obtain("mini", source="regenerate", progress=False)
@@ -153,7 +154,9 @@ def test_regenerate_mini_with_the_real_release_writer(monkeypatch, hint_data_hom
     import generator.release as real
     from generator.release.build.scripted import scripted_episodes
 
-    monkeypatch.setattr(real, "build_release", functools.partial(real.build_release, recorder=scripted_episodes))
+    build = real.build_release
+    monkeypatch.setattr(real, "build_release", lambda version, out, options: build(
+        version, out, dataclasses.replace(options, recorder=scripted_episodes)))
     result = acquire.obtain("mini", source="regenerate", workers=1, progress=False)
     assert result.report.ok and result.report.files_checked > 100
     manifest = json.loads((result.path / "manifest.json").read_text())

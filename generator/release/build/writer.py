@@ -14,6 +14,8 @@ import json
 import os
 import shutil
 import sys
+import dataclasses
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +33,7 @@ from generator.release.audit.gate import GatePlan, audit_build
 from generator.release.audit.gate import plan as plan_gate
 from generator.release.build.memory import give_back
 from generator.release.card.metadata import write_tool_metadata
+from generator.release.options import ReleaseOptions
 from generator.release.build.scratch import Scratch
 from generator.release.build.simulate import (
     Chunk,
@@ -107,69 +110,89 @@ def _remove_stale_partials(out_dir: Path, version: str) -> None:
             pass
 
 
-def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None = None, seed: int | None = None,
-                  workers: int | None = None, progress: bool = True, recorder: Recorder | None = None,
-                  id_key_file: str | Path | None = None, executor: str = "local", address: str | None = None,
-                  gate: bool | None = None) -> Path:
+@dataclass(frozen=True)
+class _Build:
+    """What the steps of one build share: the preset, its world, the manifest's identity, how to run."""
+
+    preset: Preset
+    config: dict[str, Any]
+    digest: str
+    identity: dict[str, Any]
+    id_key: bytes | None
+    gate: GatePlan
+    options: ReleaseOptions
+    workers: int = 0  # set by _check_runner once the release is known to be missing
+
+
+def build_release(version: str, out_dir: str | Path, options: ReleaseOptions | None = None) -> Path:
     """Generate release ``version`` into ``out_dir/hint-<version>/`` and return that folder.
 
     Args:
         version: a version of ``schemas/versions.json`` (``"1.0"``, ``"mini"``).
         out_dir: the parent folder (for example the data root ``$HINT_DATA_HOME``).
-        episodes_per_class: override both the training and the test episodes per class.
-        seed: override the version's base seed.
-        workers: worker processes (default: all cores).
-        progress: show progress bars on stderr.
-        recorder: the episode source (default: :func:`generator.recorder.record_episodes` with the
-            shipped SAC policies); tests pass :func:`generator.release.build.scripted.scripted_episodes`.
-        id_key_file: a file whose bytes key the test ids (a hidden-label release); without it a keyed
-            version derives its key from its seed. The key is never written into the release.
-        executor: ``"local"`` (worker processes) or ``"ray"`` (Ray tasks; the optional ``scale`` extra).
-            Both give the same bytes.
-        address: with ``executor="ray"``, the Ray cluster to run on (``host:port`` or ``"auto"``);
-            default: a local Ray instance with ``workers`` CPUs.
-        gate: the shortcut gate (:mod:`generator.release.audit.gate`): None follows the version's
-            declaration, True enforces it, False skips it (the audit still goes into the data card).
+        options: how to build it (:class:`~generator.release.options.ReleaseOptions`; default: as
+            ``hint-gen dataset`` with no options).
 
     If the folder already holds this exact release (same version, generator, config digest, seeds
     and counts) it is returned untouched; if it holds anything else, :class:`ReleaseError`.
     """
-    p = preset(version, episodes_per_class, seed)
+    options = options if options is not None else ReleaseOptions()
+    build = _plan(version, options)
+    out_dir = Path(out_dir).expanduser()
+    final = out_dir / f"hint-{version}"
+    if _check_existing(final, build.identity):
+        if options.progress:
+            print(f"{final} already holds this complete release; nothing to do.", file=sys.stderr)
+        return final
+    build = dataclasses.replace(build, workers=_check_runner(options))
+    _write_into_place(build, out_dir, final)
+    return final
+
+
+def _plan(version: str, options: ReleaseOptions) -> _Build:
+    """The preset, world and identity of the release ``options`` ask for; refuse what cannot be built."""
+    p = preset(version, options.episodes_per_class, options.seed)
     try:
         config = load_world(p.config)  # the preset's world: its config overrides and its policies
     except ConfigError as exc:
         raise ReleaseError(f"version {version!r}: {exc}") from None
     digest = config_digest(config)
-    if recorder is None:
+    if options.recorder is None:
         check_shipped_policies(p.config)
-    id_key = id_key_for(p, id_key_file)
-    gate_plan = plan_gate(p, gate)
-    identity = {**_identity(p, digest, recorder, id_rule(p, id_key_file, id_key)), **gate_plan.identity()}
-    out_dir = Path(out_dir).expanduser()
-    final = out_dir / f"hint-{version}"
-    if _check_existing(final, identity):
-        if progress:
-            print(f"{final} already holds this complete release; nothing to do.", file=sys.stderr)
-        return final
-    n_workers = WORKERS.check(workers, ReleaseError) or os.cpu_count() or 1
-    EXECUTOR.check(executor, ReleaseError, caller="build_release")
-    if address is not None and executor != "ray":
-        raise ReleaseError(f"--address {address} names a Ray cluster, but the executor is {executor!r}. Add "
-                           f"--executor ray, or leave --address out.")
-    if executor == "ray":
+    id_key = id_key_for(p, options.id_key_file)
+    gate_plan = plan_gate(p, options.gate)
+    ids = id_rule(p, options.id_key_file, id_key)
+    identity = {**_identity(p, digest, options.recorder, ids), **gate_plan.identity()}
+    return _Build(p, config, digest, identity, id_key, gate_plan, options)
+
+
+def _check_runner(options: ReleaseOptions) -> int:
+    """Refuse workers, an executor or an address that cannot run, before anything is written; return the
+    number of workers."""
+    workers = WORKERS.check(options.workers, ReleaseError) or os.cpu_count() or 1
+    EXECUTOR.check(options.executor, ReleaseError, caller="build_release")
+    if options.address is not None and options.executor != "ray":
+        raise ReleaseError(f"--address {options.address} names a Ray cluster, but the executor is "
+                           f"{options.executor!r}. Add --executor ray, or leave --address out.")
+    if options.executor == "ray":
         from generator.release.build.ray_executor import import_ray
 
         import_ray()  # refuse before anything is written when Ray is missing
+    return workers
+
+
+def _write_into_place(build: _Build, out_dir: Path, final: Path) -> None:
+    """Write the release into a partial folder beside ``final`` and rename it; on any failure remove it."""
+    version = build.preset.version
     partial = out_dir / f".hint-{version}.partial-{os.getpid()}"
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         _remove_stale_partials(out_dir, version)
         shutil.rmtree(partial, ignore_errors=True)
         partial.mkdir()
-        threads = preload_policies(p.config) if recorder is None else None
+        threads = preload_policies(build.preset.config) if build.options.recorder is None else None
         try:
-            _write(p, config, digest, identity, partial, n_workers, progress, recorder, id_key, executor, address,
-                   gate_plan)
+            _write(build, partial)
         finally:
             if threads is not None:
                 sys.modules["torch"].set_num_threads(threads)  # leave the caller's torch as it was
@@ -184,7 +207,6 @@ def build_release(version: str, out_dir: Path, *, episodes_per_class: int | None
             raise ReleaseError(f"cannot write the release into {out_dir}: {exc}. The partial release was removed. "
                                f"Check the folder's permissions or choose another --out.") from None
         raise
-    return final
 
 
 ROW_GROUP_EPISODES = 300
@@ -218,26 +240,40 @@ def _spilled(result: dict[str, Any]) -> dict[str, np.ndarray]:
     return arrays
 
 
-def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, Any], root: Path, workers: int,
-           progress: bool, recorder: Recorder | None, id_key: bytes | None, executor: str, address: str | None,
-           gate_plan: GatePlan) -> None:
+def _write(build: _Build, root: Path) -> None:
+    """Every file of the release into ``root``: tables, triggers, snapshots, data card, tool metadata, manifest."""
+    p = build.preset
+    test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS, build.id_key)
+    train_chunks = make_chunks(p.version, p.seed, "train", p.train_per_class, (0.0,))
+    log = FileLog(root)
+    meta = {"hint.dataset_version": p.version, "hint.format_version": LAYOUT["format_version"],
+            "hint.config_digest": build.digest, "hint.generator_version": generator.__version__}
+    scratch = Scratch(root / SCRATCH)
+    test_card, kept_train = _simulate(build, test_chunks, train_chunks, scratch, log, meta)
+    train_card = _write_train(p, train_chunks, kept_train, len(test_chunks), scratch, log, meta)
+    scratch.remove()
+    _describe(build, root, log, train_card, test_card)
+
+
+def _simulate(build: _Build, test_chunks: list[Chunk], train_chunks: list[Chunk], scratch: Scratch, log: FileLog,
+              meta: dict[str, str]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Run every chunk, write its snapshots and spill its arrays; write the test set as soon as it is complete.
+
+    Returns the test set's data-card inputs and what is kept of the training chunks.
+    """
     from tqdm import tqdm
 
-    test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS, id_key)
-    train_chunks = make_chunks(p.version, p.seed, "train", p.train_per_class, (0.0,))
+    p, options = build.preset, build.options
     # The heavier test chunks (three noise levels) go first: the parent writes the test set while the
     # workers simulate the training episodes, and the last chunks to finish are the short ones.
     chunks = test_chunks + train_chunks
-    log = FileLog(root)
-    meta = {"hint.dataset_version": p.version, "hint.format_version": LAYOUT["format_version"],
-            "hint.config_digest": digest, "hint.generator_version": generator.__version__}
     kept: list[dict[str, Any] | None] = [None] * len(chunks)
     n_test = len(test_chunks)
     test_card: dict[str, Any] | None = None
-    scratch = Scratch(root / SCRATCH)
     with tqdm(total=3 * (p.train_per_class + p.test_per_class), desc=f"hint-{p.version}: episodes", unit="ep",
-              disable=None if progress else True, file=sys.stderr) as bar:
-        for i, result in run_chunks(chunks, recorder, config, workers, p.config, executor, address):
+              disable=None if options.progress else True, file=sys.stderr) as bar:
+        for i, result in run_chunks(chunks, options.recorder, build.config, build.workers, p.config,
+                                    options.executor, options.address):
             # the snapshot files were cut in the workers; here they are only written
             for path, data, sha in result["snapshots"]:
                 log.write_bytes(path, data, sha256=sha)
@@ -252,20 +288,25 @@ def _write(p: Preset, config: dict[str, Any], digest: str, identity: dict[str, A
                 kept[:n_test] = [{}] * n_test  # the test card holds its own joined copies now
                 bar.set_postfix_str("")
     assert test_card is not None and all(k is not None for k in kept)
-    train_card = _write_train(p, train_chunks, kept[n_test:], n_test, scratch, log, meta)
-    scratch.remove()
-    card_inputs = {"preset": p, "config": config, "digest": digest, "rate_hz": test_card["rate_hz"],
-                   "behaviour": identity["behaviour"],
+    return test_card, kept[n_test:]
+
+
+def _describe(build: _Build, root: Path, log: FileLog, train_card: dict[str, Any], test_card: dict[str, Any]
+              ) -> None:
+    """The data card (with the audit, refusing a gated build that fails it), the tool metadata, the manifest."""
+    p = build.preset
+    card_inputs = {"preset": p, "config": build.config, "digest": build.digest, "rate_hz": test_card["rate_hz"],
+                   "behaviour": build.identity["behaviour"],
                    "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
     card, summary = render_datacard(card_inputs)
-    audit_section, audit_entry, refusal = audit_build(root, gate_plan, progress)
+    audit_section, audit_entry, refusal = audit_build(root, build.gate, build.options.progress)
     if refusal:
         raise ReleaseError(refusal)  # before the manifest: build_release removes the partial folder
     card += "\n" + audit_section if audit_section else ""
     log.write_bytes(FILES["datacard"], card.encode("utf-8"))
 
     n_snapshots = len(test_card["triggers"])
-    manifest = dict(identity)
+    manifest = dict(build.identity)
     manifest.update({
         "public": False,
         "description": p.description,
