@@ -11,7 +11,6 @@ corrupt or foreign file with a :class:`~generator.errors.PolicyError` that says 
 
 from __future__ import annotations
 
-import hashlib
 import json
 import zipfile
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 from generator.episodes import INTENTS, check_intent
 from generator.errors import PolicyError
 from schemas.kit.atomic import write_atomically
+from schemas.kit.sha256 import sha256_file
 
 POLICY_DIR = Path(__file__).resolve().parent / "agents" / "policies"
 FORMAT = "hint-bench-policy/1"
@@ -40,15 +40,6 @@ def policy_paths(intent: str, directory: str | Path | None = None) -> dict[str, 
     folder = Path(directory) if directory is not None else POLICY_DIR
     return {"zip": folder / f"{intent}.zip", "meta": folder / f"{intent}.json",
             "curves": folder / f"{intent}-curves.csv", "actor": folder / f"{intent}-actor.npz"}
-
-
-def sha256_file(path: Path) -> str:
-    """Hex sha256 of a file."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def save_policy(model: Any, intent: str, meta: dict[str, Any], curves: Any,

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from hint_data.errors import CorruptFileError, DataError, UnsafeFileError
-from hint_data.hashing import sha256_file
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
+from schemas.kit.sha256 import sha256_file
 
 _FILE_MODE = 0o644
 _DIR_MODE = 0o755

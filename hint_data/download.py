@@ -25,7 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from hint_data.errors import ChecksumError, DownloadError
-from hint_data.hashing import sha256_file
+from schemas.kit.sha256 import sha256_file
 
 SCHEMES = ("http", "https", "file")
 _HEX64 = re.compile(r"^[0-9a-fA-F]{64}$")

@@ -17,8 +17,8 @@ from typing import Any
 
 import schemas
 from hint_data.errors import ChecksumError
-from hint_data.hashing import sha256_file
 from hint_data.release import LAYOUT, Release, open_release
+from schemas.kit.sha256 import sha256_file
 
 MANIFEST = LAYOUT["files"]["manifest"]
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from hint_data.hashing import sha256_bytes
 from hint_data.integrity import file_entries
 from hint_data.release import LAYOUT
 from schemas.kit.atomic import write_bytes_atomically
+from schemas.kit.sha256 import sha256_bytes
 
 
 def _written(folder: Path, relative: str, data: bytes) -> dict[str, Any]:

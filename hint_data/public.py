@@ -20,11 +20,11 @@ from typing import Any
 
 from hint_data.archive import PackedArchive, pack_folder
 from hint_data.errors import DataError
-from hint_data.hashing import sha256_file
 from hint_data.integrity import MANIFEST, verify_open_release, write_manifest
 from hint_data.metadata import write_tool_metadata
 from hint_data.registry import archive_name
 from hint_data.release import LAYOUT, Release, open_release
+from schemas.kit.sha256 import sha256_file
 
 FILES = LAYOUT["files"]
 KEPT_INPUTS: tuple[str, ...] = tuple(FILES[k].format(noise=s) for s in LAYOUT["noise_levels"]

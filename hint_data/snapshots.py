@@ -33,9 +33,9 @@ import pyarrow.compute as pc
 
 import schemas
 from hint_data.errors import ChecksumError, CorruptFileError, ReleaseNotFoundError, UnsafeFileError
-from hint_data.hashing import sha256_bytes
 from hint_data.params import TRIGGER_TYPE, check, check_noise, check_trigger_value
 from hint_data.release import LAYOUT, Release, open_release
+from schemas.kit.sha256 import sha256_bytes
 
 MANIFEST = LAYOUT["files"]["manifest"]
 

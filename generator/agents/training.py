@@ -73,7 +73,8 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
                 ent_coef=ent_coef)
     warm_start = None
     if init_from is not None:
-        from generator.policy_io import load_policy, policy_paths, sha256_file
+        from generator.policy_io import load_policy, policy_paths
+        from schemas.kit.sha256 import sha256_file
 
         previous = load_policy(intent, init_from)
         model.policy.load_state_dict(previous.policy.state_dict())

@@ -17,7 +17,8 @@ from generator.cli import cli
 from generator.config import load_config, load_world
 from generator.episodes import INTENTS
 from generator.errors import PolicyError
-from generator.policy_io import FORMAT, load_policy, policy_paths, read_meta, sha256_file
+from generator.policy_io import FORMAT, load_policy, policy_paths, read_meta
+from schemas.kit.sha256 import sha256_file
 
 CONFIG = load_config()
 TINY_STEPS = 200

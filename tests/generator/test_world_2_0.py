@@ -162,9 +162,10 @@ def test_mini_is_a_small_2_0_built_from_the_2_0_policies(tmp_path):
     import json
 
     from generator.agents import world_policy_dir
-    from generator.policy_io import policy_paths, sha256_file
+    from generator.policy_io import policy_paths
     from generator.release import ReleaseOptions
     from generator.release.build.writer import build_release
+    from schemas.kit.sha256 import sha256_file
 
     root = build_release("mini", tmp_path, ReleaseOptions(episodes_per_class=1, workers=1, progress=False))
     manifest = json.loads((root / "manifest.json").read_text())

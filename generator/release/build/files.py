@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,9 +10,9 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from generator.policy_io import sha256_file
 from generator.release.build.memory import give_back
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
+from schemas.kit.sha256 import sha256_bytes, sha256_file
 
 
 @dataclass
@@ -28,7 +27,7 @@ class FileLog:
         """Write ``data`` to ``root/relative`` through a temporary name, record it (``sha256`` if known) and
         return its manifest entry."""
         write_bytes_atomically(self.root / relative, data)
-        digest = sha256 or hashlib.sha256(data).hexdigest()
+        digest = sha256 or sha256_bytes(data)
         self.entries[relative] = {"path": relative, "size": len(data), "sha256": digest, "rows": rows}
         return self.entries[relative]
 

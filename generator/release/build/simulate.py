@@ -8,7 +8,6 @@ its episodes) and observed by the sensors at the split's noise levels.
 
 from __future__ import annotations
 
-import hashlib
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from generator.release.build.triggers import find_triggers, snapshot_bytes
 from generator.release.versions import episode_seed, test_episode_id, train_episode_id
 from generator.sensors.pipeline import observe
 from generator.world_stats import wall_distance
+from schemas.kit.sha256 import sha256_bytes
 
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
@@ -87,7 +87,8 @@ def behaviour_source(recorder: Recorder | None, world: str = "default") -> dict[
     """What drove the episodes, for the manifest: the shipped policies' sha256, or the custom recorder's name."""
     if recorder is None:
         from generator.episodes import INTENTS
-        from generator.policy_io import policy_paths, sha256_file, world_policy_dir
+        from generator.policy_io import policy_paths, world_policy_dir
+        from schemas.kit.sha256 import sha256_file
 
         folder = world_policy_dir(world)
         return {"recorder": "generator.recorder.record_episodes", "sampling": "stochastic",
@@ -175,7 +176,7 @@ def _snapshots(chunk: Chunk, batch: EpisodeBatch, observations: list[Any]) -> li
             data = snapshot_bytes(trig, o.lidar[trig.episode], o.skeleton[trig.episode], o.sigma, chunk.version,
                                   batch.rate_hz)
             path = FILES["snapshot"].format(noise=o.sigma, trigger_type=trig.trigger_type, snapshot_id=trig.snapshot_id)
-            out.append((path, data, hashlib.sha256(data).hexdigest()))
+            out.append((path, data, sha256_bytes(data)))
     return out
 
 

@@ -1,4 +1,4 @@
-"""sha256 of files, in one place (manifests, downloads, archives, snapshots)."""
+"""sha256 of files and bytes, in one place for every package (manifests, downloads, archives, policies)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import hashlib
 from pathlib import Path
 
 
-def sha256_file(path: Path) -> str:
+def sha256_file(path: str | Path) -> str:
     """The hex sha256 of the file at ``path`` (streamed, constant memory)."""
     with open(path, "rb") as handle:
         return hashlib.file_digest(handle, "sha256").hexdigest()
