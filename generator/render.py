@@ -4,7 +4,8 @@ The drawing functions take arrays and a matplotlib ``Axes`` so other parts can r
 (for example to overlay a recorded LiDAR track): :func:`draw_lab` (walls, robot, sensor fields of
 view, drop-off zones, approach point), :func:`draw_path` (a trajectory coloured by time),
 :func:`draw_human` (disc and heading), :func:`plot_episode` (all of it). :func:`render_episode`
-writes a file from an :class:`~generator.episodes.EpisodeBatch`, to a temporary name first.
+writes a file from an :class:`~generator.episodes.EpisodeBatch`, to a temporary name first;
+:func:`render_simulated_episode` simulates one episode first (``hint-gen render``).
 
 matplotlib is imported inside the functions so ``hint-gen --help`` stays fast.
 """
@@ -180,3 +181,21 @@ def _write_gif(fig: Any, ax: Any, batch: EpisodeBatch, index: int, config: dict[
 
     anim = FuncAnimation(fig, draw, frames=frames, interval=1000 / fps)
     anim.save(str(path), writer=PillowWriter(fps=fps))
+
+
+def render_simulated_episode(intent: str, seed: int, out: str | Path, *, config_path: str | Path | None = None,
+                             policy_dir: str | Path | None = None, every: int = 2) -> Path:
+    """Simulate one episode of ``intent`` with ``seed`` (the shipped policies, or those in ``policy_dir``) and
+    draw it to ``out`` (.png or .gif, see :func:`render_episode`); return the file written.
+
+    An unsupported extension is refused before anything is simulated.
+    """
+    OUT.check(str(out), GeneratorError, caller="render_simulated_episode")
+    from generator.config import load_config
+    from generator.policy_io import load_policies
+    from generator.recorder import record_episodes
+
+    config = load_config(config_path)
+    batch = record_episodes(np.array([INTENTS.index(intent)]), np.array([seed]), config=config,
+                            policies=load_policies((intent,), policy_dir))
+    return render_episode(batch, 0, out, config, every=every)

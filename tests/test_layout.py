@@ -25,27 +25,34 @@ PACKAGES = ("generator", "hint_data", "hint_eval", "baselines", "schemas")
 # keeps its name here, and the subpackage may get its own entry ("generator.release": [...]).
 ORDER: dict[str, list[str]] = {
     "schemas": ["kit", "registry"],
-    "schemas.kit": ["atomic extras lazy suggest version", "clikit params"],
+    "schemas.kit": ["atomic extras lazy sha256 suggest version", "clikit params"],
     "generator": [
         "errors sampling world world_stats",
         "config episodes",
         "behaviours policy_io sensors",
-        "batch render",
-        "env recorder",
+        "batch",
+        "recorder",
+        "render",  # render_simulated_episode records the episode it draws
+        "env",
         "agents release",
-        "render_cli",
         "cli",
     ],
+    "generator.release": ["options versions", "audit card", "build"],
+    "generator.release.audit": ["features", "probes", "folder", "gate"],
+    "generator.release.build": ["memory scratch scripted tables triggers", "files simulate", "ray_executor",
+                                "executors", "writer"],
+    "generator.release.card": ["croissant figure huggingface world", "flaws metadata", "datacard"],
+    "generator.cli": ["agents dataset render"],
     "hint_data": [
-        "errors hashing paths",
+        "errors paths",
         "archive download params registry",
         "release",
         "audit integrity loaders snapshots windows",
         "acquire metadata torch_data triggers",
-        "public",
-        "commands",
+        "public status",
         "cli",
     ],
+    "hint_data.cli": ["audit releases"],
     "hint_eval": [
         "errors",
         "api",
@@ -121,17 +128,21 @@ def test_no_import_cycles_even_behind_function_level_imports():
     assert not cycles, f"import cycles: {cycles}"
 
 
+CLI_KIT = "schemas.kit.clikit"
+
+
 def test_commands_live_only_in_cli_modules():
     hosts = []
     for module, path in MODULES.items():
         tree = ast.parse(path.read_text(encoding="utf-8"))
         uses_click = any((isinstance(n, ast.Import) and any(a.name == "click" for a in n.names))
                          or (isinstance(n, ast.ImportFrom) and n.module == "click") for n in ast.walk(tree))
-        leaf = module.rsplit(".", 1)[-1]
-        is_cli = leaf in ("cli", "commands", "clikit") or leaf.endswith("_cli") or ".cli" in module
+        package = module.split(".")[0]
+        # one layout per package: <package>/cli/ holds its commands; schemas/kit/clikit.py is the shared kit
+        is_cli = module == f"{package}.cli" or module.startswith(f"{package}.cli.") or module == CLI_KIT
         if uses_click and not is_cli:
             hosts.append(module)
-    assert not hosts, f"click commands outside the command modules: {hosts}"
+    assert not hosts, f"click commands outside the packages' cli/ folders: {hosts}"
 
 
 def test_every_package_declares_one_place_for_each_of_its_parts():

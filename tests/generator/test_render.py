@@ -9,11 +9,11 @@ from PIL import Image
 
 from generator.agents.scripted import scripted_policies
 from generator.cli import cli
+from generator.cli.render import parse_episode
 from generator.config import load_config
 from generator.errors import GeneratorError
 from generator.recorder import record_episodes
 from generator.render import render_episode
-from generator.render_cli import parse_episode
 
 CONFIG = load_config(overrides={"episode": {"duration_s": 6.0}})
 

@@ -1,17 +1,16 @@
 """``hint-gen render``: draw a simulated episode, or a recorded test episode of a release, to PNG or GIF.
 
-The drawing lives in :mod:`generator.render` (and :mod:`generator.release.card.figure`); this
-module only parses the command line and picks which episode to draw.
+The simulation and drawing live in :mod:`generator.render` (and :mod:`generator.release.card.figure`);
+this module only parses the command line and picks which episode to draw.
 """
 
 from __future__ import annotations
 
 import click
-import numpy as np
 
 from generator.episodes import INTENTS, check_intent
 from generator.errors import GeneratorError
-from generator.render import OUT, render_episode
+from generator.render import OUT, render_simulated_episode
 from schemas.kit.clikit import reports_errors
 from schemas.kit.params import Matches, Param
 
@@ -53,17 +52,11 @@ def render_command(episode: str | None, out: str, intent: str | None, seed: int 
 
         click.echo(str(render_release_episode(release_dir, out, episode)))
         return
-    from generator.config import load_config
-    from generator.policy_io import load_policies
-    from generator.recorder import record_episodes
-
     if episode is None:
         if intent is None:
             raise click.UsageError("give EPISODE as INTENT:SEED (e.g. adversarial:0), or --intent and --seed.")
         episode = f"{intent}:{0 if seed is None else seed}"
     name, episode_seed = parse_episode(episode)
     OUT.check(str(out), GeneratorError, caller="hint-gen render")  # before the episode is simulated
-    config = load_config(config_path)
-    batch = record_episodes(np.array([INTENTS.index(name)]), np.array([episode_seed]), config=config,
-                            policies=load_policies((name,), policy_dir))
-    click.echo(str(render_episode(batch, 0, out, config, every=every)))
+    click.echo(str(render_simulated_episode(name, episode_seed, out, config_path=config_path, policy_dir=policy_dir,
+                                            every=every)))

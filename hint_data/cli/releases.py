@@ -1,4 +1,4 @@
-"""The ``hint-data`` subcommands: list, info, verify, get, pack, export-public.
+"""``hint-data list``, ``info``, ``verify``, ``get``, ``pack`` and ``export-public``: argument parsing only.
 
 Each command parses its arguments and calls a library function; a :class:`DataError` becomes
 click's one-paragraph ``Error: ...`` and exit code 1 (usage errors exit 2).
@@ -12,13 +12,9 @@ from typing import Any
 
 import click
 
-from hint_data.errors import DataError, UnknownVersionError
+from hint_data.cli import reported
 from hint_data.params import SOURCES
 from hint_data.registry import DEFAULT_VERSION
-from schemas.kit import clikit
-
-# Every command reports DataError as one paragraph and exit 1.
-reports_errors = clikit.reports_errors(DataError)
 
 
 def _short(digest: str | None) -> str:
@@ -31,18 +27,16 @@ def _mb(size: int) -> str:
 
 @click.command("list")
 @click.option("--json", "as_json", is_flag=True, help="Print the registry as JSON.")
-@reports_errors
+@reported
 def list_command(as_json: bool) -> None:
     """Show every registered release version and whether it is in the cache."""
-    from hint_data.paths import release_dir
     from hint_data.registry import versions
+    from hint_data.status import cache_presence
 
-    table = versions()
     rows = []
-    for name, info in table.items():
-        target = release_dir(name)
-        cached = "complete" if (target / "manifest.json").is_file() else ("incomplete" if target.exists() else "-")
-        rows.append((info, cached))
+    for name, info in versions().items():
+        state = cache_presence(name)
+        rows.append((info, "-" if state == "absent" else state))
     if as_json:
         click.echo(json.dumps([{**info.as_dict(), "cache": cached} for info, cached in rows], indent=2))
         return
@@ -76,23 +70,13 @@ def _contents(manifest: dict[str, Any]) -> list[str]:
 @click.command("info")
 @click.argument("version", default=DEFAULT_VERSION)
 @click.option("--json", "as_json", is_flag=True, help="Print the information as JSON.")
-@reports_errors
+@reported
 def info_command(version: str, as_json: bool) -> None:
     """Show one release version: registry entry, sizes, counts, and whether the cached copy verifies."""
-    from hint_data.acquire import cache_state
-    from hint_data.paths import release_dir
-    from hint_data.registry import get_version
-    from hint_data.release import open_release
+    from hint_data.status import release_status
 
-    target = release_dir(version)
-    try:
-        info = get_version(version)
-    except UnknownVersionError:
-        if not target.exists():
-            raise
-        info = None
-    state, report = cache_state(version)
-    manifest = open_release(target).manifest if state == "complete" else None
+    status = release_status(version)
+    info, target, state, report, manifest = status.info, status.path, status.cache, status.report, status.manifest
     if as_json:
         click.echo(json.dumps({
             "registry": info.as_dict() if info else None, "path": str(target), "cache": state,
@@ -127,7 +111,7 @@ def info_command(version: str, as_json: bool) -> None:
 @click.command("verify")
 @click.argument("version_or_dir", default=DEFAULT_VERSION)
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
-@reports_errors
+@reported
 def verify_command(version_or_dir: str, as_json: bool) -> None:
     """Re-hash every file of a release (a version or a folder) against its manifest."""
     from hint_data.integrity import verify_release
@@ -154,7 +138,7 @@ def verify_command(version_or_dir: str, as_json: bool) -> None:
 @click.option("--sha256", default=None, help="Expected sha256 of --url (default: the .sha256 file beside it).")
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes for regeneration.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show progress bars.")
-@reports_errors
+@reported
 def get_command(version: str, source: str, url: str | None, sha256: str | None, workers: int | None,
                 progress: bool) -> None:
     """Make release VERSION available and verified under $HINT_DATA_HOME; print where and how."""
@@ -174,7 +158,7 @@ def get_command(version: str, source: str, url: str | None, sha256: str | None, 
 @click.argument("version")
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--public", is_flag=True, help="Pack the public export (no test labels) as hint-<V>-public.tar.gz.")
-@reports_errors
+@reported
 def pack_command(version: str, out_dir: Path, public: bool) -> None:
     """Write hint-<V>.tar.gz and its .sha256 into OUT_DIR, ready to host."""
     from hint_data.public import pack
@@ -187,43 +171,10 @@ def pack_command(version: str, out_dir: Path, public: bool) -> None:
 @click.command("export-public")
 @click.argument("version")
 @click.argument("out", type=click.Path(path_type=Path))
-@reports_errors
+@reported
 def export_public_command(version: str, out: Path) -> None:
     """Write the public copy of release VERSION (no test labels or truth) to the new folder OUT."""
     from hint_data.public import export_public
 
     path = export_public(version, out)
     click.echo(f"Wrote the public export of {version!r} to {path} (labels and ground truth left out).")
-
-
-@click.command("audit")
-@click.argument("data", metavar="VERSION|DIR")
-@click.option("--split", type=click.Choice(["test", "val"]), default="test", show_default=True,
-              help="score the probes on the test snapshots or on the validation split's trigger snapshots")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="folder for audit.json and AUDIT.md [default: results/audit-<version>-<split>]")
-@click.option("--resamples", type=click.IntRange(min=0), default=None, help="bootstrap resamples (default 1000)")
-@click.option("--json", "as_json", is_flag=True, help="Print audit.json instead of the table.")
-@reports_errors
-def audit_command(data: str, split: str, out: Path | None, resamples: int | None, as_json: bool) -> None:
-    """Shortcut audit: presence, position, speed and metadata probes and a small-model ceiling.
-
-    Fits each probe on the training split and scores it per trigger and at the reference
-    condition (spatial 3 m + temporal 5 s, sigma 0), with 95 % clustered bootstrap intervals.
-    Exits 3 when a probe exceeds its limit (shortcuts 50 %, ceiling 92 %).
-    """
-    from hint_data.audit import audit_release, write_audit
-
-    result = audit_release(data, split=split, resamples=resamples)
-    folder = out if out is not None else Path("results") / f"audit-{result['version']}-{split}"
-    json_path, card_path = write_audit(result, folder)
-    if as_json:
-        click.echo(json.dumps(result, indent=2, sort_keys=True))
-    else:
-        click.echo(card_path.read_text(encoding="utf-8"))
-        click.echo(f"Wrote {json_path} and {card_path}.")
-    if not result["gate"]["passed"]:
-        failed = ", ".join(f"{f['probe']} {100 * f['accuracy']:.1f} % > {100 * f['limit']:.0f} %"
-                           for f in result["gate"]["failures"])
-        click.echo(f"Shortcut found at the reference condition on the {split} snapshots: {failed}.", err=True)
-        raise SystemExit(3)
