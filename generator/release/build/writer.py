@@ -9,12 +9,12 @@ complete.
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import json
 import os
 import shutil
 import sys
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,15 +25,12 @@ import generator
 import schemas
 from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
-from generator.release.build import tables
-from generator.release.card.datacard import position_error, render_datacard, skeleton_counts
-from generator.release.build.executors import EXECUTOR, run_chunks
-from generator.release.build.files import FileLog
 from generator.release.audit.gate import GatePlan, audit_build
 from generator.release.audit.gate import plan as plan_gate
+from generator.release.build import tables
+from generator.release.build.executors import EXECUTOR, run_chunks
+from generator.release.build.files import FileLog
 from generator.release.build.memory import give_back
-from generator.release.card.metadata import write_tool_metadata
-from generator.release.options import ReleaseOptions
 from generator.release.build.scratch import Scratch
 from generator.release.build.simulate import (
     Chunk,
@@ -44,6 +41,9 @@ from generator.release.build.simulate import (
     preload_policies,
 )
 from generator.release.build.triggers import find_triggers, trigger_table
+from generator.release.card.datacard import position_error, render_datacard, skeleton_counts
+from generator.release.card.metadata import write_tool_metadata
+from generator.release.options import ReleaseOptions
 from generator.release.versions import (
     SEED_RULE,
     SPLIT_OFFSET,
