@@ -10,9 +10,9 @@ from pathlib import Path
 
 from hint_data.errors import DataError
 from hint_data.registry import DEFAULT_VERSION
+from hint_eval.submission.checks import expected_phrase
 from hint_eval.submission.reading import row_schema, schema_version
 from hint_eval.submission.testset import TestSet, load_testset
-from hint_eval.submission.validation import expected_phrase
 
 
 def columns_markdown() -> str:
