@@ -1,5 +1,8 @@
 """Submissions: reading files, validating them against the test set, writing and describing them.
 
+``validate`` checks against a full release (trigger-aware messages) or, with ``public=True``,
+against the public facts only; ``validate_public`` is the latter and nothing else (the board's).
+
 The public names below are imported on first use (:func:`schemas.kit.lazy.lazy_exports`).
 ``hint_eval.submission.describe`` is the module; the describe function is re-exported as ``describe_submission``.
 """
@@ -10,6 +13,9 @@ from schemas.kit.lazy import lazy_exports
 
 _LAZY: dict[str, str] = {
     "validate": "hint_eval.submission.validation:validate",
+    "validate_public": "hint_eval.submission.validation:validate_public",
+    "size_limits": "hint_eval.submission.validation:size_limits",
+    "SizeLimits": "hint_eval.submission.limits:SizeLimits",
     "ValidationReport": "hint_eval.submission.validation:ValidationReport",
     "Columns": "hint_eval.submission.validation:Columns",
     "check_rows": "hint_eval.submission.validation:check_rows",

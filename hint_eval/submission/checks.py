@@ -27,6 +27,7 @@ from hint_eval.submission.reading import SubmissionTable, row_schema
 from hint_eval.submission.testset import TestSet
 
 SUPPORTED_KEYWORDS = {"type", "minimum", "maximum", "enum", "minLength", "description", "x-fix"}
+PUBLIC_COVERAGE = "public.coverage"  # the rule of every frame, against public facts only
 SHOWN_COLUMNS = 10  # column names listed in a "no such column" message
 
 
@@ -70,7 +71,7 @@ class Collector:
         if examples:
             self._count(examples[0].rule, index.size)
 
-    def add_missing(self, count: int, examples: list[Problem], rule: str = "x-hint.coverage") -> None:
+    def add_missing(self, count: int, examples: list[Problem], rule: str) -> None:
         """Record ``count`` missing rows under ``rule``, of which ``examples`` are shown."""
         self.fixed.extend(examples[: self.cap])
         self._count(rule, count)
@@ -283,8 +284,9 @@ def check_unique_key(s: TableState) -> None:
 def check_coverage(s: TableState) -> None:
     """The required rows are there at every submitted noise level (``x-hint.coverage``).
 
-    Against a full release they are the trigger frames; against a public export every frame of
-    every episode.
+    Against a full release they are the trigger frames; against public facts only (a public
+    export or :meth:`TestSet.public_view`) every frame of every episode, named without any word
+    of triggers.
     """
     if s.key is None or not s.submitted:
         return
@@ -295,9 +297,12 @@ def check_coverage(s: TableState) -> None:
         frames = np.arange(codes.size) - starts
 
         def why(_k: int) -> str:
-            return "a public export needs every frame"
+            return "a public export needs every frame of every test episode at each noise level submitted"
 
-        rule, fix = "x-hint.coverage", s.hint["coverage"]["fix"]
+        rule = PUBLIC_COVERAGE
+        fix = (f"predict every frame of every test episode at each noise level you submit ({testset.n_episodes} "
+               f"episodes, {testset.complete_rows:,} rows per noise level; 'hint-eval describe' gives the counts), "
+               "or leave that noise level out as a whole")
     else:
         trig = testset.triggers.drop_duplicates(["code", "frame"])
         codes, frames = trig["code"].to_numpy(), trig["frame"].to_numpy()

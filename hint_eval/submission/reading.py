@@ -8,7 +8,11 @@ validator can name them.
 
 from __future__ import annotations
 
+import csv
+import gzip
 import json
+import os
+import zlib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -21,11 +25,13 @@ import pyarrow.parquet as pq
 
 import schemas
 from hint_eval.errors import Problem, SubmissionError
+from hint_eval.submission.limits import SizeLimits
 
 ROW_SCHEMA = "submission.schema.json"
 META_SCHEMA = "submission-meta.schema.json"
 SUFFIXES = (".csv", ".csv.gz", ".parquet")
 META_NAME = "meta.json"
+_CHUNK = 1 << 20  # bytes decompressed at a time, so a bomb is stopped within a chunk of the cap
 
 
 @cache
@@ -73,21 +79,19 @@ def _file_problem(source: str, expected: str, found: str, fix: str, rule: str = 
     return SubmissionError(source, [Problem(None, None, expected, found, fix, rule)])
 
 
-def read_predictions(predictions: str | Path | pd.DataFrame | pa.Table) -> SubmissionTable:
-    """Read a predictions file or take an in-memory table; raise SubmissionError when it cannot be read."""
-    if isinstance(predictions, pa.Table):
-        return SubmissionTable(predictions, "the predictions table", "dataframe", None)
-    if isinstance(predictions, pd.DataFrame):
-        try:
-            table = _table_from_frame(predictions)
-        except (pa.ArrowException, ValueError, TypeError) as exc:
-            raise _file_problem(
-                "the predictions DataFrame", "columns pyarrow can convert", f"a column it cannot ({exc})",
-                "give every column one plain type (str ids, int frames, float probabilities)",
-            ) from None
-        return SubmissionTable(table, "the predictions DataFrame", "dataframe", None)
+def read_predictions(
+    predictions: str | Path | pd.DataFrame | pa.Table, limits: SizeLimits | None = None, name: str | None = None,
+) -> SubmissionTable:
+    """Read a predictions file or take an in-memory table; raise SubmissionError when it cannot be read.
+
+    ``limits`` (if given) are checked before a file is read whole: a Parquet file's footer, a CSV's
+    size, line count and header (a ``.csv.gz`` is decompressed in chunks and stopped at the cap).
+    ``name`` is how messages name the file (default: its path); a server passes the uploaded name.
+    """
+    if isinstance(predictions, pa.Table | pd.DataFrame):
+        return _read_in_memory(predictions, limits, name)
     path = Path(predictions)
-    source = str(path)
+    source = name or str(path)
     suffix = suffix_of(path)
     if not path.is_file():
         if path.is_dir():
@@ -99,24 +103,108 @@ def read_predictions(predictions: str | Path | pd.DataFrame | pa.Table) -> Submi
         raise _file_problem(source, "a predictions file", "no such file", "check the path")
     if not suffix:
         raise _file_problem(
-            source, "a file ending in .csv, .csv.gz or .parquet", f"'{path.name}'",
+            source, "a file ending in .csv, .csv.gz or .parquet", f"'{name or path.name}'",
             "save the predictions as CSV (optionally gzipped) or Parquet, e.g. with hint_eval.write_submission",
         )
     try:
         if suffix == ".parquet":
-            return SubmissionTable(pq.read_table(path), source, "parquet", path)
-        string_columns = {
-            name: pa.string() for name, rule in row_schema()["properties"].items() if rule.get("type") == "string"
-        }
-        convert = pacsv.ConvertOptions(column_types=string_columns, null_values=[""], strings_can_be_null=True)
-        table = pacsv.read_csv(path, convert_options=convert)
-    except (pa.ArrowException, OSError, EOFError) as exc:
+            return SubmissionTable(_read_parquet(path, limits, source), source, "parquet", path)
+        table = _read_csv(path, suffix, limits, source)
+    except (pa.ArrowException, OSError, EOFError, zlib.error) as exc:
         kind = "Parquet" if suffix == ".parquet" else "CSV"
+        reason = _without_paths((str(exc).splitlines() or [type(exc).__name__])[0], path, source)
         raise _file_problem(
-            source, f"a readable {kind} file", f"one that is not ({str(exc).splitlines()[0]})",
+            source, f"a readable {kind} file", f"one that is not ({reason})",
             f"write the file again as {kind} (hint_eval.write_submission does it)",
         ) from None
     return SubmissionTable(table, source, "csv", path)
+
+
+def _without_paths(text: str, path: Path, source: str) -> str:
+    """``text`` with the file's path shown as ``source`` and its folder left out (a server's paths stay private)."""
+    full = path.resolve()
+    for where in (str(full), str(path)):
+        text = text.replace(where, source)
+    return text.replace(f"{full.parent}{os.sep}", "")
+
+
+def _read_in_memory(predictions: pd.DataFrame | pa.Table, limits: SizeLimits | None, name: str | None
+                    ) -> SubmissionTable:
+    """Take a pyarrow Table, or convert a DataFrame, and check its shape against ``limits``."""
+    if isinstance(predictions, pa.Table):
+        table, source = predictions, name or "the predictions table"
+    else:
+        source = name or "the predictions DataFrame"
+        if limits is not None:
+            _check_shape(len(predictions), predictions.shape[1], limits, source, "in the DataFrame")
+        try:
+            table = _table_from_frame(predictions)
+        except (pa.ArrowException, ValueError, TypeError) as exc:
+            raise _file_problem(
+                source, "columns pyarrow can convert", f"a column it cannot ({exc})",
+                "give every column one plain type (str ids, int frames, float probabilities)",
+            ) from None
+    if limits is not None:
+        _check_shape(table.num_rows, table.num_columns, limits, source, "in the table")
+    return SubmissionTable(table, source, "dataframe", None)
+
+
+def _check_shape(rows: int, columns: int, limits: SizeLimits, source: str, where: str) -> None:
+    if columns > limits.columns:
+        raise limits.error("columns", source, f"{columns:,} columns {where}")
+    if rows > limits.rows:
+        raise limits.error("rows", source, f"{rows:,} rows {where}")
+
+
+def _read_parquet(path: Path, limits: SizeLimits | None, source: str) -> pa.Table:
+    """Read a Parquet file, after checking its footer against ``limits`` (nothing else is read before)."""
+    with pq.ParquetFile(path) as handle:
+        if limits is not None:
+            footer = handle.metadata
+            where = "in the Parquet footer (nothing else was read)"
+            _check_shape(footer.num_rows, footer.num_columns, limits, source, where)
+            if footer.num_row_groups > limits.row_groups:
+                raise limits.error("row_groups", source, f"{footer.num_row_groups:,} row groups {where}")
+            data = sum(footer.row_group(i).total_byte_size for i in range(footer.num_row_groups))
+            if data > limits.bytes:
+                raise limits.error("bytes", source, f"{data:,} bytes of uncompressed data {where}")
+        return handle.read()
+
+
+def _read_csv(path: Path, suffix: str, limits: SizeLimits | None, source: str) -> pa.Table:
+    """Read a CSV (or gzipped CSV) whose text, header and line count stay within ``limits``."""
+    string_columns = {
+        name: pa.string() for name, rule in row_schema()["properties"].items() if rule.get("type") == "string"
+    }
+    convert = pacsv.ConvertOptions(column_types=string_columns, null_values=[""], strings_can_be_null=True)
+    if limits is None:
+        return pacsv.read_csv(path, convert_options=convert)
+    text = _csv_text(path, suffix, limits, source)
+    lines = text.count(b"\n") + (0 if text.endswith(b"\n") or not text else 1)
+    if lines - 1 > limits.rows:
+        raise limits.error("rows", source, f"{lines - 1:,} lines after the header (the table was not parsed)")
+    end = text.find(b"\n")
+    header = bytes(text[: end if end >= 0 else len(text)]).rstrip(b"\r").decode("utf-8", "replace")
+    columns = len(next(csv.reader([header]), []))
+    if columns > limits.columns:
+        raise limits.error("columns", source, f"{columns:,} columns in the header line (the table was not parsed)")
+    return pacsv.read_csv(pa.BufferReader(pa.py_buffer(text)), convert_options=convert)
+
+
+def _csv_text(path: Path, suffix: str, limits: SizeLimits, source: str) -> bytearray:
+    """The CSV's bytes, decompressed in chunks for ``.csv.gz``; past ``limits.bytes`` it stops and raises."""
+    if suffix == ".csv":
+        size = path.stat().st_size
+        if size > limits.bytes:
+            raise limits.error("bytes", source, f"a file of {size:,} bytes (nothing was read)")
+    text = bytearray()
+    with (gzip.open(path, "rb") if suffix == ".csv.gz" else path.open("rb")) as handle:
+        while chunk := handle.read(_CHUNK):
+            text += chunk
+            if len(text) > limits.bytes:
+                raise limits.error("bytes", source, f"more than {limits.bytes:,} bytes of CSV text after "
+                                   "decompression (decompression stopped there)")
+    return text
 
 
 def _table_from_frame(frame: pd.DataFrame) -> pa.Table:
@@ -148,13 +236,16 @@ def find_meta(predictions: str | Path | pd.DataFrame | pa.Table, meta: str | Pat
     return None
 
 
-def read_meta(meta: Path | dict) -> tuple[dict[str, Any], list[Problem]]:
-    """Load meta.json (or take a dict) and check it against the meta schema; return it and its problems."""
+def read_meta(meta: Path | dict, name: str | None = None) -> tuple[dict[str, Any], list[Problem]]:
+    """Load meta.json (or take a dict) and check it against the meta schema; return it and its problems.
+
+    ``name`` is how a message names a missing file (default: its path).
+    """
     if isinstance(meta, dict):
         document: Any = meta
     else:
         if not meta.is_file():
-            return {}, [Problem(None, "meta.json", "a meta.json file", f"no file at {meta}",
+            return {}, [Problem(None, "meta.json", "a meta.json file", f"no file at {name or meta}",
                                 "check the --meta path, or leave --meta out", "meta")]
         try:
             document = json.loads(meta.read_text(encoding="utf-8"), parse_constant=_no_constant)

@@ -9,6 +9,7 @@ referred to by their index in :attr:`TestSet.episodes` ("codes") everywhere in h
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +46,7 @@ class TestSet:
     labels: np.ndarray | None  # int8 label of each episode, or None for a public release
     triggers: pd.DataFrame
     noise_levels: tuple[float, ...]
-    every_frame: bool = False  # a public export: no trigger table, so a submission covers every frame
+    every_frame: bool = False  # public facts only (an export or a view): no trigger table, so every frame counts
 
     @property
     def n_episodes(self) -> int:
@@ -64,30 +65,60 @@ class TestSet:
         """Rows of a complete submission at one noise level (every frame of every episode)."""
         return int(self.frames.sum())
 
+    def public_view(self) -> TestSet:
+        """This test set as its public export shows it: episodes, frames and noise levels; no labels or triggers.
 
-def load_testset(data: str | Path | Release) -> TestSet:
-    """Read the test-set facts of release ``data`` (a version, a folder or an open :class:`Release`)."""
+        Validation against the view needs every frame of every test episode at each submitted
+        noise level (docs/design.md section 11), so nothing it reports depends on hidden data.
+        """
+        return dataclasses.replace(self, labels=None, triggers=_no_triggers(), every_frame=True)
+
+
+def _no_triggers() -> pd.DataFrame:
+    """An empty trigger table with the columns of :attr:`TestSet.triggers`."""
+    return pd.DataFrame({"snapshot_id": pd.Series(dtype=object), "episode_id": pd.Series(dtype=object),
+                         "code": pd.Series(dtype=np.int64), "trigger_type": pd.Series(dtype=object),
+                         "trigger_value": pd.Series(dtype=np.int64), "frame": pd.Series(dtype=np.int64),
+                         "label": pd.Series(dtype=np.int8)})
+
+
+def load_testset(data: str | Path | Release, public: bool = False) -> TestSet:
+    """Read the test-set facts of release ``data`` (a version, a folder or an open :class:`Release`).
+
+    ``public=True`` reads only what a public export holds (the test inputs' episode ids, frames
+    and noise levels), even from a full release: the result is the same for every release with
+    the same public export (see :meth:`TestSet.public_view`).
+    """
     release = data if isinstance(data, Release) else open_release(data)
-    counts_source = "test_truth" if release.path("test_truth").is_file() else "test_lidar"
-    fields = {} if counts_source == "test_truth" else {"noise": REFERENCE_NOISE}
-    frame_rows = release.read_numpy_table(counts_source, columns=["episode_id", "frame"], **fields)
-    per_episode = frame_rows.groupby("episode_id", sort=True)["frame"].max()
-    episodes = per_episode.index.to_numpy(dtype=object).astype(str).astype(object)
-    frames = per_episode.to_numpy(dtype=np.int64) + 1
-
+    use_truth = not public and release.path("test_truth").is_file()
+    episodes, frames = _episode_frames(release, use_truth)
+    offered = tuple(s for s in NOISE_LEVELS if release.path("test_lidar", noise=s).is_file()) or NOISE_LEVELS
+    every_frame = public or (release.public and not release.path("test_triggers").is_file())
+    if every_frame:  # section 11's public export withholds the trigger table and the labels
+        return TestSet(version=release.version, root=release.root, episodes=episodes, frames=frames, labels=None,
+                       triggers=_no_triggers(), noise_levels=offered, every_frame=True)
     labels = None
     if release.path("test_labels").is_file():
         lab = release.read_numpy_table("test_labels", columns=["episode_id", "label"]).set_index("episode_id")
         labels = lab["label"].reindex(episodes).to_numpy()
         labels = np.where(pd.isna(labels), -1, labels).astype(np.int8)
+    return TestSet(version=release.version, root=release.root, episodes=episodes, frames=frames, labels=labels,
+                   triggers=_trigger_table(release, episodes, labels), noise_levels=offered)
 
-    every_frame = release.public and not release.path("test_triggers").is_file()
-    if every_frame:  # section 11's public export withholds the trigger table
-        trig = pd.DataFrame({"snapshot_id": pd.Series(dtype=str), "episode_id": pd.Series(dtype=str),
-                             "trigger_type": pd.Series(dtype=str), "trigger_value": pd.Series(dtype=np.int64),
-                             "frame": pd.Series(dtype=np.int64)})
-    else:
-        trig = release.read_numpy_table("test_triggers")
+
+def _episode_frames(release: Release, use_truth: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted episode ids and their frame counts, from the ground truth or from the reference noise's inputs."""
+    fields = {} if use_truth else {"noise": REFERENCE_NOISE}
+    frame_rows = release.read_numpy_table("test_truth" if use_truth else "test_lidar", columns=["episode_id", "frame"],
+                                          **fields)
+    per_episode = frame_rows.groupby("episode_id", sort=True)["frame"].max()
+    episodes = per_episode.index.to_numpy(dtype=object).astype(str).astype(object)
+    return np.asarray(episodes, dtype=object), per_episode.to_numpy(dtype=np.int64) + 1
+
+
+def _trigger_table(release: Release, episodes: np.ndarray, labels: np.ndarray | None) -> pd.DataFrame:
+    """The snapshots of ``test/triggers.parquet`` in :attr:`TestSet.triggers` form, sorted by trigger, then episode."""
+    trig = release.read_numpy_table("test_triggers")
     trig["episode_id"] = trig["episode_id"].astype(str)
     trig = trig.sort_values(["trigger_type", "trigger_value", "episode_id"], kind="stable").reset_index(drop=True)
     table = pd.DataFrame(
@@ -99,26 +130,14 @@ def load_testset(data: str | Path | Release) -> TestSet:
             "frame": trig["frame"].to_numpy(np.int64),
         }
     )
-    known = pd.Index(episodes)
-    table.insert(2, "code", known.get_indexer(table["episode_id"]).astype(np.int64))
+    table.insert(2, "code", pd.Index(episodes).get_indexer(table["episode_id"]).astype(np.int64))
     if "label" in trig.columns:
         table["label"] = trig["label"].to_numpy(np.int8)
     elif labels is not None:
         table["label"] = labels[table["code"].to_numpy()]
     else:
         table["label"] = np.int8(-1)
-
-    offered = tuple(s for s in NOISE_LEVELS if release.path("test_lidar", noise=s).is_file()) or NOISE_LEVELS
-    return TestSet(
-        version=release.version,
-        root=release.root,
-        episodes=np.asarray(episodes, dtype=object),
-        frames=frames,
-        labels=labels,
-        triggers=table,
-        noise_levels=offered,
-        every_frame=every_frame,
-    )
+    return table
 
 
 def suffix_complete(code: np.ndarray, frame: np.ndarray, n_frames: np.ndarray) -> np.ndarray:

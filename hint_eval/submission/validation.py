@@ -1,9 +1,13 @@
 """Validate a submission against ``schemas/submission.schema.json`` and a release's test set.
 
-The table checks are the named steps of :mod:`hint_eval.submission.checks`, driven by the
-schema; every broken rule gives :class:`~hint_eval.errors.Problem` objects with the CSV line,
-column, expectation, finding and fix. A keyword the validator does not implement makes the
-schema itself an error, so the schema and the checks cannot drift apart silently.
+:func:`validate` reads the predictions (checking their size against limits derived from the
+release first, :func:`size_limits`) and meta.json, runs the table checks of
+:mod:`hint_eval.submission.checks` and returns a :class:`ValidationReport` or raises
+SubmissionError with every problem (line, column, expectation, finding, fix). Against a full
+release it checks the trigger frames and says which trigger a missing row is; with
+``public=True`` (:func:`validate_public`, what the hidden-label board runs) it sees only the
+public facts of the release (episode ids, frames, noise levels), needs every frame, and so
+reveals nothing that the public export does not show.
 """
 
 from __future__ import annotations
@@ -20,8 +24,12 @@ import pyarrow.compute as pc
 from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import Problem
 from hint_eval.submission.checks import Collector, Columns, check_table
-from hint_eval.submission.reading import find_meta, read_meta, read_predictions, row_schema
+from hint_eval.submission.limits import SizeLimits
+from hint_eval.submission.reading import META_NAME, find_meta, read_meta, read_predictions, row_schema
 from hint_eval.submission.testset import TestSet, load_testset, suffix_complete
+
+__all__ = ["DEFAULT_CAP", "Columns", "SizeLimits", "ValidationReport", "check_rows", "size_limits", "validate",
+           "validate_public"]
 
 DEFAULT_CAP = 50
 _NO_FRAME_LIMIT = 2**31 - 1  # frame bound of the release-free checks
@@ -62,43 +70,89 @@ def validate(
     data: str | Path | TestSet = DEFAULT_VERSION,
     meta: str | Path | dict | None = None,
     cap: int = DEFAULT_CAP,
+    *,
+    public: bool = False,
+    name: str | None = None,
+    limits: SizeLimits | None = None,
 ) -> ValidationReport:
     """Check a submission against the schema and release ``data``; raise SubmissionError listing every problem.
 
     ``data`` is a dataset version, a release folder, or an already loaded :class:`TestSet`;
     ``meta`` a meta.json path or dict (default: meta.json beside a predictions file, if any);
     ``cap`` how many problems the error lists (all are counted).
+
+    ``public=True`` checks only against what the public export holds (:meth:`TestSet.public_view`):
+    every frame of every test episode at each submitted noise level, so no problem, count or
+    field depends on labels or triggers, and files are named without their folders. Without it,
+    a full release gives the trigger-aware messages that help offline. ``name`` is how messages
+    name the predictions file; ``limits`` replaces the size limits derived from the release
+    (:func:`size_limits`), which are checked before a file is read whole. The report's
+    ``testset`` is ``data`` as given (so a host can score what it validated publicly).
     """
-    testset = data if isinstance(data, TestSet) else load_testset(data)
-    sub = read_predictions(predictions)
-    meta_doc: dict[str, Any] = {}
+    testset = data if isinstance(data, TestSet) else load_testset(data, public=public)
+    checked = testset.public_view() if public else testset
+    if public and name is None:
+        name = Path(predictions).name if isinstance(predictions, str | Path) else None
+    sub = read_predictions(predictions, limits=limits or size_limits(checked), name=name)
     problems = Collector(sub.kind, cap)
-    meta_source = find_meta(predictions, meta)
-    if meta_source is not None:
-        meta_doc, meta_problems = read_meta(meta_source)
-        for problem in meta_problems:
-            problems.add_fixed(problem)
-        version = meta_doc.get("dataset_version")
-        if isinstance(version, str) and version != testset.version:
-            problems.add_fixed(Problem(
-                None, "meta.json dataset_version", f"'{testset.version}', the dataset version being scored against",
-                f"'{version}'", f"score against the version the predictions were made on (--data {version}) "
-                "or correct dataset_version in meta.json", "meta.dataset_version",
-            ))
-    columns, submitted = check_table(sub, testset, problems)
+    meta_doc = _check_meta(find_meta(predictions, meta), checked, problems, public)
+    columns, submitted = check_table(sub, checked, problems)
     problems.raise_if_any(sub.source)
     assert columns is not None  # no problems means every column was readable
-    coverage = _mtcp_coverage(columns, testset, submitted)
-    missing = tuple(s for s in testset.noise_levels if s not in submitted)
-    complete = not missing and columns.code.size == testset.complete_rows * len(testset.noise_levels)
+    coverage = _mtcp_coverage(columns, checked, submitted)
+    missing = tuple(s for s in checked.noise_levels if s not in submitted)
+    complete = not missing and columns.code.size == checked.complete_rows * len(checked.noise_levels)
     warnings = []
     if any(share < 1.0 for share in coverage.values()):
         warnings.append("MTCP will be reported as missing where frames from a trigger to its episode's end are absent")
     return ValidationReport(
-        source=sub.source, rows=int(columns.code.size), dataset_version=testset.version,
+        source=sub.source, rows=int(columns.code.size), dataset_version=checked.version,
         noise_levels=tuple(submitted), missing_noise_levels=missing, mtcp_coverage=coverage, complete=complete,
         meta=meta_doc, warnings=warnings, columns=columns, testset=testset,
     )
+
+
+def validate_public(
+    predictions: str | Path | pd.DataFrame | pa.Table,
+    data: str | Path | TestSet,
+    meta: str | Path | dict | None = None,
+    cap: int = DEFAULT_CAP,
+    *,
+    name: str | None = None,
+    limits: SizeLimits | None = None,
+) -> ValidationReport:
+    """The hidden-label board's validation: :func:`validate` with ``public=True``, which it cannot turn off.
+
+    Problems speak only of episode ids, frames, noise levels and columns; ``name`` (default: the
+    file's own name) is how they name the upload. ``data`` may be the host's full :class:`TestSet`:
+    the checks see only its public view, and the report carries it for scoring.
+    """
+    return validate(predictions, data, meta, cap, public=True, name=name, limits=limits)
+
+
+def size_limits(testset: TestSet) -> SizeLimits:
+    """The size limits of a submission for ``testset`` (every frame at every offered level, the schema's columns)."""
+    longest = max((len(str(e)) for e in testset.episodes), default=16)
+    return SizeLimits.expected(testset.n_episodes, testset.complete_rows, len(testset.noise_levels),
+                               list(row_schema()["properties"]), id_length=longest)
+
+
+def _check_meta(source: Path | dict | None, testset: TestSet, problems: Collector, public: bool) -> dict[str, Any]:
+    """Read meta.json (if any) into ``problems``; a dataset_version other than the release's is one more."""
+    if source is None:
+        return {}
+    name = META_NAME if public and isinstance(source, Path) else None
+    meta_doc, meta_problems = read_meta(source, name=name)
+    for problem in meta_problems:
+        problems.add_fixed(problem)
+    version = meta_doc.get("dataset_version")
+    if isinstance(version, str) and version != testset.version:
+        problems.add_fixed(Problem(
+            None, "meta.json dataset_version", f"'{testset.version}', the dataset version being scored against",
+            f"'{version}'", f"score against the version the predictions were made on (--data {version}) "
+            "or correct dataset_version in meta.json", "meta.dataset_version",
+        ))
+    return meta_doc
 
 
 def check_rows(predictions: str | Path | pd.DataFrame | pa.Table, cap: int = DEFAULT_CAP) -> int:
