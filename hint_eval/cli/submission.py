@@ -37,12 +37,15 @@ def describe_command(data: str) -> None:
 @_DATA
 @click.option("--max-problems", type=click.IntRange(min=1), default=50, show_default=True,
               help="How many problems to list (the rest are counted).")
+@click.option("--public", is_flag=True,
+              help="Check as the hidden-label board does: only against what the public export holds (every frame "
+                   "of every test episode at each submitted noise level; no message about triggers).")
 @reported
-def validate_command(submission: Path, meta: Path | None, data: str, max_problems: int) -> None:
+def validate_command(submission: Path, meta: Path | None, data: str, max_problems: int, public: bool) -> None:
     """Check SUBMISSION (.csv, .csv.gz or .parquet) against the schema and the dataset; exit 1 if invalid."""
     from hint_eval.submission.validation import validate
 
-    report = validate(submission, data=data, meta=meta, cap=max_problems)
+    report = validate(submission, data=data, meta=meta, cap=max_problems, public=public)
     click.echo(report.summary())
 
 
