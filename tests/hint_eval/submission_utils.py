@@ -51,3 +51,36 @@ def predictions(
             part[PROBA] = proba
             parts.append(part)
     return pd.concat(parts, ignore_index=True)
+
+
+def relabel_hidden(release: Path, out: Path) -> Path:
+    """A copy of ``release`` at ``out`` whose public part is byte-identical and whose hidden part differs.
+
+    Labels are rotated, the trigger table gets other frames and labels (and loses its spatial
+    1 m rows), the truth other distances and phases, and the snapshots are gone; the test inputs,
+    data card and manifest stay as they are. Two such releases have the same public export, so
+    whatever a public-only check reports must be the same for both.
+    """
+    import shutil
+
+    shutil.copytree(release, out)
+    for snapshots in out.glob("test/noise-*/triggers"):
+        shutil.rmtree(snapshots)
+    labels = pd.read_parquet(out / "test/labels.parquet")
+    labels["label"] = ((labels["label"] + 1) % 3).astype(np.int8)
+    labels.to_parquet(out / "test/labels.parquet", index=False)
+    triggers = pd.read_parquet(out / "test/triggers.parquet")
+    triggers = triggers[~((triggers["trigger_type"] == "spatial") & (triggers["trigger_value"] == 1))].copy()
+    spatial = triggers["trigger_type"] == "spatial"
+    frames = pd.read_parquet(out / "test/truth.parquet", columns=["episode_id", "frame"])
+    last = frames.groupby("episode_id")["frame"].max()
+    moved = np.minimum(triggers["frame"] + 7, triggers["episode_id"].map(last).to_numpy())
+    triggers["frame"] = np.where(spatial, moved, triggers["frame"]).astype(triggers["frame"].dtype)
+    triggers["t"] = triggers["frame"] / 10.0
+    triggers["label"] = ((triggers["label"] + 1) % 3).astype(np.int8)
+    triggers.to_parquet(out / "test/triggers.parquet", index=False)
+    truth = pd.read_parquet(out / "test/truth.parquet")
+    truth["d_HR"] = truth["d_HR"] + 1.0
+    truth["phase"] = "other"
+    truth.to_parquet(out / "test/truth.parquet", index=False)
+    return out
