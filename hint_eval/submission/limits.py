@@ -50,8 +50,8 @@ class SizeLimits:
         """
         complete = rows_per_level * levels
         rows = complete + max(int(complete * ROW_MARGIN), MIN_ROW_SLACK)
-        basis = (f"a complete submission has {episodes:,} test episodes x {rows_per_level:,} frames per noise level "
-                 f"x {levels} noise level(s) = {complete:,} rows")
+        basis = (f"a complete submission has {rows_per_level:,} frames ({episodes:,} test episodes) x {levels} "
+                 f"noise level(s) = {complete:,} rows")
         return cls(rows=rows, columns=len(columns) + EXTRA_COLUMNS,
                    row_groups=max(MIN_ROW_GROUPS, rows // ROWS_PER_GROUP),
                    bytes=rows * (BYTES_PER_ROW + id_length) + HEADER_BYTES, basis=basis,
