@@ -9,7 +9,6 @@ validator can name them.
 from __future__ import annotations
 
 import csv
-import gzip
 import json
 import os
 import zlib
@@ -18,6 +17,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pacsv
@@ -172,39 +172,53 @@ def _read_parquet(path: Path, limits: SizeLimits | None, source: str) -> pa.Tabl
 
 
 def _read_csv(path: Path, suffix: str, limits: SizeLimits | None, source: str) -> pa.Table:
-    """Read a CSV (or gzipped CSV) whose text, header and line count stay within ``limits``."""
+    """Read a CSV (or gzipped CSV) whose text, line count and header stay within ``limits``."""
     string_columns = {
         name: pa.string() for name, rule in row_schema()["properties"].items() if rule.get("type") == "string"
     }
     convert = pacsv.ConvertOptions(column_types=string_columns, null_values=[""], strings_can_be_null=True)
     if limits is None:
         return pacsv.read_csv(path, convert_options=convert)
-    text = _csv_text(path, suffix, limits, source)
-    lines = text.count(b"\n") + (0 if text.endswith(b"\n") or not text else 1)
-    if lines - 1 > limits.rows:
-        raise limits.error("rows", source, f"{lines - 1:,} lines after the header (the table was not parsed)")
-    end = text.find(b"\n")
-    header = bytes(text[: end if end >= 0 else len(text)]).rstrip(b"\r").decode("utf-8", "replace")
-    columns = len(next(csv.reader([header]), []))
-    if columns > limits.columns:
-        raise limits.error("columns", source, f"{columns:,} columns in the header line (the table was not parsed)")
-    return pacsv.read_csv(pa.BufferReader(pa.py_buffer(text)), convert_options=convert)
+    if suffix == ".csv.gz":
+        return _parse_csv(pa.py_buffer(_inflate(path, limits, source)), limits, source, convert)
+    size = path.stat().st_size
+    if size > limits.bytes:
+        raise limits.error("bytes", source, f"a file of {size:,} bytes (nothing was read)")
+    with pa.memory_map(str(path)) as mapped:  # no copy: the line count and the parser read the same pages
+        return _parse_csv(mapped.read_buffer(), limits, source, convert)
 
 
-def _csv_text(path: Path, suffix: str, limits: SizeLimits, source: str) -> bytearray:
-    """The CSV's bytes, decompressed in chunks for ``.csv.gz``; past ``limits.bytes`` it stops and raises."""
-    if suffix == ".csv":
-        size = path.stat().st_size
-        if size > limits.bytes:
-            raise limits.error("bytes", source, f"a file of {size:,} bytes (nothing was read)")
-    text = bytearray()
-    with (gzip.open(path, "rb") if suffix == ".csv.gz" else path.open("rb")) as handle:
-        while chunk := handle.read(_CHUNK):
-            text += chunk
-            if len(text) > limits.bytes:
+def _inflate(path: Path, limits: SizeLimits, source: str) -> bytes:
+    """A ``.csv.gz``'s text, decompressed in chunks; past ``limits.bytes`` decompression stops and it raises."""
+    parts: list[pa.Buffer] = []
+    size = 0
+    with pa.CompressedInputStream(pa.OSFile(str(path)), "gzip") as handle:  # several gzip members read as one
+        while (chunk := handle.read_buffer(_CHUNK)).size:
+            parts.append(chunk)
+            size += chunk.size
+            if size > limits.bytes:
                 raise limits.error("bytes", source, f"more than {limits.bytes:,} bytes of CSV text after "
                                    "decompression (decompression stopped there)")
-    return text
+    return b"".join(parts)
+
+
+def _parse_csv(text: pa.Buffer, limits: SizeLimits, source: str, convert: pacsv.ConvertOptions) -> pa.Table:
+    """Parse CSV ``text`` once its line count and its header's width are within ``limits``."""
+    if text.size:
+        view = np.frombuffer(text, np.uint8)
+        step = 8 * _CHUNK  # count in slices, so the comparison's temporary stays small
+        lines = sum(int(np.count_nonzero(view[i:i + step] == 10)) for i in range(0, view.size, step))
+        lines += int(view[-1] != 10)  # a last line without its newline
+        if lines - 1 > limits.rows:
+            raise limits.error("rows", source, f"{lines - 1:,} lines after the header (the table was not parsed)")
+        start = memoryview(text)
+        end = bytes(start[:1 << 16]).find(b"\n")
+        header = bytes(start[:end] if end >= 0 else start).split(b"\n", 1)[0].rstrip(b"\r")
+        columns = len(next(csv.reader([header.decode("utf-8", "replace")]), []))
+        if columns > limits.columns:
+            raise limits.error("columns", source, f"{columns:,} columns in the header line (the table was not "
+                               "parsed)")
+    return pacsv.read_csv(pa.BufferReader(text), convert_options=convert)
 
 
 def _table_from_frame(frame: pd.DataFrame) -> pa.Table:

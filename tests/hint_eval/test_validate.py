@@ -295,3 +295,17 @@ def test_suffix_complete_marks_unbroken_tails():
     full = suffix_complete(code, frame, np.array([5, 3]))
     assert full[0, 2] and not full[0, 1] and not full[0, 0]
     assert full[1, 2] and not full[1, 1] and not full[1, 0]
+
+
+def test_a_gzip_of_several_members_reads_whole_and_a_truncated_one_is_refused(fake_release, good, tmp_path):
+    import gzip
+
+    text = good.to_csv(index=False).encode()
+    half = text.index(b"\n", len(text) // 2) + 1
+    (tmp_path / "two.csv.gz").write_bytes(gzip.compress(text[:half]) + gzip.compress(text[half:]))
+    assert validate(tmp_path / "two.csv.gz", data=fake_release).rows == len(good)
+    whole = gzip.compress(text)
+    (tmp_path / "cut.csv.gz").write_bytes(whole[: len(whole) // 2])
+    with pytest.raises(SubmissionError, match="a readable CSV file") as info:  # never half a table
+        validate(tmp_path / "cut.csv.gz", data=fake_release)
+    assert info.value.total == 1

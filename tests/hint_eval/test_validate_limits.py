@@ -9,7 +9,6 @@ table; and the checks that remain stay linear (a wide table is checked in well u
 from __future__ import annotations
 
 import dataclasses
-import gzip
 import time
 import zlib
 
@@ -112,21 +111,24 @@ def test_a_gzip_bomb_is_stopped_at_the_decompressed_cap(testset, tmp_path, monke
         out.write(squeeze.flush())
     assert path.stat().st_size < 100_000
     inflated = []
-    real_open = gzip.open
+    real = pa.CompressedInputStream
 
-    def counting_open(*args, **kwargs):
-        handle = real_open(*args, **kwargs)
-        read = handle.read
+    class Counting:  # the decompressing stream, counting what it hands out
+        def __init__(self, *args, **kwargs):
+            self.inner = real(*args, **kwargs)
 
-        def counted(size=-1):
-            chunk = read(size)
-            inflated.append(len(chunk))
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.inner.close()
+
+        def read_buffer(self, size):
+            chunk = self.inner.read_buffer(size)
+            inflated.append(chunk.size)
             return chunk
 
-        handle.read = counted
-        return handle
-
-    monkeypatch.setattr(reading.gzip, "open", counting_open)
+    monkeypatch.setattr(pa, "CompressedInputStream", Counting)
     _no_reading(monkeypatch)
     problem, _ = _limit_problem(lambda: validate_public(path, data=testset), "bytes")
     assert f"at most {limits.bytes:,} bytes" in problem.expected and "decompression stopped" in problem.found
