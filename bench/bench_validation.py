@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_eval import build, extract_baseline  # noqa: E402  (bench/ is not a package)
 
-BASELINE_REF = "9fe5efa"
+BASELINE_REF = "11fe0df"
 """main just before issue 20's validation changes: the validation they are compared against."""
 
 CHILD = r"""
