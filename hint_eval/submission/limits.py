@@ -1,6 +1,6 @@
 """Size limits of a predictions file, derived from the size of the submission its release expects.
 
-A file is checked against them before it is read whole (docs/design.md section 14): a Parquet
+A file is checked against them before it is read whole (docs/design.md section 12, issue 20): a Parquet
 file by its footer (rows, columns, row groups, data bytes), a CSV by its header and its bytes,
 which a ``.csv.gz`` gives only as it is decompressed in chunks, stopping at the cap. So a small
 upload that inflates to gigabytes, a file with millions of rows or tens of thousands of columns

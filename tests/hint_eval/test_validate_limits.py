@@ -1,4 +1,4 @@
-"""Size limits (docs/design.md section 14): a file too big for its release is refused before it is read whole.
+"""Size limits (docs/design.md section 12, issue 20): a file too big for its release is refused before it is read whole.
 
 The attacks of issue 20 at test size: a small Parquet with far more rows than the release has
 frames, a gzip CSV that inflates far past any real submission, a CSV that is all columns. Each

@@ -1,4 +1,4 @@
-"""Public-only validation (docs/design.md section 14): what the board answers reveals nothing hidden.
+"""Public-only validation (docs/design.md section 12, issue 20): what the board answers reveals nothing hidden.
 
 The attack of issue 20: submit something small and read the problems back. Against the full
 release the problems name every trigger frame (and so, by the missing spatial 1 m triggers, the
