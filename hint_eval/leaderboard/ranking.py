@@ -382,10 +382,10 @@ def early_score(snapshot_predictions: pd.DataFrame, episodes: Sequence[str], wei
     """Early-recognition score at sigma 0 (mean of the spatial and temporal accuracy_auc), its resampled values
     on ``weights`` (rows: resamples of ``episodes``), and the number of snapshots.
 
-    Computed with the scorer's own :func:`~hint_eval.scoring.score.accuracy_auc_samples`, so the
+    Computed with the scorer's own :func:`~hint_eval.scoring.metrics.accuracy_auc_samples`, so the
     point equals the mean of the summary's two ``accuracy_auc`` rows.
     """
-    from hint_eval.scoring.score import AUC_TYPES, accuracy_auc_samples
+    from hint_eval.scoring.metrics import AUC_TYPES, accuracy_auc_samples
 
     sp = snapshot_predictions
     rows = sp.loc[np.isclose(sp["noise"].astype(float), REFERENCE_NOISE) & sp["trigger_type"].isin(AUC_TYPES)]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hint_eval.scoring import metrics as M
-from hint_eval.scoring.score import accuracy_auc_samples
+from hint_eval.scoring.metrics import accuracy_auc_samples
 
 FRAMES = 120  # 12 s at 10 Hz: long enough for the 10 s commitment horizon
 LABEL_NAMES = ("adversarial", "collaborative", "neutral")

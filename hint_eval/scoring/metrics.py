@@ -138,6 +138,9 @@ def log_loss(proba: np.ndarray, label: np.ndarray, eps: float = 1e-15) -> np.nda
 ECE_BINS = 15  # equal-width bins of the top probability over [0, 1]
 COMMIT_HORIZON_S = 10.0  # a model that has not committed by then commits at frame 10 s x rate
 COMMIT_RUN = 5  # the commit frame's prediction equals those of the 4 frames before it
+COMMIT_TAUS = (0.5, 0.7, 0.9)  # confidence thresholds of the confident commitment (docs/evaluation.md)
+COST_ALPHAS = (0.001, 0.01, 0.1)  # prices of one second of delay, in misclassifications (avg_cost)
+AUC_TYPES = ("spatial", "temporal")  # the trigger types with a curve (accuracy_auc, hard_accuracy)
 
 
 def equal_run_start(pred: np.ndarray, run: int = STABLE_RUN) -> np.ndarray:
@@ -179,16 +182,16 @@ def stable_wrong(pred: np.ndarray, code: np.ndarray, start: np.ndarray, label: n
     return locked & (cls != np.asarray(label, np.int64))
 
 
-def accuracy_auc(values: np.ndarray, accuracy: np.ndarray) -> np.ndarray:
-    """Normalized trapezoidal area under accuracy against trigger value, over the last axis.
+def normalized_area(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Trapezoidal area under ``y`` against ``x`` divided by the span of ``x``, over the last axis.
 
-    ``values`` (n,) ascending; ``accuracy`` (..., n) with NaN where a value has no snapshot
-    (that value is left out, as docs/design.md says: only values with at least one snapshot). The
-    area sum_i (v_(i+1) - v_i) (a_i + a_(i+1)) / 2 over the kept values is divided by
-    (v_last - v_first); NaN where fewer than two values are kept (no span to normalise by).
+    ``x`` (n,) ascending; ``y`` (..., n) with NaN where a point is missing (left out). The area
+    sum_i (x_(i+1) - x_i) (y_i + y_(i+1)) / 2 over the kept points is divided by
+    (x_last - x_first), so a flat curve's area is its level; NaN where fewer than two points are
+    kept (no span to normalise by).
     """
-    v = np.asarray(values, np.float64)
-    a = np.asarray(accuracy, np.float64)
+    v = np.asarray(x, np.float64)
+    a = np.asarray(y, np.float64)
     shape = a.shape[:-1]
     area = np.zeros(shape)
     first = np.full(shape, np.nan)
@@ -204,6 +207,17 @@ def accuracy_auc(values: np.ndarray, accuracy: np.ndarray) -> np.ndarray:
     span = prev_v - first
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(span > 0, area / span, np.nan)
+
+
+def accuracy_auc(values: np.ndarray, accuracy: np.ndarray) -> np.ndarray:
+    """Normalized trapezoidal area under accuracy against trigger value, over the last axis.
+
+    ``values`` (n,) ascending; ``accuracy`` (..., n) with NaN where a value has no snapshot
+    (that value is left out, as docs/design.md says: only values with at least one snapshot). The
+    area sum_i (v_(i+1) - v_i) (a_i + a_(i+1)) / 2 over the kept values is divided by
+    (v_last - v_first); NaN where fewer than two values are kept (no span to normalise by).
+    """
+    return normalized_area(values, accuracy)
 
 
 def top_probability(proba: np.ndarray) -> np.ndarray:
@@ -263,16 +277,22 @@ def commit_horizon(n_frames: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
     return np.minimum(round(COMMIT_HORIZON_S * rate_hz), np.asarray(n_frames, np.int64) - 1)
 
 
-def commitment(pred: np.ndarray, n_frames: np.ndarray, rate_hz: float = 10.0, run: int = COMMIT_RUN
-               ) -> tuple[np.ndarray, np.ndarray]:
+def commitment(pred: np.ndarray, n_frames: np.ndarray, rate_hz: float = 10.0, run: int = COMMIT_RUN,
+               confidence: np.ndarray | None = None, tau: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Commit frame and class of each episode (rows of a dense prediction matrix, -1 = no prediction).
 
     The model commits at the first frame f whose prediction equals those of the ``run - 1``
     frames before it; with no such frame before 10 s it commits at frame 10 s x rate (frame 100)
-    with that frame's prediction.
+    with that frame's prediction. With ``confidence`` (the dense top-probability matrix) a frame
+    counts toward the run only when its top probability is at least ``tau`` (TEASER's
+    consistency and confidence; with ``tau`` <= 1/3 every frame qualifies, which is the plain rule).
     """
     horizon = commit_horizon(n_frames, rate_hz)
-    start = equal_run_start(pred, run)[:, 0]  # first run of `run` equal predictions from frame 0
+    width = int(horizon.max()) + 1 if horizon.size else 0  # frames after the horizon never decide a commit
+    qualified = pred[:, :width]
+    if confidence is not None:
+        qualified = np.where(confidence[:, :width] >= tau, qualified, -1)
+    start = equal_run_start(qualified, run)[:, 0]  # first run of `run` equal (qualified) predictions from frame 0
     frame = np.minimum(start + run - 1, horizon)
     cls = pred[np.arange(pred.shape[0]), frame]
     return frame.astype(np.int64), cls.astype(np.int64)
@@ -297,3 +317,85 @@ def prefix_complete(code: np.ndarray, frame: np.ndarray, n_frames: np.ndarray, l
     # rows are unique per (episode, frame), so a count of the rows in the prefix is enough
     present = np.bincount(code[inside], minlength=n_frames.size)
     return present == np.asarray(last) + 1
+
+
+def delay_s(commit_frame: np.ndarray, rate_hz: float = 10.0) -> np.ndarray:
+    """Seconds from the episode's start to each commit, t = frame / rate (at most 10 s: the horizon)."""
+    return np.asarray(commit_frame, np.float64) / rate_hz
+
+
+def decision_cost(error: np.ndarray, delay: np.ndarray, alphas: tuple[float, ...] = COST_ALPHAS) -> np.ndarray:
+    """AvgCost at each alpha: the cheapest rule's error + alpha x mean delay.
+
+    ``error`` and ``delay`` are ``(..., R)``: per commitment rule, the share of wrong commits and the
+    mean commit delay in seconds. Returns ``(..., len(alphas))``: for each alpha,
+    min over rules r of error_r + alpha delay_r (the model's best operating point at that price of
+    delay; Renault et al. 2024 tune their trigger per alpha the same way). NaN propagates.
+    """
+    a = np.asarray(alphas, np.float64)
+    cost = np.asarray(error, np.float64)[..., None, :] + a[:, None] * np.asarray(delay, np.float64)[..., None, :]
+    return cost.min(axis=-1)
+
+
+def cost_area(costs: np.ndarray, alphas: tuple[float, ...] = COST_ALPHAS) -> np.ndarray:
+    """Normalized area under AvgCost against log10(alpha) over the sweep ``alphas`` (last axis of ``costs``).
+
+    For the default sweep 0.001, 0.01, 0.1 it is (c(0.001) + 2 c(0.01) + c(0.1)) / 4.
+    """
+    return normalized_area(np.log10(np.asarray(alphas, np.float64)), costs)
+
+
+def hard_correct(code: np.ndarray, correct: np.ndarray, n_episodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per episode: whether it has a snapshot among the rows given, and whether every one of them is correct.
+
+    The per-episode "hard" outcome of Rasouli and Kotseruba's PIE evaluation: an episode counts
+    as right only when all its snapshots (``code`` its index, ``correct`` the outcome) are.
+    """
+    code = np.asarray(code, np.int64)
+    n = np.bincount(code, minlength=n_episodes)
+    wrong = np.bincount(code, weights=~np.asarray(correct, bool), minlength=n_episodes)
+    return n > 0, (n > 0) & (wrong == 0)
+
+
+def accuracy_auc_samples(code: np.ndarray, trigger_type: np.ndarray, trigger_value: np.ndarray,
+                         correct: np.ndarray, n_episodes: int, counts: np.ndarray,
+                         ) -> dict[str, tuple[float, np.ndarray, int]]:
+    """accuracy_auc of each trigger type from per-snapshot outcomes: (point, resampled values, snapshots).
+
+    ``code`` is each snapshot's episode index (< ``n_episodes``); ``counts`` a ``(B, n_episodes)``
+    resample matrix shared by both trigger types (and, on the leaderboard, by every entry), so
+    the curves, their areas and anything made of them move together in each resample.
+    """
+    out = {}
+    for ttype in AUC_TYPES:
+        sel = np.asarray(trigger_type) == ttype
+        values, col = np.unique(np.asarray(trigger_value, np.float64)[sel], return_inverse=True)
+        n_col = values.size
+        index = np.asarray(code)[sel] * n_col + col
+        size = n_episodes * n_col
+        n_per = np.bincount(index, minlength=size).reshape(n_episodes, n_col).astype(np.float64)
+        hits = np.bincount(index, weights=np.asarray(correct, np.float64)[sel], minlength=size)
+        hits = hits.reshape(n_episodes, n_col)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            acc = np.where(n_per.sum(0) > 0, hits.sum(0) / n_per.sum(0), np.nan)
+            boot_n = counts @ n_per
+            boot = np.where(boot_n > 0, (counts @ hits) / boot_n, np.nan)
+        point = float(accuracy_auc(values, acc)) if n_col else np.nan
+        samples = accuracy_auc(values, boot) if n_col and counts.shape[0] else np.zeros(0)
+        out[ttype] = (point, samples, int(sel.sum()))
+    return out
+
+
+def hard_accuracy_samples(code: np.ndarray, correct: np.ndarray, n_episodes: int, counts: np.ndarray
+                          ) -> tuple[float, np.ndarray, int]:
+    """Per-episode hard accuracy from per-snapshot outcomes: (point, resampled values, episodes with a snapshot).
+
+    An episode counts as right only when every one of its snapshots given here is correct
+    (:func:`hard_correct`); episodes without a snapshot are left out.
+    """
+    has, hard = (x.astype(np.float64) for x in hard_correct(code, correct, n_episodes))
+    n = float(has.sum())
+    point = hard.sum() / n if n else np.nan
+    with np.errstate(divide="ignore", invalid="ignore"):
+        boot = (counts @ hard) / (counts @ has) if counts.shape[0] else np.zeros(0)
+    return float(point), boot, int(n)

@@ -45,6 +45,9 @@ class Results:
     stamp: dict[str, Any]
     missing: list[dict[str, str]] = field(default_factory=list)
     model: str = "submission"
+    slices: pd.DataFrame = field(default_factory=pd.DataFrame)
+    """Scenario slices asked for with ``by`` (``model`` + ``hint_eval.scoring.slices.SLICE_COLUMNS``); empty
+    without them."""
 
     @property
     def summary(self) -> pd.DataFrame:
@@ -86,8 +89,9 @@ class Results:
         rows = []
         for rec in self.details.to_dict(orient="records"):
             rows.append({k: _plain(v) for k, v in rec.items()})
+        slices = [{k: _plain(v) for k, v in rec.items()} for rec in self.slices.to_dict(orient="records")]
         return {"stamp": self.stamp, "model": self.model, "meta": self.meta, "missing": self.missing, "results": rows,
-                "reliability": {self.model: self.reliability_by_noise()}}
+                "reliability": {self.model: self.reliability_by_noise()}, "slices": slices}
 
     def reliability_by_noise(self) -> dict[str, dict[str, list]]:
         """Reliability bins of the reference condition at each scored noise level (key: ``f"{noise:g}"``)."""
@@ -119,12 +123,24 @@ class Results:
         return sel & np.isclose(s["noise"].to_numpy(float), noise)
 
     def write(self, out_csv: str | Path) -> Path:
-        """Write the summary CSV and its JSON twin (same stem, .json) as a set: both, or neither."""
+        """Write the summary CSV and its JSON twin (same stem, .json) as a set: both, or neither.
+
+        With slices, ``<stem>.slices.csv`` joins the set; without them a slices file left there by an
+        earlier scoring is removed, so the files beside each other always come from one scoring.
+        """
         out_csv = Path(out_csv)
         csv = stamped(self.summary, self.stamp)
         csv["trigger_value"] = csv["trigger_value"].round().astype("Int64")
-        text = json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"  # both payloads before any write
-        write_files_atomically({out_csv: csv.to_csv(index=False, na_rep=""), out_csv.with_suffix(".json"): text})
+        text = json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"  # every payload before any write
+        files = {out_csv: csv.to_csv(index=False, na_rep=""), out_csv.with_suffix(".json"): text}
+        sliced = slices_path(out_csv)
+        if len(self.slices):
+            table = stamped(self.slices, self.stamp)
+            table["trigger_value"] = table["trigger_value"].round().astype("Int64")
+            files[sliced] = table.to_csv(index=False, na_rep="")
+        write_files_atomically(files)
+        if not len(self.slices):
+            sliced.unlink(missing_ok=True)
         return out_csv
 
     def table(self) -> str:
@@ -162,9 +178,9 @@ class Results:
 
 
     def _early_lines(self) -> list[str]:
-        """Early recognition per noise level: both accuracy AUCs and the commitment metrics."""
+        """Early recognition per noise level: both accuracy AUCs, the commitment metrics and the decision cost."""
         d = self.details
-        early = d[(d["metric"] == "accuracy_auc") | d["metric"].isin(EARLY_COMMIT)]
+        early = d[(d["metric"] == "accuracy_auc") | (d["metric"].isin(EARLY_COMMIT) & (d["trigger_type"] == "episode"))]
         if early.empty:
             return []
         lines = ["early recognition"]
@@ -175,10 +191,34 @@ class Results:
                 name = f"{r.trigger_type} auc" if r.metric == "accuracy_auc" else r.metric
                 parts.append(f"{name} {_fmt(at.set_index(['metric', 'trigger_type']), (r.metric, r.trigger_type))}")
             lines.append(f"  noise {noise:g}: " + "; ".join(parts))
+        return lines + self._slice_lines()
+
+    def _slice_lines(self) -> list[str]:
+        """Per slice level at the reference noise: reference accuracy and both accuracy AUCs."""
+        s = self.slices
+        if not len(s):
+            return []
+        s = s[np.isclose(s["noise"].astype(float), REFERENCE_NOISE)]
+        lines = [f"slices (noise {REFERENCE_NOISE:g})"]
+        for (by, level), group in s.groupby(["by", "level"], sort=False):
+            get = group.assign(key=group["trigger_type"] + "/" + group["metric"]).set_index("key")
+            parts = [f"{label} {_fmt(get, key) if key in get.index else 'missing'}"
+                     for label, key in (("reference accuracy", "reference/accuracy"),
+                                        ("spatial auc", "spatial/accuracy_auc"),
+                                        ("temporal auc", "temporal/accuracy_auc"))]
+            lines.append(f"  {by} {level} ({group['range'].iloc[0]}; {int(group['episodes'].iloc[0])} episodes): "
+                         + "; ".join(parts))
         return lines
 
 
-EARLY_COMMIT = ("commit_accuracy", "commit_earliness", "commit_hm")
+EARLY_COMMIT = ("commit_accuracy", "commit_earliness", "commit_hm", "commit_hm_tau_area", "avg_cost_area",
+                "hard_accuracy")
+
+
+def slices_path(out_csv: str | Path) -> Path:
+    """Where the slices of the summary ``out_csv`` are written: ``<stem>.slices.csv`` beside it."""
+    out_csv = Path(out_csv)
+    return out_csv.with_name(f"{out_csv.stem}.slices.csv")
 
 
 def stamped(summary: pd.DataFrame, stamp: dict[str, Any]) -> pd.DataFrame:

@@ -4,14 +4,17 @@ For every trigger cell (each trigger type and value), the reference condition (t
 ``schemas/layout.json`` ``reference_condition`` pooled) and every submitted noise level, the
 per-snapshot outcomes are summed per episode; point estimates use the totals and the bootstrap
 multiplies a ``(B, episodes)`` count matrix into the same sums (see :mod:`hint_eval.scoring.bootstrap`).
-The early-recognition rows are made the same way: ``accuracy_auc`` per trigger type from
-per-episode (correct, n) at every trigger value, resampled jointly over all test episodes; the
-commitment metrics (``trigger_type`` ``episode``) from one commit per test episode.
+The early-recognition rows are made the same way: ``accuracy_auc`` and ``hard_accuracy`` per trigger
+type from per-episode (correct, n) at every trigger value, resampled jointly over all test episodes;
+the commitment metrics, the decision cost and the pooled hard accuracy (``trigger_type`` ``episode``)
+from one commit per test episode and rule. Scenario slices (``by``) come from
+:mod:`hint_eval.scoring.slices`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -23,8 +26,10 @@ import pyarrow as pa
 from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import ScoringError
 from hint_eval.scoring import metrics as M
+from hint_eval.scoring.metrics import AUC_TYPES, accuracy_auc_samples, hard_accuracy_samples
 from hint_eval.scoring.bootstrap import cluster_sums, one_blas_thread, percentile_interval, resample_counts
 from hint_eval.scoring.results import MEASURED_BY, Results, toolkit_version
+from hint_eval.scoring.slices import BY, SLICE_COLUMNS, Levels, levels_for, slice_rows
 from hint_eval.submission.reading import meta_schema, schema_version
 from hint_eval.submission.testset import (
     LABELS,
@@ -47,8 +52,21 @@ _GAPS = slice(18, 18 + M.ECE_BINS)  # calibration gaps per ECE bin (metrics.cali
 _WIDTH = 18 + M.ECE_BINS
 TIME_METRICS = ("mtcp", "mtcp_observed", "never_correct_rate", "flip_rate", "stable_wrong_rate")
 """Metrics that need every frame from the trigger to the episode end; missing (never 0) without them."""
-COMMIT_METRICS = ("commit_accuracy", "commit_earliness", "commit_hm")
-AUC_TYPES = ("spatial", "temporal")
+COMMIT_RULES: tuple[float | None, ...] = (None, *M.COMMIT_TAUS)
+"""The commitment rules: the plain one of docs/design.md (5 equal predictions) and one per confidence threshold."""
+
+
+def tau_suffix(tau: float | None) -> str:
+    """The metric-name suffix of a commitment rule: "" for the plain rule, ``_tau0.7`` for tau = 0.7."""
+    return "" if tau is None else f"_tau{tau:g}"
+
+
+COMMIT_METRICS = (
+    *(f"commit_{m}{tau_suffix(t)}" for t in COMMIT_RULES for m in ("accuracy", "earliness", "hm")),
+    *(f"commit_{m}_tau_area" for m in ("accuracy", "earliness", "hm")),
+    *(f"avg_cost_alpha{a:g}" for a in M.COST_ALPHAS), "avg_cost_area",
+)
+"""Episode rows that need every frame of the first 10 s (missing, never 0, without them)."""
 EARLY_CELL = "early"
 """Cell name that seeds the joint episode resamples of accuracy_auc and early_recognition_score."""
 
@@ -69,31 +87,40 @@ def score(
     bootstrap: int = DEFAULT_BOOTSTRAP,
     seed: int = 0,
     model: str | None = None,
+    by: Sequence[str] | None = None,
 ) -> Results:
     """Validate ``predictions`` against release ``data`` and compute every metric with 95 % bootstrap intervals.
 
     Raises SubmissionError (listing every problem) for an invalid submission and ScoringError
-    when the release carries no labels. ``model`` overrides the name from meta.json.
+    when the release carries no labels. ``model`` overrides the name from meta.json. ``by``
+    names scenario slices (:data:`hint_eval.scoring.slices.SLICES`) to add as ``Results.slices``;
+    a slice whose truth column the release lacks raises ScoringError before anything is validated.
     """
     bootstrap = BOOTSTRAP.check(bootstrap, ScoringError)
+    by = BY.check(by, ScoringError)
     testset = data if isinstance(data, TestSet) else load_testset(data)
     if testset.every_frame or testset.labels is None:
         raise ScoringError(_PUBLIC.format(root=testset.root))  # before validating: no file can be scored here
+    levels = [levels_for(name, testset) for name in dict.fromkeys(by or [])]
     report = validate(predictions, data=testset, meta=meta)
-    return score_report(report, bootstrap=bootstrap, seed=seed, model=model, predictions=predictions)
+    with one_blas_thread():
+        return _score_report(report, bootstrap, seed, model, predictions, levels)
 
 
 def score_report(
     report: ValidationReport, bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0, model: str | None = None,
-    predictions: Any = None,
+    predictions: Any = None, by: Sequence[str] | None = None,
 ) -> Results:
     """Score an already validated submission (what :func:`score` does after validating)."""
+    by = BY.check(by, ScoringError)
+    assert report.testset is not None
+    levels = [levels_for(name, report.testset) for name in dict.fromkeys(by or [])]
     with one_blas_thread():
-        return _score_report(report, bootstrap, seed, model, predictions)
+        return _score_report(report, bootstrap, seed, model, predictions, levels)
 
 
 def _score_report(report: ValidationReport, bootstrap: int, seed: int, model: str | None,
-                  predictions: Any) -> Results:
+                  predictions: Any, levels: list[Levels]) -> Results:
     testset, columns = report.testset, report.columns
     assert testset is not None and columns is not None
     if testset.every_frame or testset.labels is None or (testset.triggers["label"] < 0).any():
@@ -109,7 +136,7 @@ def _score_report(report: ValidationReport, bootstrap: int, seed: int, model: st
             rows.extend(_score_cell(stats, full, codes, mask, cell, trigger_type, trigger_value, report, bootstrap,
                                     seed))
     rows.extend(_early_rows(snapshots, testset, report, bootstrap, seed))
-    rows.extend(_commit_rows(episodes, testset, report, bootstrap, seed))
+    rows.extend(_commit_rows(episodes, snapshots, testset, report, bootstrap, seed))
     rows.extend(_latency_rows(report.meta))
     details = pd.DataFrame(rows)
     details.insert(0, "model", str(name))
@@ -132,7 +159,21 @@ def _score_report(report: ValidationReport, bootstrap: int, seed: int, model: st
     }
     snap_table = snapshots.drop(columns=[c for c in snapshots.columns if c.startswith("_")])
     return Results(details=details, snapshot_predictions=snap_table, meta=report.meta, stamp=stamp,
-                   missing=missing, model=str(name))
+                   missing=missing, model=str(name), slices=_slices(levels, snapshots, testset, report, bootstrap,
+                                                                    seed, str(name)))
+
+
+def _slices(levels: list[Levels], snapshots: pd.DataFrame, testset: TestSet, report: ValidationReport,
+            bootstrap: int, seed: int, model: str) -> pd.DataFrame:
+    """The slice table (``model`` + :data:`~hint_eval.scoring.slices.SLICE_COLUMNS`) of every slice asked for."""
+    rows: list[dict[str, Any]] = []
+    if not snapshots.empty:
+        correct = snapshots["correct"].to_numpy()
+        for split in levels:
+            rows += slice_rows(split, correct, testset, report.noise_levels, bootstrap, seed)
+    table = pd.DataFrame(rows, columns=list(SLICE_COLUMNS))
+    table.insert(0, "model", model)
+    return table
 
 
 def _stem(predictions: Any) -> str | None:
@@ -181,8 +222,8 @@ def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, 
     """Per snapshot and per test episode, at each submitted noise level: the predictions and their outcomes.
 
     The snapshot table holds the trigger-frame prediction, its outcome and the MTCP /
-    stable-wrong inputs; the episode table each episode's commit frame and class and whether
-    the first 10 s are complete.
+    stable-wrong inputs; the episode table each episode's commit frame and class under every
+    commitment rule and whether the first 10 s are complete.
     """
     trig = testset.triggers
     scode = trig["code"].to_numpy()
@@ -194,8 +235,8 @@ def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, 
     for level in levels:
         j = testset.noise_levels.index(level)
         rows = np.flatnonzero(columns.noise == j)
-        code, frame = columns.code[rows], columns.frame[rows]
-        pred = M.argmax_prediction(columns.proba[rows])
+        code, frame, level_proba = columns.code[rows], columns.frame[rows], columns.proba[rows]
+        pred = M.argmax_prediction(level_proba)
         dense_pred = M.dense(code, frame, pred, frames, -1)
         row_at = M.dense(code, frame, rows, frames, -1)[scode, sframe]
         proba = columns.proba[row_at]
@@ -205,12 +246,9 @@ def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, 
         delay, observed = M.time_to_correct(correct, frames, scode, sframe, rate_hz=RATE_HZ)
         flips = M.flip_rate(dense_pred, frames, scode, sframe, rate_hz=RATE_HZ)
         wrong_lock = M.stable_wrong(dense_pred, scode, sframe, label)
-        commit_frame, commit_class = M.commitment(dense_pred, frames, rate_hz=RATE_HZ)
-        episodes.append(pd.DataFrame({
-            "code": np.arange(frames.size), "noise": level, "label": labels.astype(np.int64),
-            "commit_frame": commit_frame, "commit_class": commit_class,
-            "complete": M.prefix_complete(code, frame, frames, M.commit_horizon(frames, RATE_HZ)),
-        }))
+        dense_confidence = M.dense(code, frame, M.top_probability(level_proba), frames, 0.0)
+        complete = M.prefix_complete(code, frame, frames, M.commit_horizon(frames, RATE_HZ))
+        episodes.append(_episode_outcomes(dense_pred, dense_confidence, frames, labels, level, complete))
         part = pd.DataFrame({
             "snapshot_id": trig["snapshot_id"].to_numpy(),
             "episode_id": trig["episode_id"].to_numpy(),
@@ -238,6 +276,17 @@ def _snapshot_outcomes(columns: Columns, testset: TestSet, levels: tuple[float, 
     if not parts:
         return pd.DataFrame(), pd.DataFrame()
     return pd.concat(parts, ignore_index=True), pd.concat(episodes, ignore_index=True)
+
+
+def _episode_outcomes(dense_pred: np.ndarray, dense_confidence: np.ndarray, frames: np.ndarray, labels: np.ndarray,
+                      level: float, complete: np.ndarray) -> pd.DataFrame:
+    """One row per test episode: its commit frame and class under every rule of :data:`COMMIT_RULES`."""
+    out = {"code": np.arange(frames.size), "noise": level, "label": labels.astype(np.int64), "complete": complete}
+    for tau in COMMIT_RULES:
+        frame, cls = M.commitment(dense_pred, frames, rate_hz=RATE_HZ,
+                                  confidence=None if tau is None else dense_confidence, tau=tau or 0.0)
+        out[f"commit_frame{tau_suffix(tau)}"], out[f"commit_class{tau_suffix(tau)}"] = frame, cls
+    return pd.DataFrame(out)
 
 
 def _stats(snap: pd.DataFrame) -> np.ndarray:
@@ -348,38 +397,10 @@ def _metric_rows(point: dict[str, tuple[np.ndarray, np.ndarray]], boot: dict[str
     return rows
 
 
-def accuracy_auc_samples(code: np.ndarray, trigger_type: np.ndarray, trigger_value: np.ndarray,
-                         correct: np.ndarray, n_episodes: int, counts: np.ndarray,
-                         ) -> dict[str, tuple[float, np.ndarray, int]]:
-    """accuracy_auc of each trigger type from per-snapshot outcomes: (point, resampled values, snapshots).
-
-    ``code`` is each snapshot's episode index (< ``n_episodes``); ``counts`` a ``(B, n_episodes)``
-    resample matrix shared by both trigger types (and, on the leaderboard, by every entry), so
-    the curves, their areas and anything made of them move together in each resample.
-    """
-    out = {}
-    for ttype in AUC_TYPES:
-        sel = np.asarray(trigger_type) == ttype
-        values, col = np.unique(np.asarray(trigger_value, np.float64)[sel], return_inverse=True)
-        n_col = values.size
-        index = np.asarray(code)[sel] * n_col + col
-        size = n_episodes * n_col
-        n_per = np.bincount(index, minlength=size).reshape(n_episodes, n_col).astype(np.float64)
-        hits = np.bincount(index, weights=np.asarray(correct, np.float64)[sel], minlength=size)
-        hits = hits.reshape(n_episodes, n_col)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            acc = np.where(n_per.sum(0) > 0, hits.sum(0) / n_per.sum(0), np.nan)
-            boot_n = counts @ n_per
-            boot = np.where(boot_n > 0, (counts @ hits) / boot_n, np.nan)
-        point = float(M.accuracy_auc(values, acc)) if n_col else math.nan
-        samples = M.accuracy_auc(values, boot) if n_col and counts.shape[0] else np.zeros(0)
-        out[ttype] = (point, samples, int(sel.sum()))
-    return out
-
-
 def _early_rows(snapshots: pd.DataFrame, testset: TestSet, report: ValidationReport, bootstrap: int,
                 seed: int) -> list[dict[str, Any]]:
-    """accuracy_auc per trigger type at each noise level (all test episodes resampled jointly, one seeded cell)."""
+    """accuracy_auc and hard_accuracy per trigger type at each noise level (all test episodes resampled jointly,
+    one seeded cell)."""
     if snapshots.empty:
         return []
     trig = testset.triggers
@@ -395,23 +416,48 @@ def _early_rows(snapshots: pd.DataFrame, testset: TestSet, report: ValidationRep
                 f"missing: fewer than two {name} trigger values have snapshots, so there is no curve to integrate; "
                 "not 0")
             rows.append(_interval_row(name, level, "accuracy_auc", point, samples, n, note))
+        for name in AUC_TYPES:
+            sel = ttype == name
+            point, samples, n = hard_accuracy_samples(code[sel], correct[sel], testset.n_episodes, counts)
+            note = "" if n else f"missing: no {name} snapshot in the test set; not 0"
+            rows.append(_interval_row(name, level, "hard_accuracy", point, samples, n, note))
     return rows
 
 
-def _commit_rows(episodes: pd.DataFrame, testset: TestSet, report: ValidationReport, bootstrap: int,
-                 seed: int) -> list[dict[str, Any]]:
-    """The commitment metrics (trigger_type ``episode``) and commit recall per class, at each noise level."""
+_RULE_WIDTH = 3  # per commitment rule: hit, earliness, delay (s)
+
+
+def _commit_stats(ep: pd.DataFrame, hard: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Per-episode commitment statistics, summed per resample by :func:`_commit_metrics`.
+
+    Columns: 1, then (hit, earliness, delay in s) per rule of :data:`COMMIT_RULES`, the label one-hot,
+    the one-hot times the plain rule's hit, and (has a snapshot, every snapshot correct) for hard_accuracy.
+    """
+    label = ep["label"].to_numpy()
+    columns = [np.ones(len(ep))]
+    for tau in COMMIT_RULES:
+        frame = ep[f"commit_frame{tau_suffix(tau)}"].to_numpy()
+        hit = (ep[f"commit_class{tau_suffix(tau)}"].to_numpy() == label).astype(np.float64)
+        columns += [hit, M.earliness(frame, RATE_HZ), M.delay_s(frame, RATE_HZ)]
+    onehot = np.eye(_N_CLASSES)[label]
+    return np.column_stack([*columns, onehot, onehot * columns[1][:, None], *hard])
+
+
+def _commit_rows(episodes: pd.DataFrame, snapshots: pd.DataFrame, testset: TestSet, report: ValidationReport,
+                 bootstrap: int, seed: int) -> list[dict[str, Any]]:
+    """The commitment metrics (trigger_type ``episode``), commit recall per class, the decision cost and the pooled
+    hard accuracy, at each noise level."""
     if episodes.empty:
         return []
     n_ep = testset.n_episodes
     counts = resample_counts(n_ep, bootstrap, seed, "episode")
+    code = testset.triggers["code"].to_numpy()
+    per_level = len(testset.triggers)
     rows: list[dict[str, Any]] = []
     for k, level in enumerate(report.noise_levels):
         ep = episodes.iloc[k * n_ep:(k + 1) * n_ep]
-        label = ep["label"].to_numpy()
-        hit = (ep["commit_class"].to_numpy() == label).astype(np.float64)
-        stats = np.column_stack([np.ones(n_ep), hit, M.earliness(ep["commit_frame"].to_numpy(), RATE_HZ),
-                                 np.eye(_N_CLASSES)[label], np.eye(_N_CLASSES)[label] * hit[:, None]])
+        correct = snapshots["correct"].to_numpy()[k * per_level:(k + 1) * per_level]
+        stats = _commit_stats(ep, M.hard_correct(code, correct, n_ep))
         point = _commit_metrics(stats.sum(axis=0))
         boot = _commit_metrics(counts @ stats) if bootstrap else {}
         lacking = int((~ep["complete"].to_numpy()).sum())
@@ -426,17 +472,36 @@ def _commit_rows(episodes: pd.DataFrame, testset: TestSet, report: ValidationRep
 
 
 def _commit_metrics(sums: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """metric -> (value, n) from summed per-episode commitment statistics (..., 3 + 2 classes)."""
+    """metric -> (value, n) from summed per-episode commitment statistics (:func:`_commit_stats`, any leading shape)."""
     n = sums[..., 0]
+    n_rules = len(COMMIT_RULES)
+    rule = sums[..., 1:1 + _RULE_WIDTH * n_rules].reshape(*sums.shape[:-1], n_rules, _RULE_WIDTH)
+    labels_at = 1 + _RULE_WIDTH * n_rules
     with np.errstate(divide="ignore", invalid="ignore"):
-        accuracy = np.where(n > 0, sums[..., 1] / n, np.nan)
-        early = np.where(n > 0, sums[..., 2] / n, np.nan)
-        out = {"commit_accuracy": (accuracy, n), "commit_earliness": (early, n),
-               "commit_hm": (M.harmonic_mean(accuracy, early), n)}
-        for c, name in enumerate(LABELS):
-            support = sums[..., 3 + c]
-            out[f"support_{name}"] = (support, support)
-            out[f"recall_{name}"] = (np.where(support > 0, sums[..., 3 + _N_CLASSES + c] / support, np.nan), support)
+        mean = np.where(n[..., None, None] > 0, rule / n[..., None, None], np.nan)  # (..., rules, 3)
+        accuracy, early, delay = mean[..., 0], mean[..., 1], mean[..., 2]
+        hm = M.harmonic_mean(accuracy, early)
+        out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for r, tau in enumerate(COMMIT_RULES):
+            suffix = tau_suffix(tau)
+            out[f"commit_accuracy{suffix}"] = (accuracy[..., r], n)
+            out[f"commit_earliness{suffix}"] = (early[..., r], n)
+            out[f"commit_hm{suffix}"] = (hm[..., r], n)
+            if tau is None:  # the plain rule's per-class breakdown keeps its place after its three metrics
+                for c, name in enumerate(LABELS):
+                    support = sums[..., labels_at + c]
+                    out[f"support_{name}"] = (support, support)
+                    out[f"recall_{name}"] = (np.where(support > 0, sums[..., labels_at + _N_CLASSES + c] / support,
+                                                      np.nan), support)
+        taus = np.asarray(M.COMMIT_TAUS)
+        for name, values in (("accuracy", accuracy), ("earliness", early), ("hm", hm)):
+            out[f"commit_{name}_tau_area"] = (M.normalized_area(taus, values[..., 1:]), n)
+        costs = M.decision_cost(1.0 - accuracy, delay)
+        for j, alpha in enumerate(M.COST_ALPHAS):
+            out[f"avg_cost_alpha{alpha:g}"] = (costs[..., j], n)
+        out["avg_cost_area"] = (M.cost_area(costs), n)
+        has, hard = sums[..., labels_at + 2 * _N_CLASSES], sums[..., labels_at + 2 * _N_CLASSES + 1]
+        out["hard_accuracy"] = (np.where(has > 0, hard / has, np.nan), has)
     return out
 
 

@@ -144,8 +144,8 @@ def test_write_csv_and_json(fake_release, facts, tmp_path):
     ref = back[back["trigger_type"] == "reference"]
     assert (ref["trigger_value"] == "").all() and (back["device"] == "").all()
     spatial = back[back["trigger_type"] == "spatial"]
-    assert set(spatial["trigger_value"]) == {"1", "2", "3", "4", "5", ""}  # "" is the accuracy_auc row
-    assert set(spatial.loc[spatial["trigger_value"] == "", "metric"]) == {"accuracy_auc"}
+    assert set(spatial["trigger_value"]) == {"1", "2", "3", "4", "5", ""}  # "": the accuracy_auc and hard_accuracy rows
+    assert set(spatial.loc[spatial["trigger_value"] == "", "metric"]) == {"accuracy_auc", "hard_accuracy"}
     assert set(back["dataset_version"]) == {"fake"} and set(back["bootstrap"]) == {B}
     assert set(back["manifest_sha256"]) == {hashlib.sha256((fake_release / "manifest.json").read_bytes()).hexdigest()}
     doc = json.loads(out.with_suffix(".json").read_text())

@@ -126,7 +126,7 @@ def test_recall_of_a_class_without_snapshots_is_missing_with_a_note():
 def test_every_cell_has_the_complete_per_class_breakdown(oracle):
     d = oracle.details
     cells = d[d["trigger_type"].isin(["spatial", "temporal", "reference", "episode"])
-              & (d["metric"] != "accuracy_auc")]
+              & ~d["metric"].isin(["accuracy_auc", "hard_accuracy"])]
     for _, cell in cells.groupby(["trigger_type", "trigger_value", "noise"], dropna=False):
         metrics = set(cell["metric"])
         for label in ("adversarial", "collaborative", "neutral"):
