@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from hint_data.registry import DEFAULT_VERSION
-from hint_eval.cli.submission import reported
+from hint_eval.cli.submission import SLICE_NAMES, reported
 
 _DATA = click.option("--data", default=DEFAULT_VERSION, show_default=True,
                      help="Dataset version the entries are scored against (looked up under $HINT_DATA_HOME) or a "
@@ -34,14 +34,18 @@ def _progress(name: str) -> None:
 @_SEED
 @click.option("--registry/--no-registry", default=True, show_default=True,
               help="Fill metadata of registered models (modality, trainable, docstring) from their plugin class.")
+@click.option("--by", "by", multiple=True, type=click.Choice(SLICE_NAMES),
+              help="Scenario slice to show (repeatable): from SUMMARY's <stem>.slices.csv ('hint-eval score --by'), "
+                   "or, with --submissions, scored from the entries against the release's private truth. Without "
+                   "it every slice the summary carries is shown.")
 @reported
 def report_command(summary: Path, out: Path, submissions: Path | None, data: str, bootstrap: int, seed: int,
-                   registry: bool) -> None:
+                   registry: bool, by: tuple[str, ...]) -> None:
     """Render the paper's Tables 1-3, the figures and the side-by-side with the paper from SUMMARY (a CSV)."""
     from hint_eval.leaderboard.summary_report import report_summary
 
     written = report_summary(summary, out, submissions=submissions, data=data, bootstrap=bootstrap, seed=seed,
-                             registry=registry, progress=_progress)
+                             registry=registry, progress=_progress, by=by or None)
     for entry in written.skipped:
         click.echo(f"skipped {entry.folder.name}: {entry.reason}", err=True)
     for note in written.output.notes:

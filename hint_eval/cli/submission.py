@@ -14,6 +14,8 @@ _DATA = click.option("--data", default=DEFAULT_VERSION, show_default=True,
                      help="Dataset version (looked up under $HINT_DATA_HOME) or a release folder.")
 _META = click.option("--meta", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
                      help="meta.json to use (default: meta.json beside SUBMISSION, if any).")
+SLICE_NAMES = ("commitment", "pause", "speed", "layout")
+"""The names ``--by`` accepts (hint_eval.scoring.slices.SLICES, listed here so --help needs no numpy import)."""
 _SUBMISSION = click.argument("submission", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 
 
@@ -59,13 +61,19 @@ def validate_command(submission: Path, meta: Path | None, data: str, max_problem
               help="Bootstrap resamples over episodes for the 95% intervals (0: no intervals).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap resamples.")
 @click.option("--model", default=None, help="Model name in the results (default: meta.json model, else file name).")
+@click.option("--by", "by", multiple=True, type=click.Choice(SLICE_NAMES),
+              help="Scenario slice from the release's private truth (repeatable): accuracy and accuracy AUC per "
+                   "commitment-time tercile, pause near the trigger, walking-speed tercile or layout draw, written "
+                   "to <out stem>.slices.csv.")
 @reported
 def score_command(submission: Path, meta: Path | None, data: str, out: Path, bootstrap: int, seed: int,
-                  model: str | None) -> None:
+                  model: str | None, by: tuple[str, ...]) -> None:
     """Validate SUBMISSION, compute every metric with bootstrap intervals and write the summary CSV and JSON."""
+    from hint_eval.scoring.results import slices_path
     from hint_eval.scoring.score import score
 
-    results = score(submission, data=data, meta=meta, bootstrap=bootstrap, seed=seed, model=model)
+    results = score(submission, data=data, meta=meta, bootstrap=bootstrap, seed=seed, model=model, by=by or None)
     written = results.write(out)
     click.echo(results.table())
-    click.echo(f"wrote {written} and {written.with_suffix('.json')}")
+    files = [written, written.with_suffix(".json"), *([slices_path(written)] if by else [])]
+    click.echo(f"wrote {', '.join(map(str, files[:-1]))} and {files[-1]}")

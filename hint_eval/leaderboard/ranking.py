@@ -75,9 +75,10 @@ _LATENCY = LeaderboardMetric("latency_cpu_ms", "Latency CPU (ms)", "lower", "ms"
 _EARLY = LeaderboardMetric("early_score", "Early recognition (%)", "higher", "%", 100.0, 1,
                            "early-recognition score: mean of the spatial and temporal accuracy_auc (normalized area "
                            "under accuracy against trigger distance and time), sigma 0")
-_COMMIT = LeaderboardMetric("commit_hm", "Commit HM (%)", "higher", "%", 100.0, 1,
-                            "harmonic mean of commit accuracy and commit earliness (first 5 equal predictions of "
-                            "an episode, by 10 s), sigma 0")
+_COMMIT = LeaderboardMetric("commit_hm_tau_area", "Confident commit HM (%)", "higher", "%", 100.0, 1,
+                            "area over tau in 0.5-0.9 of the harmonic mean of commit accuracy and earliness, the "
+                            "model committing at the first 5 equal predictions whose top probability is at least "
+                            "tau (by 10 s), sigma 0")
 
 
 @dataclass(frozen=True)
@@ -281,9 +282,22 @@ def _default_scorer() -> Scorer:
 
 
 def score_entries(entries: Sequence[Entry], data: str | Path, bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0,
-                  scorer: Scorer | None = None, progress: Callable[[str], None] | None = None) -> list[Entry]:
-    """Score every entry that is not already rejected; a wrong dataset version or a failed check rejects it."""
+                  scorer: Scorer | None = None, progress: Callable[[str], None] | None = None,
+                  by: Sequence[str] | None = None) -> list[Entry]:
+    """Score every entry that is not already rejected; a wrong dataset version or a failed check rejects it.
+
+    ``by`` (scenario slices, ``hint_eval.score``'s argument) is passed on only when given, so a
+    scorer without it still works; a slice the release cannot make stops the whole board (ScoringError).
+    """
     scorer = scorer or _default_scorer()
+    extra = {"by": list(by)} if by else {}
+    if by:
+        from hint_eval.scoring.slices import levels_for
+        from hint_eval.submission.testset import load_testset
+
+        testset = load_testset(data)
+        for name in dict.fromkeys(by):  # one error for the whole board, before any entry is scored
+            levels_for(name, testset)
     version = open_release(data).version
     for entry in entries:
         if entry.status == "rejected":
@@ -297,7 +311,7 @@ def score_entries(entries: Sequence[Entry], data: str | Path, bootstrap: int = D
             progress(entry.folder.name)
         try:
             entry.results = scorer(entry.predictions, data=data, meta=entry.folder / META_NAME,
-                                   bootstrap=bootstrap, seed=seed, model=entry.name)
+                                   bootstrap=bootstrap, seed=seed, model=entry.name, **extra)
         except EvalError as exc:
             message = str(exc).replace(f"{entry.folder.parent}/", "")  # paths relative to the submissions folder
             entry.reject(f"failed validation or scoring: {_first_lines(message)}")
@@ -323,7 +337,7 @@ def _scores(summary: Summary, model: str, meta_doc: Mapping[str, Any]) -> tuple[
         "mtcp_3m": summary.get(model, "mtcp", "spatial", 3, REFERENCE_NOISE),
         "noise_drop": drop,
         "latency_cpu_ms": latency,
-        "commit_hm": summary.get(model, "commit_hm", "episode", None, REFERENCE_NOISE),
+        "commit_hm_tau_area": summary.get(model, "commit_hm_tau_area", "episode", None, REFERENCE_NOISE),
         "early_score": None,  # filled by rank_entries from the snapshots (its interval needs the resamples)
     }
     return scores, source
@@ -474,8 +488,9 @@ def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_B
 
 def build_leaderboard(submissions_dir: str | Path, data: str | Path = DEFAULT_VERSION,
                       bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0, scorer: Scorer | None = None,
-                      progress: Callable[[str], None] | None = None) -> Leaderboard:
-    """Discover, score and rank the entries of ``submissions_dir`` against dataset ``data``."""
+                      progress: Callable[[str], None] | None = None, by: Sequence[str] | None = None) -> Leaderboard:
+    """Discover, score and rank the entries of ``submissions_dir`` against dataset ``data`` (``by``: scenario slices
+    of each entry, see :func:`score_entries`)."""
     entries = discover_entries(submissions_dir)
     release = open_release(data)
     if release.public:
@@ -484,7 +499,7 @@ def build_leaderboard(submissions_dir: str | Path, data: str | Path = DEFAULT_VE
             f"Expected the full release of version {release.version}: the leaderboard host keeps the labels "
             f"hidden from submitters but needs them itself. Run 'hint-data get {release.version}' on the host."
         )
-    score_entries(entries, data, bootstrap=bootstrap, seed=seed, scorer=scorer, progress=progress)
+    score_entries(entries, data, bootstrap=bootstrap, seed=seed, scorer=scorer, progress=progress, by=by)
     board = rank_entries(entries, release.version, bootstrap=bootstrap, seed=seed)
     board.stamp["dataset_config_digest"] = str(release.manifest.get("config_digest", ""))
     board.stamp["manifest_sha256"] = _manifest_sha256(release.root)

@@ -8,16 +8,16 @@ builds on the report (its page carries the report's tables and figures).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
 from hint_data.registry import DEFAULT_VERSION
-from hint_eval.leaderboard.ranking import DEFAULT_BOOTSTRAP, Entry, build_leaderboard, confusions
+from hint_eval.leaderboard.ranking import DEFAULT_BOOTSTRAP, Entry, Leaderboard, build_leaderboard, confusions
 from hint_eval.report.build import ReportOutput, as_summary, build_report
-from hint_eval.report.data import Summary
+from hint_eval.report.data import SLICE_TABLE_COLUMNS, Summary
 from hint_eval.report.meta import merge_meta, registry_meta
 
 
@@ -32,21 +32,32 @@ class SummaryReport:
 def report_summary(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Path,
                    submissions: str | Path | None = None, data: str | Path = DEFAULT_VERSION,
                    bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0, registry: bool = True,
-                   progress: Callable[[str], None] | None = None) -> SummaryReport:
+                   progress: Callable[[str], None] | None = None, by: Sequence[str] | None = None) -> SummaryReport:
     """Write the report of ``summary`` into ``out_dir``.
 
     Table 1's metadata comes from the registered plugins (``registry``) and, with ``submissions``,
     from each entry's meta.json, which wins field by field; the entries are then scored against
     ``data`` (``bootstrap`` resamples, ``seed``) for the confusion matrices of the models in the summary.
+    ``by`` names scenario slices: with ``submissions`` the entries are scored with them (the scorer
+    holds the private truth); without, they come from the slices file beside the summary CSV.
     """
     table = as_summary(summary)
     meta = registry_meta(table.models()) if registry else {}
     matrices = None
     skipped: list[Entry] = []
     if submissions is not None:
-        board = build_leaderboard(submissions, data=data, bootstrap=bootstrap, seed=seed, progress=progress)
+        board = build_leaderboard(submissions, data=data, bootstrap=bootstrap, seed=seed, progress=progress, by=by)
         meta = merge_meta({s.entry.name: s.meta for s in board.standings}, meta)
         matrices = {k: v for k, v in confusions(board).items() if k in table.models()}
         skipped = list(board.rejected)
+        if by:
+            table.slices = _entry_slices(board, table.models())
     source = str(summary) if isinstance(summary, str | Path) else None
-    return SummaryReport(build_report(table, out_dir, meta=meta, confusions=matrices, source=source), skipped)
+    return SummaryReport(build_report(table, out_dir, meta=meta, confusions=matrices, source=source, by=by), skipped)
+
+
+def _entry_slices(board: Leaderboard, models: Sequence[str]) -> pd.DataFrame:
+    """The scored entries' slice tables (those of the summary's models), one table."""
+    frames = [s.entry.results.slices for s in board.standings
+              if s.entry.name in models and len(getattr(s.entry.results, "slices", ()))]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=SLICE_TABLE_COLUMNS)

@@ -6,8 +6,13 @@
     table1.md table1.csv       Table 1 (modality, architecture, trainable, CPU / GPU latency)
     table2.md table2.csv       Table 2 (reference accuracy, precision, recall, F1; spatial MTCP)
     table3.md table3.csv       Table 3 (temporal MTCP; accuracy versus noise)
+    table_early.md/.csv        early recognition per noise level (AUCs, commitment, MTCP, ECE)
+    table_commit.md/.csv       commitment under every rule (plain; confident at each tau; area over tau)
+    table_cost.md/.csv         decision cost over alpha, per-episode hard accuracy, flip rate
+    table_slice_<by>.md/.csv   one per scenario slice the summary carries (hint-eval score --by)
     comparison.md comparison.csv   our numbers against the paper's
     figures/*.png              accuracy vs distance / time, MTCP curves, accuracy vs noise,
+                               the commitment Pareto front, reliability diagrams,
                                confusion matrices (only when per-snapshot predictions are given);
                                drawn with matplotlib, the 'figures' extra (without it the report
                                is the tables and the comparison, and its notes say so)
@@ -18,7 +23,7 @@ Every file is written to a temporary name and renamed into place.
 from __future__ import annotations
 
 import importlib.util
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from hint_eval.report.data import Summary, check_summary
+from hint_eval.report.decision import slice_tables, table_commit, table_cost
 from hint_eval.report.paper import comparison_csv, comparison_markdown
 from hint_eval.report.tables import ModelMeta, Table, all_tables
 from schemas.kit.atomic import write_bytes_atomically
@@ -41,6 +47,8 @@ FIGURE_CAPTIONS: dict[str, str] = {
     "confusion.png": "Confusion matrices at the reference condition.",
     "reliability.png": "Reliability diagram per model at the reference condition (sigma 0): accuracy against top "
     "probability in the 15 bins of ECE.",
+    "commitment_pareto.png": "Commitment accuracy against earliness per model (sigma 0), one point per rule (5 equal "
+    "predictions; confident at tau 0.5, 0.7, 0.9) with 95 % bars; the line joins each model's Pareto front.",
 }
 NO_RELIABILITY_NOTE = ("The reliability diagrams are skipped: they need the reference condition's calibration bins, "
                        "which the summary's JSON twin (written by 'hint-eval score' and 'hint-eval run') or "
@@ -121,16 +129,20 @@ def draw_figures(summary: Summary, confusions: Mapping[str, np.ndarray] | None) 
 
 def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Path,
                  meta: Mapping[str, ModelMeta] | None = None,
-                 confusions: Mapping[str, np.ndarray] | None = None, source: str | None = None) -> ReportOutput:
+                 confusions: Mapping[str, np.ndarray] | None = None, source: str | None = None,
+                 by: Sequence[str] | None = None) -> ReportOutput:
     """Write the report folder ``out_dir`` and return what was written.
 
     ``meta`` fills Table 1's metadata columns (blank without it); ``confusions`` maps a model
-    to its 3x3 reference-condition confusion matrix (the figure is skipped without it).
+    to its 3x3 reference-condition confusion matrix (the figure is skipped without it). ``by``
+    names the scenario slices to show (ReportError for one the summary lacks); without it every
+    slice the summary carries is shown.
     """
     src = source or (str(summary) if isinstance(summary, str | Path) else "summary")
     summary = as_summary(summary)
     out = ReportOutput(Path(out_dir))
-    out.tables = all_tables(summary, meta)
+    sliced = slice_tables(summary, by, source=src)  # before anything is written
+    out.tables = [*all_tables(summary, meta), table_commit(summary), table_cost(summary), *sliced]
     figures = draw_figures(summary, confusions)
     out.figures = figures or {}
     if figures is None:

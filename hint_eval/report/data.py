@@ -19,6 +19,8 @@ import pandas as pd
 
 import schemas
 from hint_eval.errors import ReportError
+from hint_eval.scoring.results import slices_path
+from hint_eval.scoring.slices import SLICE_COLUMNS
 
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "model", "trigger_type", "trigger_value", "noise", "device", "metric", "value", "ci_low", "ci_high", "n",
@@ -26,7 +28,9 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 TRIGGER_TYPES: tuple[str, ...] = ("spatial", "temporal", "reference", "episode", "all")
 PERCENT_METRICS: frozenset[str] = frozenset(
     {"accuracy", "precision", "recall", "f1", "accuracy_drop", "never_correct_rate", "stable_wrong_rate", "ece",
-     "accuracy_auc", "commit_accuracy", "commit_earliness", "commit_hm"}
+     "accuracy_auc", "hard_accuracy",
+     *(f"commit_{m}{suffix}" for m in ("accuracy", "earliness", "hm")
+       for suffix in ("", "_tau0.5", "_tau0.7", "_tau0.9", "_tau_area"))}
 )
 """Metrics stored as fractions in [0, 1] and shown in percent."""
 
@@ -198,6 +202,29 @@ def read_twin_reliability(csv_path: Path) -> dict[str, dict[str, dict]]:
     return {str(m): v for m, v in found.items() if isinstance(v, dict)}
 
 
+SLICE_TABLE_COLUMNS: tuple[str, ...] = ("model", *SLICE_COLUMNS)
+
+
+def read_slices(csv_path: Path) -> pd.DataFrame:
+    """The slices written beside a summary (``<stem>.slices.csv``, by ``hint-eval score --by``); empty without."""
+    path = slices_path(csv_path)
+    if not path.is_file():
+        return pd.DataFrame(columns=SLICE_TABLE_COLUMNS)
+    try:
+        df = pd.read_csv(path, dtype={"model": str, "by": str, "level": str, "range": str, "trigger_type": str,
+                                      "metric": str})
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ReportError(f"{path}: cannot be read as CSV ({exc}). Expected the slices table 'hint-eval score "
+                          "--by' writes beside its summary. Score the submission again with --by.") from None
+    lacking = [c for c in SLICE_TABLE_COLUMNS if c not in df.columns]
+    if lacking:
+        found = ", ".join(map(str, df.columns))
+        raise ReportError(f"{path}: column(s) {', '.join(lacking)} are missing (found {found}). "
+                          f"Expected the slices table of 'hint-eval score --by' ({', '.join(SLICE_TABLE_COLUMNS)}). "
+                          "Score the submission again with --by; do not rename its columns.")
+    return df
+
+
 class Summary:
     """Lookups into a checked summary table (and the notes of its JSON twin, when read from a file).
 
@@ -207,11 +234,13 @@ class Summary:
 
     def __init__(self, df: pd.DataFrame, notes: dict[tuple, str] | None = None,
                  latency_sources: dict[tuple[str, str], str] | None = None,
-                 reliability: dict[str, dict[str, dict]] | None = None):
+                 reliability: dict[str, dict[str, dict]] | None = None, slices: pd.DataFrame | None = None):
         self.df = df
         self.notes = dict(notes or {})
         self.latency_sources = dict(latency_sources or {})
         self.reliability = dict(reliability or {})
+        self.slices = slices if slices is not None else pd.DataFrame(columns=SLICE_TABLE_COLUMNS)
+        """Scenario slices (``hint-eval score --by``): model + hint_eval.scoring.slices.SLICE_COLUMNS."""
         self._index: dict[tuple, Estimate] = {}
         for row in df.itertuples(index=False):
             value = _num(row.value)
@@ -232,7 +261,7 @@ class Summary:
     def from_csv(cls, path: str | Path) -> Summary:
         """Read, check and index a summary CSV (and its JSON twin's notes, if present)."""
         notes, sources = read_twin(Path(path))
-        return cls(read_summary(path), notes, sources, read_twin_reliability(Path(path)))
+        return cls(read_summary(path), notes, sources, read_twin_reliability(Path(path)), read_slices(Path(path)))
 
     def note(self, model: str, metric: str, trigger_type: str, trigger_value: float | None = None,
              noise: float | None = REFERENCE_NOISE, device: str = "") -> str | None:

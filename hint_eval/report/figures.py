@@ -28,6 +28,7 @@ from hint_eval.report.data import (
     Estimate,
     Summary,
 )
+from hint_eval.report.decision import RULES, rule_estimates
 
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
 AXIS = {"spatial": ("distance to the robot at the trigger (m)", SPATIAL),
@@ -190,6 +191,68 @@ def accuracy_vs_noise(summary: Summary) -> bytes:
     return _png(fig)
 
 
+def pareto_points(points: Sequence[tuple[float, float]]) -> list[int]:
+    """Indices of the non-dominated (earliness, accuracy) points, by earliness descending: the Pareto front.
+
+    A point is dominated when another is at least as early and at least as accurate, and better in
+    one of the two; of equal points the first is kept.
+    """
+    order = sorted(range(len(points)), key=lambda i: (-points[i][0], -points[i][1], i))
+    front, best = [], -np.inf
+    for i in order:
+        if points[i][1] > best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+def commitment_pareto(summary: Summary, noise: float = REFERENCE_NOISE) -> bytes | None:
+    """Accuracy against earliness of each model's commitment rules (the plain rule and every tau), with 95 % error
+    bars; each model's Pareto front joined by a line. None when no model has commitment rows."""
+    fig, ax = plt.subplots(figsize=(6.8, 4.6))
+    drawn = False
+    for i, model in enumerate(summary.models()):
+        found = [(label, rule_estimates(summary, model, suffix, noise)) for label, suffix in RULES[:-1]]
+        found = [(label, acc, early) for label, (acc, early, _) in found if acc is not None and early is not None]
+        if not found:
+            continue
+        drawn = True
+        colour = _colour(i)
+        x = np.array([100 * e.value for _, _, e in found])
+        y = np.array([100 * a.value for _, a, _ in found])
+        xerr = np.array([_err(e) for _, _, e in found]).T * 100
+        yerr = np.array([_err(a) for _, a, _ in found]).T * 100
+        front = pareto_points(list(zip(x, y, strict=True)))
+        ax.errorbar(x, y, xerr=xerr, yerr=yerr, fmt="none", ecolor=colour, alpha=0.35, linewidth=1)
+        dominated = [k for k in range(len(found)) if k not in front]
+        ax.scatter(x[front], y[front], color=colour, s=28, zorder=3, label=model)
+        ax.scatter(x[dominated], y[dominated], facecolors="none", edgecolors=colour, s=28, zorder=3)
+        ax.plot(x[front], y[front], color=colour, linewidth=1.4)
+        for k, (label, _, _) in enumerate(found):
+            ax.annotate(label.replace("5 equal", "eq"), (x[k], y[k]), textcoords="offset points", xytext=(4, 3),
+                        fontsize=6, color=colour)
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.axhline(100 / 3, color="grey", linestyle=":", linewidth=1)
+    ax.set_xlim(-2, 102)
+    ax.set_ylim(0, 102)
+    ax.set_xlabel("commit earliness (%): 1 - t / 10 s, higher is earlier")
+    ax.set_ylabel("commit accuracy (%)")
+    ax.set_title(f"Commitment: accuracy against earliness per rule (sigma = {noise:g}; filled: Pareto front, "
+                 "hollow: dominated; dotted: chance)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, frameon=False, loc="lower left")
+    return _png(fig)
+
+
+def _err(est: Estimate) -> tuple[float, float]:
+    """Error-bar lengths (below, above) of an estimate's interval; 0 without one (or when it excludes the point)."""
+    if not est.has_interval:
+        return 0.0, 0.0
+    return max(est.value - est.ci_low, 0.0), max(est.ci_high - est.value, 0.0)  # type: ignore[operator]
+
+
 def confusion_matrices(confusions: Mapping[str, np.ndarray]) -> bytes:
     """One confusion matrix per model (rows: true class, columns: predicted), counts and row percent."""
     names = list(confusions)
@@ -231,4 +294,7 @@ def all_figures(summary: Summary, confusions: Mapping[str, np.ndarray] | None = 
     reliability = reliability_diagrams(summary)
     if reliability is not None:
         figures["reliability.png"] = reliability
+    pareto = commitment_pareto(summary)
+    if pareto is not None:
+        figures["commitment_pareto.png"] = pareto
     return figures

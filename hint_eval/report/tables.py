@@ -248,6 +248,8 @@ EARLY_COLUMNS: tuple[tuple[ColumnSpec, tuple[str, str]], ...] = (
     (ColumnSpec("commit_earliness", "Commit earliness (%)", scale=100.0, note="commit"),
      ("commit_earliness", "episode")),
     (ColumnSpec("commit_hm", "Commit HM (%)", scale=100.0, note="commit"), ("commit_hm", "episode")),
+    (ColumnSpec("commit_hm_tau_area", "Confident commit HM (%)", scale=100.0, note="commit"),
+     ("commit_hm_tau_area", "episode")),
     (ColumnSpec("mtcp", "MTCP ref (s)", digits=2, note="tail"), ("mtcp", "reference")),
     (ColumnSpec("never_correct_rate", "Never correct (%)", scale=100.0, note="tail"),
      ("never_correct_rate", "reference")),
@@ -266,7 +268,8 @@ def table_early(summary: Summary) -> Table:
     columns = [ColumnSpec("noise", "sigma (m)", text=True), *(spec for spec, _ in EARLY_COLUMNS)]
     table = Table(name="table_early", title="Early recognition: normalized area under accuracy against trigger "
                   "distance and time (AUC), commitment on the first 5 equal predictions by 10 s (accuracy, "
-                  "earliness, harmonic mean), and at the reference condition MTCP, never-correct and stable-wrong "
+                  "earliness, harmonic mean; and the harmonic mean's area over tau when the 5 must also be at least "
+                  "tau confident), and at the reference condition MTCP, never-correct and stable-wrong "
                   "rates and expected calibration error (15 bins).", columns=columns, rows=[])
     skipped = []
     for model in summary.models():

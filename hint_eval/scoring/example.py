@@ -55,6 +55,7 @@ def toy_metrics(toy: Toy | None = None) -> dict:
     label = toy.labels[code]
     correct = toy.pred[code, start] == label
     delay, observed = M.time_to_correct(toy.pred == toy.labels[:, None], frames, code, start)
+    flips = M.flip_rate(toy.pred, frames, code, start)
     wrong_lock = M.stable_wrong(toy.pred, code, start, label)
     gaps = M.calibration_gaps(toy.confidence[code, start], correct)
     cells = {}
@@ -63,45 +64,86 @@ def toy_metrics(toy: Toy | None = None) -> dict:
         n = int(sel.sum())
         cells[(t, v)] = {
             "n": n, "accuracy": float(correct[sel].mean()), "mtcp": float(delay[sel].mean()),
-            "never_correct_rate": float(np.mean(~observed[sel])),
+            "never_correct_rate": float(np.mean(~observed[sel])), "flip_rate": float(flips[sel].mean()),
             "stable_wrong_rate": float(wrong_lock[sel].mean()),
             "ece": float(M.ece_from_sums(gaps[sel].sum(axis=0), np.asarray(float(n)))),
         }
     curves = accuracy_auc_samples(code, ttype, tvalue, correct, 3, np.zeros((0, 3)))
-    commit_frame, commit_class = M.commitment(toy.pred, frames)
-    early = M.earliness(commit_frame)
-    accuracy = float(np.mean(commit_class == toy.labels))
-    earliness = float(early.mean())
+    rules = {tau: _commits(toy, frames, tau) for tau in (None, *M.COMMIT_TAUS)}
+    plain = rules[None]
+    taus = np.array(M.COMMIT_TAUS)
+    costs = M.decision_cost(np.array([1 - r["accuracy"] for r in rules.values()]),
+                            np.array([r["delay"] for r in rules.values()]))
+    hard = {t: M.hard_correct(code[ttype == t], correct[ttype == t], 3) for t in M.AUC_TYPES}
+    hard["episode"] = M.hard_correct(code, correct, 3)
     return {
         "cells": cells,
         "accuracy_auc": {t: curves[t][0] for t in ("spatial", "temporal")},
         "early_recognition_score": (curves["spatial"][0] + curves["temporal"][0]) / 2,
-        "commit": [{"frame": int(f), "class": LABEL_NAMES[c], "right": bool(c == y), "earliness": float(e)}
-                   for f, c, y, e in zip(commit_frame, commit_class, toy.labels, early, strict=True)],
-        "commit_accuracy": accuracy, "commit_earliness": earliness,
-        "commit_hm": float(M.harmonic_mean(accuracy, earliness)),
+        "commit": plain["episodes"],
+        "commit_accuracy": plain["accuracy"], "commit_earliness": plain["earliness"], "commit_hm": plain["hm"],
+        "rules": rules,
+        "tau_area": {k: float(M.normalized_area(taus, np.array([rules[t][k] for t in M.COMMIT_TAUS])))
+                     for k in ("accuracy", "earliness", "hm")},
+        "avg_cost": dict(zip(M.COST_ALPHAS, costs.tolist(), strict=True)),
+        "avg_cost_area": float(M.cost_area(costs)),
+        "hard_accuracy": {t: float(ok[has].mean()) for t, (has, ok) in hard.items()},
     }
+
+
+def _commits(toy: Toy, frames: np.ndarray, tau: float | None) -> dict:
+    """Each episode's commit under one rule (the plain one for ``tau`` None) and the rule's figures."""
+    frame, cls = M.commitment(toy.pred, frames, confidence=None if tau is None else toy.confidence, tau=tau or 0.0)
+    early = M.earliness(frame)
+    accuracy, earliness = float(np.mean(cls == toy.labels)), float(early.mean())
+    return {"episodes": [{"frame": int(f), "class": LABEL_NAMES[c], "right": bool(c == y), "earliness": float(e)}
+                         for f, c, y, e in zip(frame, cls, toy.labels, early, strict=True)],
+            "accuracy": accuracy, "earliness": earliness, "hm": float(M.harmonic_mean(accuracy, earliness)),
+            "delay": float(M.delay_s(frame).mean())}
+
+
+def _rule_name(tau: float | None) -> str:
+    return "5 equal" if tau is None else f"tau {tau:g}"
 
 
 def toy_markdown() -> str:
     """The worked example's result tables as Markdown (the block docs/evaluation.md embeds)."""
     m = toy_metrics()
-    lines = ["| cell | n | accuracy | mtcp (s) | never_correct_rate | stable_wrong_rate | ece |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| cell | n | accuracy | mtcp (s) | never_correct_rate | stable_wrong_rate | ece | flip_rate (/s) |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     unit = {"spatial": "m", "temporal": "s"}
     for (t, v), c in m["cells"].items():
         lines.append(f"| {t} {v} {unit[t]} | {c['n']} | {c['accuracy']:.4f} | {c['mtcp']:.2f} | "
-                     f"{c['never_correct_rate']:.4f} | {c['stable_wrong_rate']:.4f} | {c['ece']:.4f} |")
-    lines += ["", "| episode | label | commit frame | commit class | right | earliness |",
-              "|---|---|---:|---|---|---:|"]
-    for name, y, c in zip("ABC", LABEL_NAMES, m["commit"], strict=True):
-        lines.append(f"| {name} | {y} | {c['frame']} | {c['class']} | {'yes' if c['right'] else 'no'} | "
-                     f"{c['earliness']:.2f} |")
+                     f"{c['never_correct_rate']:.4f} | {c['stable_wrong_rate']:.4f} | {c['ece']:.4f} | "
+                     f"{c['flip_rate']:.4f} |")
+    rules = m["rules"]
+    lines += ["", "| episode | label | " + " | ".join(f"commit: {_rule_name(t)}" for t in rules) + " |",
+              "|---|---|" + "---|" * len(rules)]
+    for e, (name, y) in enumerate(zip("ABC", LABEL_NAMES, strict=True)):
+        cells = [f"frame {c['frame']}, {c['class']} ({'right' if c['right'] else 'wrong'}, {c['earliness']:.2f})"
+                 for c in (r["episodes"][e] for r in rules.values())]
+        lines.append(f"| {name} | {y} | " + " | ".join(cells) + " |")
+    lines += ["", "| rule | accuracy | earliness | harmonic mean | mean delay (s) | "
+              + " | ".join(f"cost at alpha {a:g}" for a in M.COST_ALPHAS) + " |",
+              "|---|---:|---:|---:|---:|" + "---:|" * len(M.COST_ALPHAS)]
+    for tau, r in rules.items():
+        costs = " | ".join(f"{1 - r['accuracy'] + a * r['delay']:.4f}" for a in M.COST_ALPHAS)
+        lines.append(f"| {_rule_name(tau)} | {r['accuracy']:.4f} | {r['earliness']:.4f} | {r['hm']:.4f} | "
+                     f"{r['delay']:.2f} | {costs} |")
+    area = m["tau_area"]
+    lines.append(f"| area over tau | {area['accuracy']:.4f} | {area['earliness']:.4f} | {area['hm']:.4f} | | "
+                 + " | ".join("" for _ in M.COST_ALPHAS) + " |")
+    hard = m["hard_accuracy"]
     lines += ["", "| metric | value |", "|---|---:|",
               f"| accuracy_auc spatial | {m['accuracy_auc']['spatial']:.4f} |",
               f"| accuracy_auc temporal | {m['accuracy_auc']['temporal']:.4f} |",
               f"| early-recognition score | {m['early_recognition_score']:.4f} |",
+              f"| hard_accuracy spatial / temporal / episode | {hard['spatial']:.4f} / {hard['temporal']:.4f} / "
+              f"{hard['episode']:.4f} |",
               f"| commit_accuracy | {m['commit_accuracy']:.4f} |",
               f"| commit_earliness | {m['commit_earliness']:.4f} |",
-              f"| commit_hm | {m['commit_hm']:.4f} |"]
+              f"| commit_hm | {m['commit_hm']:.4f} |",
+              *(f"| commit_{k}_tau_area | {v:.4f} |" for k, v in area.items()),
+              *(f"| avg_cost_alpha{a:g} | {c:.4f} |" for a, c in m["avg_cost"].items()),
+              f"| avg_cost_area | {m['avg_cost_area']:.4f} |"]
     return "\n".join(lines) + "\n"

@@ -26,8 +26,8 @@ import pyarrow as pa
 from hint_data.registry import DEFAULT_VERSION
 from hint_eval.errors import ScoringError
 from hint_eval.scoring import metrics as M
-from hint_eval.scoring.metrics import AUC_TYPES, accuracy_auc_samples, hard_accuracy_samples
 from hint_eval.scoring.bootstrap import cluster_sums, one_blas_thread, percentile_interval, resample_counts
+from hint_eval.scoring.metrics import AUC_TYPES, accuracy_auc_samples, hard_accuracy_samples
 from hint_eval.scoring.results import MEASURED_BY, Results, toolkit_version
 from hint_eval.scoring.slices import BY, SLICE_COLUMNS, Levels, levels_for, slice_rows
 from hint_eval.submission.reading import meta_schema, schema_version

@@ -207,7 +207,7 @@ def test_outputs_md_csv_html_and_report(board_and_release, site):
     assert "toolkit version" in md and "dataset config digest " + "0" * 64 in md  # the fake release's digest
     page = (out.out_dir / "index.html").read_text()
     assert page.count('<tr class="entry') == 4
-    assert page.count("data:image/png;base64,") == 6  # five report figures and the reliability diagrams
+    assert page.count("data:image/png;base64,") == 7  # five report figures, the reliability diagrams, the Pareto front
     assert "Content-Security-Policy" in page and "default-src 'none'" in page
 
 

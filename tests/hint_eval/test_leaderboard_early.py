@@ -60,7 +60,7 @@ def test_only_version_1_0_keeps_the_papers_ranking():
     assert ranking_for("1.0") is PAPER_RANKING
     for version in ("2.0", "2.1", "3.0", "mini", "fake"):
         assert ranking_for(version) is EARLY_RANKING
-    assert [m.key for m in EARLY_RANKING.metrics] == ["early_score", "accuracy", "commit_hm", "mtcp_3m",
+    assert [m.key for m in EARLY_RANKING.metrics] == ["early_score", "accuracy", "commit_hm_tau_area", "mtcp_3m",
                                                       "noise_drop", "latency_cpu_ms"]
 
 
@@ -95,7 +95,7 @@ def test_inseparable_early_scores_share_a_rank_and_missing_sigma0_is_unranked(tm
     assert got[2] == ("low", 3, False) and got[3] == ("no0", None, False)
     assert "early recognition" in board.standings[3].entry.reason and "noise 0" in board.standings[3].entry.reason
     md = leaderboard_markdown(board)
-    assert "Ranked by the early-recognition score" in md and "Commit HM (%)" in md and "Accuracy (%)" in md
+    assert "Ranked by the early-recognition score" in md and "Confident commit HM (%)" in md and "Accuracy (%)" in md
     assert md.count("| =1 |") == 2
 
 
@@ -110,7 +110,8 @@ def test_end_to_end_board_on_a_non_paper_version(fake_release, tmp_path):
         res = s.entry.results
         mean = (res.value("accuracy_auc", "spatial", None, 0.0) + res.value("accuracy_auc", "temporal", None, 0.0)) / 2
         assert s.scores["early_score"].value == pytest.approx(mean)
-        assert s.scores["commit_hm"].value == pytest.approx(res.value("commit_hm", "episode", None, 0.0))
+        assert s.scores["commit_hm_tau_area"].value == pytest.approx(
+            res.value("commit_hm_tau_area", "episode", None, 0.0))
     scores = [s.scores["early_score"].value for s in board.standings if s.rank is not None]
     assert scores == sorted(scores, reverse=True)
     out = write_leaderboard(board, tmp_path / "site")

@@ -46,7 +46,7 @@ def test_early_table_shows_the_oracles_numbers_and_missing_with_reasons(scored):
     md = sparse.to_markdown()
     assert "first 10 s" in md and "n/a (" in md  # the scorer's note for the commitment metrics
     row = _row(sparse, "sparse")
-    assert row.count("n/a") == 6  # 3 commitment + MTCP, never-correct, stable-wrong; never 0
+    assert row.count("n/a") == 7  # 4 commitment + MTCP, never-correct, stable-wrong; never 0
 
 
 def test_reliability_diagram_comes_from_the_json_twin_and_is_skipped_without_it(scored, tmp_path):
