@@ -15,9 +15,11 @@ A slice splits the test snapshots by a fact of the release's private ground trut
 Terciles split the test episodes at the 1/3 and 2/3 quantiles of the value (numpy's linear
 interpolation; a value on an edge goes to the lower tercile). For each level and noise level the
 rows are the accuracy of every trigger cell with snapshots in the level, the reference
-condition's accuracy and both ``accuracy_auc``, with 95 % intervals from a bootstrap over the
-level's episodes (seeded from the seed and ``slice/<by>/<level>``). The truth is private: a
-slice can only be computed where the scorer holds the full release, never from a public export.
+condition's accuracy (where the level has reference snapshots) and the ``accuracy_auc`` of each
+trigger type with snapshots in the level (NaN with fewer than two trigger values), with 95 %
+intervals from a bootstrap over the level's episodes (seeded from the seed and
+``slice/<by>/<level>``). The truth is private: a slice can only be computed where the scorer holds
+the full release, never from a public export.
 """
 
 from __future__ import annotations
@@ -224,7 +226,8 @@ def slice_rows(levels: Levels, correct: np.ndarray, testset: TestSet, noise_leve
             rows += _accuracy_rows(head, local, cell_of[sel], cells, reference[sel], hit, episodes.size, counts)
             curves = M.accuracy_auc_samples(local, ttype[sel], tvalue[sel], hit, episodes.size, counts)
             for trigger_type, (point, samples, n) in curves.items():
-                rows.append(_row(head, trigger_type, np.nan, "accuracy_auc", point, samples, n))
+                if n:  # a level without snapshots of a type has no curve of that type (NaN if it has one value)
+                    rows.append(_row(head, trigger_type, np.nan, "accuracy_auc", point, samples, n))
     return rows
 
 
