@@ -35,3 +35,21 @@ def test_toy_numbers_equal_the_hand_computation_on_the_page():
     assert m["commit_earliness"] == pytest.approx((0.96 + 0.85 + 0.96) / 3)
     a, e = 1 / 3, (0.96 + 0.85 + 0.96) / 3
     assert m["commit_hm"] == pytest.approx(2 * a * e / (a + e))
+
+
+def test_toy_decision_numbers_equal_the_hand_computation_on_the_page():
+    m = toy_metrics()
+    assert m["cells"][("temporal", 1)]["flip_rate"] == pytest.approx((1 / 10.9 + 1 / 10.9 + 0) / 3)
+    assert m["cells"][("temporal", 3)]["flip_rate"] == 0.0
+    rules = m["rules"]
+    assert [c["frame"] for c in rules[0.5]["episodes"]] == [4, 15, 4]  # every frame is confident enough
+    assert [(c["frame"], c["right"]) for c in rules[0.7]["episodes"]] == [(100, True), (16, True), (4, False)]
+    assert [(c["frame"], c["right"]) for c in rules[0.9]["episodes"]] == [(100, True), (16, True), (100, False)]
+    hm7, hm9 = 2 * (2 / 3) * 0.6 / (2 / 3 + 0.6), 2 * (2 / 3) * 0.28 / (2 / 3 + 0.28)
+    assert rules[0.7]["hm"] == pytest.approx(hm7) and rules[0.9]["hm"] == pytest.approx(hm9)
+    assert m["tau_area"]["hm"] == pytest.approx((m["commit_hm"] + 2 * hm7 + hm9) / 4)
+    assert rules[None]["delay"] == pytest.approx((0.4 + 1.5 + 0.4) / 3) and rules[0.7]["delay"] == pytest.approx(4.0)
+    costs = [1 / 3 + 0.001 * 4.0, 1 / 3 + 0.01 * 4.0, 1 / 3 + 0.1 * 4.0]  # tau 0.7 is the cheapest at every alpha
+    assert list(m["avg_cost"].values()) == pytest.approx(costs)
+    assert m["avg_cost_area"] == pytest.approx((costs[0] + 2 * costs[1] + costs[2]) / 4)
+    assert m["hard_accuracy"] == {"spatial": pytest.approx(2 / 3), "temporal": 0.0, "episode": 0.0}
