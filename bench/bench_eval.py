@@ -7,16 +7,19 @@ episodes per class x 600 frames (tests/fakes.py), writes a complete random submi
 
 - ``validate``: hint_eval.validate on the CSV (reading included);
 - ``score``: hint_eval.score on the CSV, which validates first, with ``--bootstrap`` resamples
-  and every metric (the early-recognition ones of issue 11 included);
-- ``score (before issue 11)``: the same call on the scoring code of ``--baseline-ref`` (default:
-  main just before the early-recognition metrics landed), extracted with ``git archive`` into a
-  temporary folder and imported from there, so "today's scoring" is the real earlier code, not
+  and every metric (the early-recognition ones of issue 11 and the decision ones of issue 22
+  included);
+- ``score --by``: the same with the scenario slices the fake release's truth allows (pause and
+  speed, issue 22);
+- ``score (baseline)``: the same call as ``score`` on the scoring code of ``--baseline-ref``
+  (default: main just before issue 22's decision metrics landed), extracted with ``git archive``
+  into a temporary folder and imported from there, so the baseline is the real earlier code, not
   the new code with parts switched off;
 - the reference: jsonschema ``Draft202012Validator.validate`` row by row on a sample of the
   same rows (already converted to dicts, so reading is not counted against it), extrapolated
   to all rows.
 
-Prints the figures and a Markdown block for docs/benchmarks.md. Targets (issues 5 and 11): score
+Prints the figures and a Markdown block for docs/benchmarks.md. Targets (issues 5, 11 and 22): score
 < 5 s with every metric, peak memory < 1 GB, validation >= 20x faster than the row-by-row
 reference.
 """
@@ -35,8 +38,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-BASELINE_REF = "c3271dddc85fa78839236cef561a072058f48a8f"
-"""main just before the early-recognition metrics (issue 11): the scoring they are compared against."""
+BASELINE_REF = "c3fea917e2f4394d6ba7efbd10c8e211f2c99539"
+"""main just before the decision metrics and slices (issue 22): the scoring they are compared against (issue 11's
+run used c3271dd, just before the early-recognition metrics)."""
 BASELINE_PATHS = ("hint_eval", "hint_data", "schemas", "generator")
 
 CHILD = r"""
@@ -49,6 +53,9 @@ t1, c1 = time.perf_counter(), time.process_time()
 if job == "validate":
     report = hint_eval.validate(path, data=data)
     rows = report.rows
+elif job == "score-by":
+    results = hint_eval.score(path, data=data, bootstrap=bootstrap, by=["pause", "speed"])
+    rows = int(len(results.summary) + len(results.slices))
 else:
     results = hint_eval.score(path, data=data, bootstrap=bootstrap)
     rows = int(len(results.summary))
@@ -150,12 +157,16 @@ def main() -> int:
     for _ in range(args.repeats):
         v_run = child("validate", submission, release, 0)
         s_run = child("score", submission, release, args.bootstrap)
+        by_run = child("score-by", submission, release, args.bootstrap)
         b_run = child("score", submission, release, args.bootstrap, code=baseline)
         per_row, n_rows = jsonschema_rate(submission, args.sample)
-        runs.append({"validate": v_run, "score": s_run, "score_baseline": b_run, "per_row": per_row,
-                     "speedup": per_row * n_rows / v_run["job_s"], "vs_baseline": s_run["job_s"] / b_run["job_s"]})
+        runs.append({"validate": v_run, "score": s_run, "score_by": by_run, "score_baseline": b_run,
+                     "per_row": per_row, "speedup": per_row * n_rows / v_run["job_s"],
+                     "vs_baseline": s_run["job_s"] / b_run["job_s"]})
     v = float(np.median([r["validate"]["job_s"] for r in runs]))
     s = float(np.median([r["score"]["job_s"] for r in runs]))
+    s_by = float(np.median([r["score_by"]["job_s"] for r in runs]))
+    rows_by = runs[-1]["score_by"]["rows"]
     b = float(np.median([r["score_baseline"]["job_s"] for r in runs]))
     s_cpu = float(np.median([r["score"]["cpu_s"] for r in runs]))
     b_cpu = float(np.median([r["score_baseline"]["cpu_s"] for r in runs]))
@@ -165,10 +176,11 @@ def main() -> int:
     peak_base = max(r["score_baseline"]["peak_mb"] for r in runs)
     per_row = float(np.median([r["per_row"] for r in runs]))
     speedup = float(np.median([r["speedup"] for r in runs]))
-    peak = max(max(r["validate"]["peak_mb"], r["score"]["peak_mb"]) for r in runs)
+    peak = max(max(r["validate"]["peak_mb"], r["score"]["peak_mb"], r["score_by"]["peak_mb"]) for r in runs)
     reference = per_row * n_rows
     load = os.getloadavg()[0]
-    print(json.dumps({"rows": n_rows, "load_1min": load, "validate_s": v, "score_s": s, "peak_mb": peak,
+    print(json.dumps({"rows": n_rows, "load_1min": load, "validate_s": v, "score_s": s, "score_by_s": s_by,
+                      "peak_mb": peak,
                       "score_baseline_s": b, "score_vs_baseline": ratio, "score_cpu_s": s_cpu,
                       "score_baseline_cpu_s": b_cpu, "baseline_ref": args.baseline_ref,
                       "summary_rows": rows_new, "summary_rows_baseline": rows_old, "peak_mb_baseline": peak_base,
@@ -176,20 +188,22 @@ def main() -> int:
                       "speedup": speedup, "runs": runs}, indent=2))
     cpu = os.cpu_count()
     s_target, m_target = f"< 5 s {_met(s < 5)}", f"< 1024 MB {_met(peak < 1024)}"
+    by_target = f"< 5 s {_met(s_by < 5)}"
     print(f"""
 | measurement ({n_rows:,} rows, {cpu} CPUs, load {load:.1f}, median of {args.repeats}) | value | target |
 |---|---|---|
 | `hint_eval.validate` (CSV read + every check) | {v:.2f} s | |
 | `hint_eval.score` (validation included) all metrics, B={args.bootstrap} ({rows_new:,} rows) | {s:.2f} s | {s_target} |
 | its CPU time (user + system, all threads; steadier than wall time on a shared machine) | {s_cpu:.2f} s | |
-| the same on the scoring before issue 11 (`{args.baseline_ref[:7]}`, {rows_old:,} rows) | {b:.2f} s | |
+| the same with `by=["pause", "speed"]` ({rows_by:,} summary + slice rows) | {s_by:.2f} s | {by_target} |
+| the same as the first on the baseline scoring (`{args.baseline_ref[:7]}`, {rows_old:,} rows) | {b:.2f} s | |
 | its CPU time | {b_cpu:.2f} s | |
-| scoring with every metric / before issue 11 (median of per-repeat ratios) | {ratio:.2f}x | |
-| peak memory (VmHWM of the job's process; before issue 11: {peak_base:.0f} MB) | {peak:.0f} MB | {m_target} |
+| scoring with every metric / the baseline (median of per-repeat ratios) | {ratio:.2f}x | |
+| peak memory (VmHWM of the job's process; the baseline: {peak_base:.0f} MB) | {peak:.0f} MB | {m_target} |
 | jsonschema row by row ({args.sample:,}-row sample, extrapolated) | {reference:.1f} s ({per_row * 1e6:.1f} us/row) | |
 | validation speed-up over row-by-row jsonschema (median ratio) | {speedup:.0f}x | >= 20x {_met(speedup >= 20)} |
 """)
-    return 0 if s < 5 and peak < 1024 and speedup >= 20 else 1
+    return 0 if s < 5 and s_by < 5 and peak < 1024 and speedup >= 20 else 1
 
 
 if __name__ == "__main__":

@@ -292,12 +292,10 @@ def score_entries(entries: Sequence[Entry], data: str | Path, bootstrap: int = D
     scorer = scorer or _default_scorer()
     extra = {"by": list(by)} if by else {}
     if by:
-        from hint_eval.scoring.slices import levels_for
+        from hint_eval.scoring.slices import slice_levels
         from hint_eval.submission.testset import load_testset
 
-        testset = load_testset(data)
-        for name in dict.fromkeys(by):  # one error for the whole board, before any entry is scored
-            levels_for(name, testset)
+        slice_levels(by, load_testset(data))  # one error for the whole board, before any entry is scored
     version = open_release(data).version
     for entry in entries:
         if entry.status == "rejected":

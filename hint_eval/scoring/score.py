@@ -29,7 +29,7 @@ from hint_eval.scoring import metrics as M
 from hint_eval.scoring.bootstrap import cluster_sums, one_blas_thread, percentile_interval, resample_counts
 from hint_eval.scoring.metrics import AUC_TYPES, accuracy_auc_samples, hard_accuracy_samples
 from hint_eval.scoring.results import MEASURED_BY, Results, toolkit_version
-from hint_eval.scoring.slices import BY, SLICE_COLUMNS, Levels, levels_for, slice_rows
+from hint_eval.scoring.slices import BY, SLICE_COLUMNS, Levels, slice_levels, slice_rows
 from hint_eval.submission.reading import meta_schema, schema_version
 from hint_eval.submission.testset import (
     LABELS,
@@ -101,7 +101,7 @@ def score(
     testset = data if isinstance(data, TestSet) else load_testset(data)
     if testset.every_frame or testset.labels is None:
         raise ScoringError(_PUBLIC.format(root=testset.root))  # before validating: no file can be scored here
-    levels = [levels_for(name, testset) for name in dict.fromkeys(by or [])]
+    levels = slice_levels(by or [], testset)
     report = validate(predictions, data=testset, meta=meta)
     with one_blas_thread():
         return _score_report(report, bootstrap, seed, model, predictions, levels)
@@ -114,7 +114,7 @@ def score_report(
     """Score an already validated submission (what :func:`score` does after validating)."""
     by = BY.check(by, ScoringError)
     assert report.testset is not None
-    levels = [levels_for(name, report.testset) for name in dict.fromkeys(by or [])]
+    levels = slice_levels(by or [], report.testset)
     with one_blas_thread():
         return _score_report(report, bootstrap, seed, model, predictions, levels)
 

@@ -80,17 +80,23 @@ def _truth(testset: TestSet, columns: Sequence[str], by: str) -> dict[str, np.nd
             f"--by {by} needs the release's ground truth (test/truth.parquet), which {testset.root} does not hold: "
             "it is a public export or an incomplete copy. Slices come from the private truth, so score against "
             "the full release (the leaderboard host's private bundle) with --data <full release>.")
-    import pyarrow.parquet as pq
-
-    present = set(pq.read_schema(path).names)
-    lacking = [c for c in columns if c not in present]
+    lacking = [c for c in columns if c not in _truth_columns(testset)]
     if lacking:
         raise ScoringError(_lacking(by, lacking, testset))
+    if not columns:
+        return {}
     table = release.read_arrow("test_truth", columns=["episode_id", "frame", *columns])
     code = testset.codes(table["episode_id"])
     frame = table["frame"].to_numpy().astype(np.int64)
     keep = code >= 0
     return {c: M.dense(code[keep], frame[keep], _floats(table[c])[keep], testset.frames, np.nan) for c in columns}
+
+
+def _truth_columns(testset: TestSet) -> set[str]:
+    """The columns of the release's test/truth.parquet (read from its schema, no rows)."""
+    import pyarrow.parquet as pq
+
+    return set(pq.read_schema(open_release(testset.root).path("test_truth")).names)
 
 
 def _floats(column: pa.ChunkedArray) -> np.ndarray:
@@ -193,10 +199,25 @@ BY = Param("by", SomeOf(tuple(SLICES)), caller="score", optional=True,
            fix=f"Pass a list of slice names ({', '.join(SLICES)}), or None for no slices.")
 
 
+def slice_levels(names: Sequence[str], testset: TestSet) -> list[Levels]:
+    """The levels of each slice in ``names`` on ``testset``, reading the private truth once (ScoringError for the
+    first slice whose columns the release lacks)."""
+    specs = [SLICES[name] for name in dict.fromkeys(names)]
+    if not specs:
+        return []
+    _truth(testset, (), specs[0].name)  # the truth file itself, before any column
+    present = _truth_columns(testset)
+    for spec in specs:
+        lacking = [c for c in spec.columns if c not in present]
+        if lacking:
+            raise ScoringError(_lacking(spec.name, lacking, testset))
+    truth = _truth(testset, tuple(dict.fromkeys(c for spec in specs for c in spec.columns)), specs[0].name)
+    return [spec.split(truth, testset) for spec in specs]
+
+
 def levels_for(by: str, testset: TestSet) -> Levels:
     """The levels of slice ``by`` on ``testset`` (reads the private truth; ScoringError where it lacks a column)."""
-    spec = SLICES[by]
-    return spec.split(_truth(testset, spec.columns, by), testset)
+    return slice_levels([by], testset)[0]
 
 
 # ---- rows ----------------------------------------------------------------------------------------------------------
@@ -223,16 +244,21 @@ def slice_rows(levels: Levels, correct: np.ndarray, testset: TestSet, noise_leve
         for k, noise in enumerate(noise_levels):
             hit = correct[k * per_level:(k + 1) * per_level][sel]
             head = {"by": levels.by, "level": name, "range": words, "noise": noise, "episodes": int(episodes.size)}
-            rows += _accuracy_rows(head, local, cell_of[sel], cells, reference[sel], hit, episodes.size, counts)
+            found = _accuracy_rows(local, cell_of[sel], cells, reference[sel], hit, episodes.size, counts)
             curves = M.accuracy_auc_samples(local, ttype[sel], tvalue[sel], hit, episodes.size, counts)
-            for trigger_type, (point, samples, n) in curves.items():
-                if n:  # a level without snapshots of a type has no curve of that type (NaN if it has one value)
-                    rows.append(_row(head, trigger_type, np.nan, "accuracy_auc", point, samples, n))
+            found += [(trigger_type, np.nan, "accuracy_auc", point, samples, n)
+                      for trigger_type, (point, samples, n) in curves.items()
+                      if n]  # a level without snapshots of a type has no curve of that type (NaN with one value)
+            rows += _rows(head, found, counts.shape[0])
     return rows
 
 
-def _accuracy_rows(head: dict[str, Any], local: np.ndarray, cell: np.ndarray, cells: np.ndarray,
-                   reference: np.ndarray, hit: np.ndarray, n_episodes: int, counts: np.ndarray) -> list[dict]:
+_Found = tuple[str, float, str, float, np.ndarray, int]
+"""(trigger_type, trigger_value, metric, point, resampled values, n) of one slice row before its interval."""
+
+
+def _accuracy_rows(local: np.ndarray, cell: np.ndarray, cells: np.ndarray, reference: np.ndarray, hit: np.ndarray,
+                   n_episodes: int, counts: np.ndarray) -> list[_Found]:
     """Accuracy of every trigger cell with snapshots in the level, then of the reference condition."""
     width = cells.size + 1  # the last column pools the reference condition's cells
     column = np.concatenate([cell, np.full(int(reference.sum()), cells.size)])
@@ -250,16 +276,17 @@ def _accuracy_rows(head: dict[str, Any], local: np.ndarray, cell: np.ndarray, ce
         else:
             trigger_type, raw = str(cells[j]).split("/")
             value = float(raw)
-        rows.append(_row(head, trigger_type, value, "accuracy", float(point[j]), boot[:, j], int(n.sum(0)[j])))
+        rows.append((trigger_type, value, "accuracy", float(point[j]), boot[:, j], int(n.sum(0)[j])))
     return rows
 
 
-def _row(head: dict[str, Any], trigger_type: str, trigger_value: float, metric: str, value: float,
-         samples: np.ndarray, n: int) -> dict[str, Any]:
-    lo = hi = np.nan
-    if samples.size and np.isfinite(samples).any():
-        low, high = percentile_interval(np.asarray(samples, np.float64)[:, None])
-        lo, hi = float(low[0]), float(high[0])
-    return {"by": head["by"], "level": head["level"], "range": head["range"], "trigger_type": trigger_type,
-            "trigger_value": trigger_value, "noise": head["noise"], "metric": metric, "value": float(value),
-            "ci_low": lo, "ci_high": hi, "n": n, "episodes": head["episodes"]}
+def _rows(head: dict[str, Any], found: list[_Found], resamples: int) -> list[dict[str, Any]]:
+    """The rows of one level and noise level, their intervals from one percentile call over all of them."""
+    if resamples and found:
+        low, high = percentile_interval(np.column_stack([np.asarray(f[4], np.float64) for f in found]))
+    else:
+        low = high = np.full(len(found), np.nan)
+    return [{"by": head["by"], "level": head["level"], "range": head["range"], "trigger_type": trigger_type,
+             "trigger_value": trigger_value, "noise": head["noise"], "metric": metric, "value": float(value),
+             "ci_low": float(lo), "ci_high": float(hi), "n": n, "episodes": head["episodes"]}
+            for (trigger_type, trigger_value, metric, value, _, n), lo, hi in zip(found, low, high, strict=True)]
