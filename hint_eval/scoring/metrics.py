@@ -6,7 +6,10 @@ and every bootstrap resample at once. Macro averages run over the classes that o
 ground truth (scikit-learn's ``labels=`` those classes, ``zero_division=0``). MTCP works on a
 dense ``(episodes, frames)`` matrix of correct predictions; the stable-wrong lock and the
 commitment work on the dense matrix of predicted classes (-1 where a frame has no row), and ECE
-is a sum of per-bin gaps, so every metric here is a function of per-episode sums.
+is a sum of per-bin gaps, so every metric here is a function of per-episode sums. The decision
+metrics of issue 22 follow: the confident commitment (:func:`commitment` with a confidence
+matrix and a threshold), the decision cost over alpha (:func:`decision_cost`, :func:`cost_area`)
+and the per-episode hard outcome (:func:`hard_correct`).
 """
 
 from __future__ import annotations

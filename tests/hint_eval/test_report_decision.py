@@ -104,3 +104,18 @@ def test_report_scores_the_entries_with_the_slices_asked_for(release3, tmp_path)
     ranges = [line.split("|")[3].strip() for line in text.splitlines() if line.startswith("| oracle |")]
     assert ranges[0].startswith("<= ") and ranges[0].endswith(" s") and len(ranges) == 3
     assert 0 <= float(text.split("| oracle | early |")[1].split("|")[2].split()[0]) <= 100  # the reference accuracy
+
+
+def test_cli_report_by_a_slice_the_summary_lacks_exits_1_with_the_fix(scored, tmp_path):
+    from click.testing import CliRunner
+
+    from hint_eval.cli import cli
+
+    result = CliRunner().invoke(cli, ["report", str(scored), "--out", str(tmp_path / "rep"), "--no-registry",
+                                      "--by", "pause"])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert "--by pause" in result.output and "hint-eval score SUBMISSION --by pause" in result.output
+    ok = CliRunner().invoke(cli, ["report", str(scored), "--out", str(tmp_path / "rep"), "--no-registry",
+                                  "--by", "speed"])
+    assert ok.exit_code == 0, ok.output
+    assert (tmp_path / "rep" / "table_slice_speed.md").is_file()

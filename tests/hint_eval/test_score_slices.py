@@ -145,3 +145,9 @@ def test_cli_by_writes_slices_and_refuses_what_the_release_lacks(fake_release, r
     assert refused.exit_code == 1 and "commit_frame" in refused.output and "Traceback" not in refused.output
     assert not (tmp_path / "x.csv").exists()
     assert runner.invoke(cli, ["score", str(path), "--by", "weather"]).exit_code == 2
+
+
+def test_the_cli_offers_exactly_the_declared_slices():
+    from hint_eval.cli.submission import SLICE_NAMES
+
+    assert tuple(S.SLICES) == SLICE_NAMES
