@@ -4,7 +4,7 @@ A slice splits the test snapshots by a fact of the release's private ground trut
 (``test/truth.parquet``), after Rasouli and Kotseruba's scenario breakdown of PIE (IV 2024):
 
 * ``commitment``: the tercile of the episode's commitment time (truth column ``commit_frame``,
-  recorded by the 3.0 world only);
+  recorded by the 3.0 world only; branch world3 names it so);
 * ``pause``: whether the person stood still (ground-truth speed below :data:`PAUSE_SPEED` for
   :data:`PAUSE_FRAMES` consecutive frames) inside the model's window ending at the trigger frame;
 * ``speed``: the tercile of the episode's walking speed (median ground-truth speed over its
@@ -105,8 +105,8 @@ def _floats(column: pa.ChunkedArray) -> np.ndarray:
 
 def _lacking(by: str, columns: list[str], testset: TestSet) -> str:
     names = ", ".join(repr(c) for c in columns)
-    where = {"commit_frame": "the commitment frame is recorded by the 3.0 world only (docs/design.md section 13): "
-                             "releases 1.0, 2.0 and mini have none"}
+    where = {"commit_frame": "the commitment frame is recorded by the 3.0 world only (a commitment time drawn per "
+                             "episode): releases 1.0, 2.0 and mini have none"}
     why = "; ".join(where.get(c, f"{c!r} is one of the truth columns of schemas/layout.json") for c in columns)
     return (f"--by {by} needs the column(s) {names} of test/truth.parquet, and release {testset.version} "
             f"({testset.root}) has none: {why}. Every release can be sliced by pause and speed; for --by {by}, score "
@@ -181,8 +181,8 @@ def _layout(truth: dict[str, np.ndarray], testset: TestSet) -> Levels:
         raise ScoringError(
             f"--by layout needs a layout drawn per episode, but every test episode of release {testset.version} "
             f"({testset.root}) has the same robot pose in test/truth.parquet (x_R {x:g}, y_R {y:g}, yaw_R {yaw:.3f}): "
-            "releases 1.0, 2.0 and mini have one fixed layout; the 3.0 world draws one per episode (docs/design.md "
-            "section 13). Slice this release by pause or speed instead, or score against a 3.0 release.")
+            "releases 1.0, 2.0 and mini have one fixed layout; the 3.0 world draws one per episode. Slice this release "
+            "by pause or speed instead, or score against a 3.0 release.")
     offset = np.hypot(*(pose[:, :2] - np.median(pose[:, :2], axis=0)).T)
     return _tercile_levels("layout", offset, testset, ("near", "mid", "far"), "m from the median robot position", 2)
 
