@@ -4,7 +4,7 @@ A slice splits the test snapshots by a fact of the release's private ground trut
 (``test/truth.parquet``), after Rasouli and Kotseruba's scenario breakdown of PIE (IV 2024):
 
 * ``commitment``: the tercile of the episode's commitment time (truth column ``commit_frame``,
-  recorded by the 3.0 world only; branch world3 names it so);
+  recorded by the 3.0 world only);
 * ``pause``: whether the person stood still (ground-truth speed below :data:`PAUSE_SPEED` for
   :data:`PAUSE_FRAMES` consecutive frames) inside the model's window ending at the trigger frame;
 * ``speed``: the tercile of the episode's walking speed (median ground-truth speed over its
