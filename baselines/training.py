@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import time
 import warnings
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -137,24 +138,79 @@ def evaluate(model: Any, dataset: WindowDataset, batch_size: int = 2048) -> tupl
     return correct / max(n, 1), loss_sum / max(n, 1)
 
 
+@dataclass
+class _Selection:
+    """What each epoch is scored on: ``select_on`` and its val windows (trigger snapshots or every window)."""
+
+    select_on: str
+    triggers: dict[str, Any] | None = None
+    val_ds: WindowDataset | None = None
+    fallback: str | None = None
+
+
+@dataclass
+class _Loop:
+    """The epoch loop's record: per-epoch rows, the best state so far and why the loop stopped."""
+
+    history: list[dict[str, Any]] = field(default_factory=list)
+    best_key: tuple[float, float] | None = None
+    best_state: dict[str, Any] | None = None
+    bad: int = 0
+    stopped: str = "max_epochs"
+
+
+@dataclass(frozen=True)
+class _Clock:
+    """Wall and CPU start of the run. The budget counts the process's CPU seconds, not wall time: on a shared
+    or loaded machine a wall-clock budget trains fewer batches (a model at a quarter of a core ran 2 of its 10
+    epochs), so the same settings would give a worse model depending on what else was running."""
+
+    max_seconds: float
+    start: float = field(default_factory=time.perf_counter)
+    cpu_start: float = field(default_factory=time.process_time)
+
+    def out_of_time(self) -> bool:
+        return time.process_time() - self.cpu_start > self.max_seconds
+
+
 def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0, progress: bool = False) -> None:
     """Fit ``model.net`` in place; record the run in ``model.training_info``."""
     settings = _settings(model)
-    torch.manual_seed(seed)
-    np.random.seed(seed)
-    generator = torch.Generator().manual_seed(seed)
+    generator = _seed(seed)
     model.net = model.build_net()
     model.fit_stats(train)
     train_ds = WindowDataset(train, model.window, 1, model.modality, future=settings["future"])
-    approach = torch.empty(0, dtype=torch.int64)
-    if settings["approach_share"] > 0:
-        phase = torch.from_numpy(approach_frames(train))
-        approach = torch.nonzero(phase[train_ds.e, train_ds.f])[:, 0]
-    has_val = val is not None and val.n_episodes > 0
-    select_on = settings["select_on"] if has_val else "train"
-    val_ds = triggers = None
-    fallback = None
-    if select_on != "frames" and has_val:
+    approach = _approach_windows(train, train_ds, settings)
+    selection = _selection(model, val, settings)
+    optimiser = torch.optim.AdamW(model.net.parameters(), lr=settings["lr"], weight_decay=settings["weight_decay"])
+    clock = _Clock(settings["max_seconds"])
+    loop = _run_epochs(model, train_ds, approach, selection, optimiser, settings, generator, clock, progress)
+    model.net.load_state_dict(loop.best_state)
+    model.net.eval()
+    model.training_info = _training_info(model, seed, settings, selection, loop, train_ds, approach, clock)
+
+
+def _seed(seed: int) -> torch.Generator:
+    """Seed torch and numpy (the net's initial weights) and return the generator of the window draws and noise."""
+    torch.manual_seed(seed)
+    np.random.seed(seed)
+    return torch.Generator().manual_seed(seed)
+
+
+def _approach_windows(train: Episodes, train_ds: WindowDataset, settings: dict[str, Any]) -> torch.Tensor:
+    """Indices of ``train_ds``'s windows that end in the approach phase (none when ``approach_share`` is 0)."""
+    if settings["approach_share"] <= 0:
+        return torch.empty(0, dtype=torch.int64)
+    phase = torch.from_numpy(approach_frames(train))
+    return torch.nonzero(phase[train_ds.e, train_ds.f])[:, 0]
+
+
+def _selection(model: Any, val: Episodes | None, settings: dict[str, Any]) -> _Selection:
+    """What the epochs are scored on, falling back (with a warning) when the val split cannot give it."""
+    if val is None or val.n_episodes == 0:
+        return _Selection("train")
+    select_on, triggers, fallback = settings["select_on"], None, None
+    if select_on != "frames":
         triggers = trigger_windows(val)
         if not len(triggers["label"]):  # episodes too short for any trigger: fall back to every val window
             select_on, triggers = "frames", None
@@ -163,85 +219,111 @@ def train_model(model: Any, train: Episodes, val: Episodes | None, seed: int = 0
             # every epoch would score NaN, so epoch 1 would be kept and training would stop after `patience`
             select_on = "triggers"
             fallback = "the val split has no reference-condition snapshot: selected on all trigger snapshots"
-    if fallback is not None:
-        warnings.warn(f"train {model.name}: {fallback} (select_on={settings['select_on']!r})", stacklevel=2)
+    if fallback is not None:  # stacklevel 3: the warning points at train_model's caller
+        warnings.warn(f"train {model.name}: {fallback} (select_on={settings['select_on']!r})", stacklevel=3)
+    val_ds = None
     if select_on == "frames":
         val_ds = WindowDataset(val, model.window, settings["val_stride"], model.modality, future=settings["future"])
-    optimiser = torch.optim.AdamW(model.net.parameters(), lr=settings["lr"], weight_decay=settings["weight_decay"])
-    best_key, best_state, bad, history = None, None, 0, []
-    # The budget counts the process's CPU seconds, not wall time: on a shared or loaded machine a
-    # wall-clock budget trains fewer batches (a model at a quarter of a core ran 2 of its 10 epochs),
-    # so the same settings would give a worse model depending on what else was running.
-    start, cpu_start = time.perf_counter(), time.process_time()
+    return _Selection(select_on, triggers, val_ds, fallback)
+
+
+def _run_epochs(model: Any, train_ds: WindowDataset, approach: torch.Tensor, selection: _Selection,
+                optimiser: torch.optim.Optimizer, settings: dict[str, Any], generator: torch.Generator,
+                clock: _Clock, progress: bool) -> _Loop:
+    """Train epoch after epoch, keeping the best state, until patience, ``max_epochs`` or the CPU budget ends."""
+    loop = _Loop()
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=settings["max_epochs"], desc=f"train {model.name}", unit="epoch", leave=True, disable=None)
-    stopped = "max_epochs"
     for epoch in range(settings["max_epochs"]):
-        model.net.train()
         order = epoch_order(len(train_ds), approach, settings["samples_per_epoch"], settings["approach_share"],
                             generator)
-        total, count = 0.0, 0
-        out_of_time = False
-        for lo in range(0, len(order), settings["batch_size"]):
-            if time.process_time() - cpu_start > settings["max_seconds"]:
-                out_of_time = True  # stop mid-epoch; the partial epoch is still validated
-                break
-            batch = augment(train_ds.gather(order[lo : lo + settings["batch_size"]]), settings["noise_augment"],
-                            settings["velocity_noise_factor"], generator)
-            loss = model.loss(model.net, batch)
-            optimiser.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.net.parameters(), 5.0)
-            optimiser.step()
-            total += loss.item() * len(batch["label"])
-            count += len(batch["label"])
+        total, count, out_of_time = _train_epoch(model, train_ds, order, optimiser, settings, generator, clock)
         if count == 0:
-            stopped = "max_seconds"
+            loop.stopped = "max_seconds"
             break
         row: dict[str, Any] = {"epoch": epoch + 1, "train_loss": round(total / count, 5), "windows": count}
-        if val_ds is not None:
-            val_acc, val_loss = evaluate(model, val_ds)
-            row.update(val_accuracy=round(val_acc, 5), val_loss=round(val_loss, 5))
-        if triggers is not None:
-            row.update(evaluate_triggers(model, triggers))
-        history.append(row)
-        key = _selection_key(row, select_on)
-        if best_key is None or key > best_key:
-            best_key, best_state, bad = key, copy.deepcopy(model.net.state_dict()), 0
-        else:
-            bad += 1
+        row.update(_validate(model, selection))
+        key = _keep_if_best(model, loop, row, selection.select_on)
         if bar is not None:
             bar.update(1)
-            bar.set_postfix(_progress_figures(key, select_on))
-        if bad >= settings["patience"]:
-            stopped = "early_stopping"
+            bar.set_postfix(_progress_figures(key, selection.select_on))
+        if loop.bad >= settings["patience"]:
+            loop.stopped = "early_stopping"
             break
-        if out_of_time or time.process_time() - cpu_start > settings["max_seconds"]:
-            stopped = "max_seconds"
+        if out_of_time or clock.out_of_time():
+            loop.stopped = "max_seconds"
             break
     if bar is not None:
         bar.close()
-    model.net.load_state_dict(best_state)
-    model.net.eval()
-    best = max(history, key=lambda h: _selection_key(h, select_on))
+    return loop
+
+
+def _train_epoch(model: Any, train_ds: WindowDataset, order: torch.Tensor, optimiser: torch.optim.Optimizer,
+                 settings: dict[str, Any], generator: torch.Generator, clock: _Clock) -> tuple[float, int, bool]:
+    """One pass over ``order``'s windows: (summed loss, windows trained, whether the CPU budget cut it short)."""
+    model.net.train()
+    total, count = 0.0, 0
+    for lo in range(0, len(order), settings["batch_size"]):
+        if clock.out_of_time():
+            return total, count, True  # stop mid-epoch; the partial epoch is still validated
+        batch = augment(train_ds.gather(order[lo : lo + settings["batch_size"]]), settings["noise_augment"],
+                        settings["velocity_noise_factor"], generator)
+        loss = model.loss(model.net, batch)
+        optimiser.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.net.parameters(), 5.0)
+        optimiser.step()
+        total += loss.item() * len(batch["label"])
+        count += len(batch["label"])
+    return total, count, False
+
+
+def _validate(model: Any, selection: _Selection) -> dict[str, float]:
+    """The epoch's val figures: per-window accuracy and loss (``frames``) or the trigger snapshots' scores."""
+    row: dict[str, float] = {}
+    if selection.val_ds is not None:
+        val_acc, val_loss = evaluate(model, selection.val_ds)
+        row.update(val_accuracy=round(val_acc, 5), val_loss=round(val_loss, 5))
+    if selection.triggers is not None:
+        row.update(evaluate_triggers(model, selection.triggers))
+    return row
+
+
+def _keep_if_best(model: Any, loop: _Loop, row: dict[str, Any], select_on: str) -> tuple[float, float]:
+    """Record the epoch's ``row``; keep the net's state when it is the best so far. Returns its selection key."""
+    loop.history.append(row)
+    key = _selection_key(row, select_on)
+    if loop.best_key is None or key > loop.best_key:
+        loop.best_key, loop.best_state, loop.bad = key, copy.deepcopy(model.net.state_dict()), 0
+    else:
+        loop.bad += 1
+    return key
+
+
+def _training_info(model: Any, seed: int, settings: dict[str, Any], selection: _Selection, loop: _Loop,
+                   train_ds: WindowDataset, approach: torch.Tensor, clock: _Clock) -> dict[str, Any]:
+    """``training.json``'s record of the run: settings, selection, stopping, history and the kept epoch's figures."""
+    select_on = selection.select_on
+    best = max(loop.history, key=lambda h: _selection_key(h, select_on))
     info: dict[str, Any] = {
-        "seed": seed, "settings": settings, "selected_on": select_on, "epochs_run": len(history),
-        "stopped_by": stopped, "best_epoch": best["epoch"],
-        "val_windows": len(val_ds) if val_ds is not None else 0, "train_windows": len(train_ds),
+        "seed": seed, "settings": settings, "selected_on": select_on, "epochs_run": len(loop.history),
+        "stopped_by": loop.stopped, "best_epoch": best["epoch"],
+        "val_windows": len(selection.val_ds) if selection.val_ds is not None else 0, "train_windows": len(train_ds),
         "approach_windows": len(approach),
-        "seconds": round(time.perf_counter() - start, 1), "cpu_seconds": round(time.process_time() - cpu_start, 1),
-        "history": history,
+        "seconds": round(time.perf_counter() - clock.start, 1),
+        "cpu_seconds": round(time.process_time() - clock.cpu_start, 1),
+        "history": loop.history,
         "n_parameters": model.n_parameters(), "torch_threads": torch.get_num_threads(),
     }
     info.update({k: v for k, v in best.items() if k.startswith(("val_", "trigger_", "reference_"))})
-    if triggers is not None:
-        info["val_snapshots"] = len(triggers["label"])
-    if fallback is not None:
-        info["selection_fallback"] = fallback
-    model.training_info = info
+    if selection.triggers is not None:
+        info["val_snapshots"] = len(selection.triggers["label"])
+    if selection.fallback is not None:
+        info["selection_fallback"] = selection.fallback
+    return info
 
 
 def _progress_figures(key: tuple[float, float], select_on: str) -> dict[str, str]:
