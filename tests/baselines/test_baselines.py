@@ -155,8 +155,12 @@ def test_noise_augmentation_keeps_padding_unseen_landmarks_and_labels():
     assert augment(batch, 0.0, 3.0, g) is batch
 
 
-@pytest.mark.parametrize("version", ["1.0", "2.0"])
-@pytest.mark.parametrize("name", ["geo", "trans", "lstm", "stgcnn", "simlpe", "fusion"])
+SIX = ("geo", "trans", "lstm", "stgcnn", "simlpe", "fusion")
+SHIPPED = [(name, version) for version in ("1.0", "2.0") for name in SIX]
+SHIPPED.append(("hgb", "2.0"))  # hgb came after 1.0: trees for 2.0 only (docs/baselines.md)
+
+
+@pytest.mark.parametrize(("name", "version"), SHIPPED)
 def test_shipped_weights_load_and_conform(name, version, tmp_path):
     """The weights in baselines/weights/<version>/ load, carry their training record and pass the prediction checks."""
     from hint_eval.models.checks import (

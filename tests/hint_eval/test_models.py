@@ -13,12 +13,25 @@ from hint_eval.models.checks import CheckResult, model_to_check, require_passed
 from hint_eval.models.registry import available, canonical_name, create, model_class, register, unregister
 from tests.stubs import UniformModel, registered
 
-BASELINES = ["fusion", "geo", "lstm", "simlpe", "stgcnn", "trans"]
+BASELINES = ["fusion", "geo", "hgb", "lstm", "simlpe", "stgcnn", "trans"]
 
 
-def test_the_six_baselines_are_registered_through_entry_points():
+def test_the_seven_baselines_are_registered_through_entry_points():
     assert set(BASELINES) <= set(available())
     assert available()["trans"] == "baselines.trans:TransModel"
+
+
+def test_every_entry_point_of_pyproject_is_registered():
+    """The installed metadata lists pyproject.toml's models, so the conformance checks run over every one of them.
+
+    An editable install keeps the entry points of when it was installed: a model added since needs a reinstall.
+    """
+    import tomllib
+    from pathlib import Path
+
+    declared = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())["project"]["entry-points"]
+    missing = {k: v for k, v in declared["hint_bench.models"].items() if available().get(k) != v}
+    assert not missing, f"declared in pyproject.toml but not installed: {missing}; reinstall with pip install -e ."
 
 
 @pytest.mark.parametrize(("alias", "name"), [("tran", "trans"), ("stg", "stgcnn"), ("mlp", "simlpe"),
