@@ -15,6 +15,9 @@ _DATA = click.option("--data", default=DEFAULT_VERSION, show_default=True,
 _BOOTSTRAP = click.option("--bootstrap", type=click.IntRange(min=1), default=1000, show_default=True,
                           help="Bootstrap resamples over episodes (intervals and the paired separability test).")
 _SEED = click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap resamples.")
+_AUDIT = click.option("--audit", "audit", type=click.Path(dir_okay=False, path_type=Path), default=None,
+                      help="audit.json with the latent ceiling and the probes [default: the release's own audit.json, "
+                           "if it has one]. Its version must be the scored one.")
 _OUT = click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
                     help="Folder to write into (created if missing; files are replaced).")
 
@@ -32,6 +35,7 @@ def _progress(name: str) -> None:
 @_DATA
 @_BOOTSTRAP
 @_SEED
+@_AUDIT
 @click.option("--registry/--no-registry", default=True, show_default=True,
               help="Fill metadata of registered models (modality, trainable, docstring) from their plugin class.")
 @click.option("--by", "by", multiple=True, type=click.Choice(SLICE_NAMES),
@@ -40,12 +44,12 @@ def _progress(name: str) -> None:
                    "it every slice the summary carries is shown.")
 @reported
 def report_command(summary: Path, out: Path, submissions: Path | None, data: str, bootstrap: int, seed: int,
-                   registry: bool, by: tuple[str, ...]) -> None:
+                   audit: Path | None, registry: bool, by: tuple[str, ...]) -> None:
     """Render the paper's Tables 1-3, the figures and the side-by-side with the paper from SUMMARY (a CSV)."""
     from hint_eval.leaderboard.summary_report import report_summary
 
     written = report_summary(summary, out, submissions=submissions, data=data, bootstrap=bootstrap, seed=seed,
-                             registry=registry, progress=_progress, by=by or None)
+                             registry=registry, progress=_progress, by=by or None, audit=audit)
     for entry in written.skipped:
         click.echo(f"skipped {entry.folder.name}: {entry.reason}", err=True)
     for note in written.output.notes:
@@ -59,14 +63,17 @@ def report_command(summary: Path, out: Path, submissions: Path | None, data: str
 @_DATA
 @_BOOTSTRAP
 @_SEED
+@_AUDIT
 @reported
-def leaderboard_command(submissions_dir: Path, out: Path, data: str, bootstrap: int, seed: int) -> None:
+def leaderboard_command(submissions_dir: Path, out: Path, data: str, bootstrap: int, seed: int,
+                        audit: Path | None) -> None:
     """Score every entry of SUBMISSIONS_DIR, rank them with intervals and write leaderboard.md/.csv and index.html."""
     from hint_eval.leaderboard.labels import rank_label
     from hint_eval.leaderboard.output import write_leaderboard
     from hint_eval.leaderboard.ranking import build_leaderboard
 
-    board = build_leaderboard(submissions_dir, data=data, bootstrap=bootstrap, seed=seed, progress=_progress)
+    board = build_leaderboard(submissions_dir, data=data, bootstrap=bootstrap, seed=seed, progress=_progress,
+                              audit=audit)
     written = write_leaderboard(board, out)
     ranked_by = board.metrics[0]
     for s in board.standings:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hint_eval.leaderboard.headroom import entry_headroom, format_headroom, headroom_sentence
 from hint_eval.leaderboard.html import render_page
 from hint_eval.leaderboard.labels import rank_label, stamp_text
 from hint_eval.leaderboard.ranking import METRIC_BY_KEY, Leaderboard, LeaderboardMetric, Standing, confusions
@@ -77,6 +78,11 @@ def leaderboard_markdown(board: Leaderboard) -> str:
     if unranked:
         lines += ["", f"Unranked (scored but without a sigma-0 {ranked_by}): "
                   + "; ".join(f"{s.entry.name}: {s.entry.reason}" for s in unranked) + "."]
+    lines += ["", "## Headroom to the latent ceiling", "", headroom_sentence(board)]
+    if board.audit.has_ceiling and board.standings:
+        lines += ["", "| Rank | Model | Early-score headroom (pp) |", "|---|---|---|"]
+        lines += [f"| {rank_label(s)} | {s.entry.name} | {format_headroom(entry_headroom(board, s))} |"
+                  for s in board.standings]
     lines += ["", "## Rejected entries", ""]
     if board.rejected:
         lines += ["| Folder | Model | Reason |", "|---|---|---|"]
@@ -96,7 +102,8 @@ def leaderboard_csv(board: Leaderboard) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     metric_cols = [c for m in board.metrics for c in (m.key, f"{m.key}_ci_low", f"{m.key}_ci_high")]
     stamp = [str(board.stamp.get(c, "")) for c in STAMP_COLUMNS]
-    writer.writerow([*CSV_HEAD, *metric_cols, "latency_source", "diff_vs_above_pp", "diff_ci_low_pp",
+    writer.writerow([*CSV_HEAD, *metric_cols, "latency_source", "headroom_pp", "headroom_ci_low_pp",
+                     "headroom_ci_high_pp", "diff_vs_above_pp", "diff_ci_low_pp",
                      "diff_ci_high_pp", "separable_from_above", "modality", "parameters", "hardware", "code_url",
                      "reason", "ranked_by", *STAMP_COLUMNS])
 
@@ -110,9 +117,11 @@ def leaderboard_csv(board: Leaderboard) -> str:
             values += ["", "", ""] if est is None else [num(est.value, m.scale), num(est.ci_low, m.scale),
                                                         num(est.ci_high, m.scale)]
         cmp = s.vs_above
+        room = entry_headroom(board, s)
         writer.writerow([
             "" if s.rank is None else s.rank, rank_label(s), s.shared, s.entry.status, s.entry.name,
             s.entry.folder.name, *values, s.latency_source,
+            *(["", "", ""] if room is None else [num(room.value, 100), num(room.ci_low, 100), num(room.ci_high, 100)]),
             *(["", "", "", ""] if cmp is None else [num(cmp.diff, 100), num(cmp.ci_low, 100), num(cmp.ci_high, 100),
                                                      cmp.separable]),
             s.meta.modality, "" if s.meta.parameters is None else s.meta.parameters, s.meta.hardware,
@@ -120,7 +129,8 @@ def leaderboard_csv(board: Leaderboard) -> str:
         ])
     for e in board.rejected:
         writer.writerow(["", "", "", "rejected", e.name, e.folder.name, *([""] * len(metric_cols)), "", "", "", "",
-                         "", str(e.meta.get("modality", "")), "", "", "", e.reason, board.ranking.key, *stamp])
+                         "", "", "", "", str(e.meta.get("modality", "")), "", "", "", e.reason, board.ranking.key,
+                         *stamp])
     return buf.getvalue()
 
 
@@ -139,7 +149,7 @@ def write_leaderboard(board: Leaderboard, out_dir: str | Path) -> LeaderboardOut
     if board.standings:
         meta = {s.entry.name: s.meta for s in board.standings}
         report = build_report(board.summary_table(), out.out_dir / "report", meta=meta, confusions=confusions(board),
-                              source=f"leaderboard of {len(board.standings)} entries")
+                              source=f"leaderboard of {len(board.standings)} entries", audit=board.audit)
         out.files += report.files
         figures = report.figures
         summary_path = out.out_dir / "summary.csv"

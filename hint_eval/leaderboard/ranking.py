@@ -30,6 +30,7 @@ import pandas as pd
 from hint_data.registry import DEFAULT_VERSION
 from hint_data.release import open_release
 from hint_eval.errors import EvalError, ReportError
+from hint_eval.report.ceiling import AuditFigures, check_version, read_audit, release_audit
 from hint_eval.report.data import (
     NOISE_LEVELS,
     REFERENCE_NOISE,
@@ -175,6 +176,8 @@ class Leaderboard:
     stamp: dict[str, str] = field(default_factory=dict)
     """What the board was made with: toolkit version, dataset version, manifest sha256, bootstrap, seed."""
     ranking: Ranking = PAPER_RANKING
+    audit: AuditFigures = field(default_factory=lambda: AuditFigures(missing="no audit was read"))
+    """The release audit's latent ceiling and probes (:mod:`hint_eval.report.ceiling`), for the headroom."""
 
     @property
     def metrics(self) -> tuple[LeaderboardMetric, ...]:
@@ -486,9 +489,13 @@ def rank_entries(entries: Sequence[Entry], data: str, bootstrap: int = DEFAULT_B
 
 def build_leaderboard(submissions_dir: str | Path, data: str | Path = DEFAULT_VERSION,
                       bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0, scorer: Scorer | None = None,
-                      progress: Callable[[str], None] | None = None, by: Sequence[str] | None = None) -> Leaderboard:
+                      progress: Callable[[str], None] | None = None, by: Sequence[str] | None = None,
+                      audit: str | Path | None = None) -> Leaderboard:
     """Discover, score and rank the entries of ``submissions_dir`` against dataset ``data`` (``by``: scenario slices
-    of each entry, see :func:`score_entries`)."""
+    of each entry, see :func:`score_entries`).
+
+    The headroom to the latent ceiling comes from the release's own ``audit.json``, or from the file ``audit``.
+    """
     entries = discover_entries(submissions_dir)
     release = open_release(data)
     if release.public:
@@ -501,6 +508,8 @@ def build_leaderboard(submissions_dir: str | Path, data: str | Path = DEFAULT_VE
     board = rank_entries(entries, release.version, bootstrap=bootstrap, seed=seed)
     board.stamp["dataset_config_digest"] = str(release.manifest.get("config_digest", ""))
     board.stamp["manifest_sha256"] = _manifest_sha256(release.root)
+    board.audit = (check_version(read_audit(audit), release.version) if audit is not None
+                   else release_audit(release, release.version))
     return board
 
 

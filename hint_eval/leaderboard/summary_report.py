@@ -17,6 +17,7 @@ import pandas as pd
 from hint_data.registry import DEFAULT_VERSION
 from hint_eval.leaderboard.ranking import DEFAULT_BOOTSTRAP, Entry, Leaderboard, build_leaderboard, confusions
 from hint_eval.report.build import ReportOutput, as_summary, build_report
+from hint_eval.report.ceiling import summary_audit
 from hint_eval.report.data import SLICE_TABLE_COLUMNS, Summary
 from hint_eval.report.meta import merge_meta, registry_meta
 
@@ -32,7 +33,8 @@ class SummaryReport:
 def report_summary(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Path,
                    submissions: str | Path | None = None, data: str | Path = DEFAULT_VERSION,
                    bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0, registry: bool = True,
-                   progress: Callable[[str], None] | None = None, by: Sequence[str] | None = None) -> SummaryReport:
+                   progress: Callable[[str], None] | None = None, by: Sequence[str] | None = None,
+                   audit: str | Path | None = None) -> SummaryReport:
     """Write the report of ``summary`` into ``out_dir``.
 
     Table 1's metadata comes from the registered plugins (``registry``) and, with ``submissions``,
@@ -40,6 +42,8 @@ def report_summary(summary: str | Path | pd.DataFrame | Summary, out_dir: str | 
     ``data`` (``bootstrap`` resamples, ``seed``) for the confusion matrices of the models in the summary.
     ``by`` names scenario slices: with ``submissions`` the entries are scored with them (the scorer
     holds the private truth); without, they come from the slices file beside the summary CSV.
+    The headroom table and the ceiling figure read the audit.json of the summary's release, or ``audit``
+    (:func:`hint_eval.report.ceiling.summary_audit`).
     """
     table = as_summary(summary)
     meta = registry_meta(table.models()) if registry else {}
@@ -53,7 +57,9 @@ def report_summary(summary: str | Path | pd.DataFrame | Summary, out_dir: str | 
         if by:
             table.slices = _entry_slices(board, table.models())
     source = str(summary) if isinstance(summary, str | Path) else None
-    return SummaryReport(build_report(table, out_dir, meta=meta, confusions=matrices, source=source, by=by), skipped)
+    written = build_report(table, out_dir, meta=meta, confusions=matrices, source=source, by=by,
+                           audit=summary_audit(table, data, audit))
+    return SummaryReport(written, skipped)
 
 
 def _entry_slices(board: Leaderboard, models: Sequence[str]) -> pd.DataFrame:

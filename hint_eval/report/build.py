@@ -11,9 +11,11 @@
     table_cost.md/.csv         decision cost over alpha, per-episode hard accuracy, flip rate
     table_slice_<by>.md/.csv   one per scenario slice the summary carries (hint-eval score --by)
     comparison.md comparison.csv   our numbers against the paper's
+    table_headroom.md .csv     headroom to the release audit's latent ceiling (when an audit is given)
     figures/*.png              accuracy vs distance / time, MTCP curves, accuracy vs noise,
                                the commitment Pareto front, reliability diagrams,
-                               confusion matrices (only when per-snapshot predictions are given);
+                               confusion matrices (only when per-snapshot predictions are given),
+                               accuracy vs distance with the audit's ceiling and probes (when it has them);
                                drawn with matplotlib, the 'figures' extra (without it the report
                                is the tables and the comparison, and its notes say so)
 
@@ -30,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hint_eval.report.ceiling import AuditFigures, ceiling_series, headroom_table
 from hint_eval.report.data import Summary, check_summary
 from hint_eval.report.decision import slice_tables, table_commit, table_cost
 from hint_eval.report.paper import comparison_csv, comparison_markdown
@@ -49,6 +52,8 @@ FIGURE_CAPTIONS: dict[str, str] = {
     "probability in the 15 bins of ECE.",
     "commitment_pareto.png": "Commitment accuracy against earliness per model (sigma 0), one point per rule (5 equal "
     "predictions; confident at tau 0.5, 0.7, 0.9) with 95 % bars; the line joins each model's Pareto front.",
+    "ceiling_vs_distance.png": "Accuracy versus distance at the spatial triggers with the audit's latent ceiling "
+    "(dashed, 95 % band) and its probes (grey; none is a ceiling).",
 }
 NO_RELIABILITY_NOTE = ("The reliability diagrams are skipped: they need the reference condition's calibration bins, "
                        "which the summary's JSON twin (written by 'hint-eval score' and 'hint-eval run') or "
@@ -56,6 +61,8 @@ NO_RELIABILITY_NOTE = ("The reliability diagrams are skipped: they need the refe
 NO_FIGURES_NOTE = ("No figures were drawn: they need matplotlib, which the core install leaves out (the "
                    "'figures' extra). The tables and the comparison are complete. Install it with: "
                    f"{install_hint('figures')}")
+NO_AUDIT_FIGURE_NOTE = ("The ceiling figure is skipped: the release's audit gives neither a latent ceiling nor "
+                        "probe figures per trigger ({why}).")
 NO_CONFUSION_NOTE = ("The confusion-matrix figure is skipped: it needs per-snapshot predictions, which a summary "
                      "CSV does not hold. Pass --submissions DIR (folders with predictions and meta.json) to draw it.")
 
@@ -118,32 +125,44 @@ def report_markdown(summary: Summary, tables: list[Table], figures: Mapping[str,
     return "\n".join(parts)
 
 
-def draw_figures(summary: Summary, confusions: Mapping[str, np.ndarray] | None) -> dict[str, bytes] | None:
-    """The report's figures (name -> PNG), or None when matplotlib (the 'figures' extra) is not installed."""
+def draw_figures(summary: Summary, confusions: Mapping[str, np.ndarray] | None,
+                 audit: AuditFigures | None = None) -> dict[str, bytes] | None:
+    """The report's figures (name -> PNG), or None when matplotlib (the 'figures' extra) is not installed.
+
+    With ``audit`` figures that hold a ceiling or probes, ``ceiling_vs_distance.png`` draws them beside the models.
+    """
     if importlib.util.find_spec("matplotlib") is None:
         return None
-    from hint_eval.report.figures import all_figures
+    from hint_eval.report.figures import accuracy_with_ceiling, all_figures
 
-    return all_figures(summary, confusions)
+    figures = all_figures(summary, confusions)
+    bounds = ceiling_series(audit) if audit is not None else {}
+    if bounds:
+        figures["ceiling_vs_distance.png"] = accuracy_with_ceiling(summary, bounds)
+    return figures
 
 
 def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Path,
                  meta: Mapping[str, ModelMeta] | None = None,
                  confusions: Mapping[str, np.ndarray] | None = None, source: str | None = None,
-                 by: Sequence[str] | None = None) -> ReportOutput:
+                 by: Sequence[str] | None = None, audit: AuditFigures | None = None) -> ReportOutput:
     """Write the report folder ``out_dir`` and return what was written.
 
     ``meta`` fills Table 1's metadata columns (blank without it); ``confusions`` maps a model
     to its 3x3 reference-condition confusion matrix (the figure is skipped without it). ``by``
     names the scenario slices to show (ReportError for one the summary lacks); without it every
-    slice the summary carries is shown.
+    slice the summary carries is shown. ``audit`` (the release's audit figures,
+    :func:`hint_eval.report.ceiling.release_audit`) adds the headroom table (which says "no ceiling
+    measured for this release" when the audit has none) and the ceiling figure.
     """
     src = source or (str(summary) if isinstance(summary, str | Path) else "summary")
     summary = as_summary(summary)
     out = ReportOutput(Path(out_dir))
     sliced = slice_tables(summary, by, source=src)  # before anything is written
     out.tables = [*all_tables(summary, meta), table_commit(summary), table_cost(summary), *sliced]
-    figures = draw_figures(summary, confusions)
+    if audit is not None:
+        out.tables.append(headroom_table(summary, audit))
+    figures = draw_figures(summary, confusions, audit)
     out.figures = figures or {}
     if figures is None:
         out.notes.append(NO_FIGURES_NOTE)
@@ -156,6 +175,8 @@ def build_report(summary: str | Path | pd.DataFrame | Summary, out_dir: str | Pa
                              "predictions under that model name was given (the name is meta.json's 'model').")
     if figures is not None and "reliability.png" not in out.figures:
         out.notes.append(NO_RELIABILITY_NOTE)
+    if figures is not None and audit is not None and "ceiling_vs_distance.png" not in out.figures:
+        out.notes.append(NO_AUDIT_FIGURE_NOTE.format(why=audit.missing or "its probes have no trigger cells"))
 
     def put(name: str, content: str | bytes) -> None:
         path = out.out_dir / name

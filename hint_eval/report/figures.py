@@ -91,6 +91,44 @@ def accuracy_vs_trigger(summary: Summary, trigger_type: str, noise: float = REFE
     return _png(fig)
 
 
+def accuracy_with_ceiling(summary: Summary, bounds: Mapping[str, Sequence[Estimate | None]],
+                          trigger_type: str = "spatial", noise: float = REFERENCE_NOISE) -> bytes:
+    """:func:`accuracy_vs_trigger` with the audit's curves drawn in: ``bounds`` maps a name (``"latent ceiling"``,
+    a probe's label) to its accuracy at each trigger value (:func:`hint_eval.report.ceiling.ceiling_series`).
+
+    The latent ceiling is a black dashed line with its 95 % band; the probes are grey lines, one dash
+    pattern each, with no band (they are reference points, not bounds)."""
+    xlabel, values = AXIS[trigger_type]
+    fig, ax = plt.subplots(figsize=(6.8, 4.2))
+    drawn = False
+    for i, model in enumerate(summary.models()):
+        ests = [summary.get(model, "accuracy", trigger_type, v, noise) for v in values]
+        drawn |= _band(ax, list(values), ests, 100.0, model, _colour(i))
+    dashes = iter([(4, 2), (1, 1), (6, 2, 1, 2), (2, 3)])
+    for name, ests in bounds.items():
+        value, low, high = _series(ests, 100.0)
+        if np.isnan(value).all():
+            continue
+        if name == "latent ceiling":
+            ax.plot(values, value, color="black", linestyle="--", linewidth=2.0, marker="s", label=name)
+            ax.fill_between(values, low, high, color="black", alpha=0.08, linewidth=0)
+        else:
+            ax.plot(values, value, color="grey", dashes=next(dashes, (3, 3)), linewidth=1.4, marker=".", label=name)
+        drawn = True
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("accuracy (%)")
+    ax.set_xticks(list(values))
+    ax.set_ylim(0, 100)
+    ax.axhline(100 / 3, color="grey", linestyle=":", linewidth=1)
+    ceiling = "latent ceiling (dashed, band: 95 %) and the audit's probes" if "latent ceiling" in bounds else (
+        "the audit's probes (no ceiling measured for this release)")
+    ax.set_title(f"Accuracy versus {'distance' if trigger_type == 'spatial' else 'elapsed time'} with the\n{ceiling}"
+                 f" (sigma = {noise:g})", fontsize=10)
+    ax.grid(alpha=0.3)
+    _legend_or_note(ax, drawn)
+    return _png(fig)
+
+
 def auc_label(summary: Summary, model: str, trigger_type: str, noise: float = REFERENCE_NOISE) -> str:
     """Legend entry of an accuracy curve: the model and its accuracy_auc (%) with the interval, when known."""
     auc = summary.get(model, "accuracy_auc", trigger_type, None, noise)
