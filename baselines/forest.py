@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from hint_eval.errors import ModelLoadError
+from hint_eval.api import ModelLoadError
 
 FORMAT_VERSION = 1
 ARRAYS: tuple[str, ...] = ("feature", "threshold", "missing_left", "children", "value", "roots", "baseline")

@@ -19,7 +19,6 @@ is needed to train). ``hgb.json`` holds the settings, the feature names and the 
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 from typing import Any, ClassVar
@@ -38,6 +37,7 @@ from baselines.window_summaries import (
     window_features,
 )
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
+from schemas.kit.sha256 import sha256_file
 
 FORMAT_VERSION = 1
 DEFAULTS: dict[str, Any] = {
@@ -135,7 +135,7 @@ class HGBModel(Model):
         return out
 
     # ---- training -----------------------------------------------------------------------------------------------
-    def fit(self, train: Any, val: Any = None, seed: int = 0, progress: bool = False) -> HGBModel:
+    def fit(self, train: Any, val: Any = None, seed: int = 0) -> HGBModel:
         """Fit the trees on augmented training windows; keep the iterations best on the val trigger snapshots."""
         import time
 
@@ -151,7 +151,7 @@ class HGBModel(Model):
         trees = HistGradientBoostingClassifier(random_state=seed, early_stopping=False,
                                                **{k: self.cfg[k] for k in TREE_SETTINGS})
         # one OpenMP thread by default: the same trees whatever the machine, and no busy-waiting threads on a
-        # shared one (the shortcut audit's probes made the same choice, generator/release/audit.py)
+        # shared one (the shortcut audit's probes made the same choice, generator/release/audit/probes.py)
         with threadpool_limits(limits=int(self.cfg["threads"]), user_api="openmp"):
             trees.fit(x, y)
             forest = export_forest(trees)
@@ -221,7 +221,7 @@ class HGBModel(Model):
         self._trees().save(trees)
         doc = {"format_version": FORMAT_VERSION, "name": self.name, "window": self.window, "settings": self.cfg,
                "features_version": FEATURES_VERSION, "features": feature_names(),
-               "trees": {"file": trees.name, "sha256": _sha256(trees)}}
+               "trees": {"file": trees.name, "sha256": sha256_file(trees)}}
         write_bytes_atomically(folder / "hgb.json", json.dumps(doc, indent=2) + "\n")
         training = json.dumps(self.training_info, indent=2, sort_keys=True) + "\n"
         write_bytes_atomically(folder / "training.json", training)
@@ -242,7 +242,7 @@ class HGBModel(Model):
                                  f"{FEATURES_VERSION}); {fix}.")
         trees = folder / "trees.npz"
         expected = (doc.get("trees") or {}).get("sha256")
-        found = _sha256(trees) if trees.is_file() else "no file"
+        found = sha256_file(trees) if trees.is_file() else "no file"
         if found != expected:
             raise ModelLoadError(f"{trees}: sha256 {found} differs from the {expected} that hgb.json records (a "
                                  f"damaged or replaced file); restore it or {fix}.")
@@ -269,10 +269,6 @@ class HGBModel(Model):
                                  f"{folder / 'hgb.json'}); train them with 'hint-eval train --models hgb --data "
                                  f"{version or '<version>'}' and pass --weights hgb=FOLDER.")
         return cls.load(folder)
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def _read_json(path: Path) -> dict[str, Any]:

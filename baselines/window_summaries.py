@@ -29,7 +29,7 @@ more than about 78 degrees away), the nose's visibility, the left-minus-right vi
 face (both read the head's turn from self-occlusion) and how far a wrist is raised above its
 shoulder (a wave).
 
-The shortcut audit's window summaries (``generator/release/audit_features.py``, which this
+The shortcut audit's window summaries (``generator/release/audit/features.py``, which this
 package may not import: docs/design.md section 1) are a different set; docs/baselines.md lists
 where the two differ.
 """

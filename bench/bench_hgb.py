@@ -30,7 +30,7 @@ from threadpoolctl import threadpool_limits
 from hint_data.release import NOISE_LEVELS, open_release
 from hint_data.windows import causal_windows, load_test_inputs, window_view
 from hint_eval.models.registry import create
-from hint_eval.models.runner import predict_episodes
+from hint_eval.run.runner import predict_episodes
 
 
 class Clock:

@@ -14,7 +14,7 @@ A model is a class with three class attributes and five methods::
         def load(cls, path): ...                         # -> a fitted model
 
 and registers it in the entry-point group ``hint_bench.models`` of its own package
-(``docs/adding-a-model.md``). The six baselines in ``baselines/`` use exactly this interface.
+(``docs/adding-a-model.md``). The seven baselines in ``baselines/`` use exactly this interface.
 
 ``batch`` is a dict of numpy arrays whose window ends at the frame being predicted (so a model
 sees only the past): ``lidar`` (B, W, 9) float32 and/or ``skeleton`` (B, W, 135) float32 (the

@@ -66,8 +66,8 @@ ORDER: dict[str, list[str]] = {
         "cli",
     ],
     "baselines": [
-        "features shipped stgcnn_frames training",
-        "geo torch_base",
+        "features forest shipped stgcnn_frames training window_summaries",
+        "geo hgb torch_base",
         "lstm simlpe stgcnn trans",
         "fusion",
     ],

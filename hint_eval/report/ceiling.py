@@ -1,6 +1,6 @@
 """The latent ceiling and the probes of a release's shortcut audit, and each model's headroom to the ceiling.
 
-The audit (``hint-data audit``, ``generator/release/audit.py``) writes ``audit.json``; a release keeps
+The audit (``hint-data audit``, ``generator/release/audit/probes.py``) writes ``audit.json``; a release keeps
 its own in the release folder (``schemas/layout.json`` ``files.audit``). This module reads the
 part the leaderboard and the report show (docs/evaluation.md, "Headroom to the latent ceiling",
 gives the fragment):

@@ -120,9 +120,9 @@ def accuracy_with_ceiling(summary: Summary, bounds: Mapping[str, Sequence[Estima
     ax.set_xticks(list(values))
     ax.set_ylim(0, 100)
     ax.axhline(100 / 3, color="grey", linestyle=":", linewidth=1)
-    ceiling = "latent ceiling (dashed, band: 95 %) and the audit's probes" if "latent ceiling" in bounds else (
+    ceiling = "the latent ceiling (dashed, band: 95 %) and the audit's probes" if "latent ceiling" in bounds else (
         "the audit's probes (no ceiling measured for this release)")
-    ax.set_title(f"Accuracy versus {'distance' if trigger_type == 'spatial' else 'elapsed time'} with the\n{ceiling}"
+    ax.set_title(f"Accuracy versus {'distance' if trigger_type == 'spatial' else 'elapsed time'} with\n{ceiling}"
                  f" (sigma = {noise:g})", fontsize=10)
     ax.grid(alpha=0.3)
     _legend_or_note(ax, drawn)

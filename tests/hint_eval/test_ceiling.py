@@ -205,3 +205,21 @@ def test_the_fragment_in_docs_evaluation_md_is_what_the_reader_reads():
     assert set(figures.probes) == {"summary", "lidar", "skeleton", "both"}
     assert ceiling_early_score(figures) is not None
 
+
+
+def test_the_report_command_reads_the_audit_named_with_audit(tmp_path):
+    from click.testing import CliRunner
+
+    from hint_eval.cli import cli
+
+    summary = synthetic_summary(tmp_path / "summary.csv")
+    (tmp_path / "audit.json").write_text(json.dumps(audit_with_ceiling()))
+    done = CliRunner().invoke(cli, ["report", str(summary), "--out", str(tmp_path / "rep"), "--no-registry",
+                                    "--audit", str(tmp_path / "audit.json")])
+    assert done.exit_code == 0, done.output
+    table = (tmp_path / "rep" / "table_headroom.md").read_text()
+    assert "| latent ceiling (accuracy %) | n/a (a) | 95.0 [93.0, 97.0] |" in table
+    (tmp_path / "audit.json").write_text("[1, 2")
+    broken = CliRunner().invoke(cli, ["report", str(summary), "--out", str(tmp_path / "rep2"), "--no-registry",
+                                      "--audit", str(tmp_path / "audit.json")])
+    assert broken.exit_code == 1 and "not a readable audit.json" in broken.output and "Traceback" not in broken.output
