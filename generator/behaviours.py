@@ -43,7 +43,7 @@ import numpy as np
 from generator.episodes import INTENTS, PHASES
 
 ADV, COL, NEU = (INTENTS.index(name) for name in ("adversarial", "collaborative", "neutral"))
-P_APPROACH, P_ENGAGED, P_DELIVER, P_EXPLORE, P_FAILED = (PHASES.index(name) for name in PHASES)
+P_APPROACH, P_ENGAGED, P_DELIVER, P_EXPLORE, P_FAILED, P_ROUTE = (PHASES.index(name) for name in PHASES)
 
 PROGRESS_GAIN = 5.0
 TURN_COST = 2.0

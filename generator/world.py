@@ -14,6 +14,11 @@ robot disc stop or slide the person as a solid disc.
 Collisions between humans of different episodes never happen and contacts only ever involve one
 human and static geometry, so an episode's trajectory does not depend on which other episodes
 share its space (``tests/generator/test_world.py`` checks this bit for bit).
+
+A world whose robot stands elsewhere in each episode (the 3.0 layout, :mod:`generator.layout`)
+gets one static robot disc per episode (:meth:`LabWorld.place_robots`); a begin-contact handler
+drops every contact between a human and another episode's robot, so each person still meets only
+its own robot.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import pymunk
 import pymunk.batch as pb
 
 _HUMAN_GROUP = 1  # shapes in one non-zero group never collide with each other
+_HUMAN_TYPE, _ROBOT_TYPE = 1, 2  # collision types of the per-episode robots' contact filter
 _POSE_FIELDS = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION
 _SET_POS_FIELDS = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 
@@ -46,6 +52,7 @@ class LabWorld:
         self.robot_yaw = float(robot["yaw"])
         self.robot_radius = float(robot["radius"])
         self.human_radius = float(human["radius"])
+        self.mass = float(human["mass"])
         self.dt = 1.0 / rates["control_hz"]
         self.substeps = int(rates["physics_substeps"])
         self.dt_sub = self.dt / self.substeps
@@ -61,14 +68,16 @@ class LabWorld:
             wall.friction = 0.0
             wall.elasticity = 0.0
             space.add(wall)
-        disc = pymunk.Circle(space.static_body, self.robot_radius, tuple(self.robot_xy))
-        disc.friction = 0.0
-        disc.elasticity = 0.0
-        space.add(disc)
+        self._disc = pymunk.Circle(space.static_body, self.robot_radius, tuple(self.robot_xy))
+        self._disc.friction = 0.0
+        self._disc.elasticity = 0.0
+        space.add(self._disc)
+        self._robot_bodies: list[pymunk.Body] = []
+        self._episode_of: dict[pymunk.Shape, int] = {}
 
         self._bodies: list[pymunk.Body] = []
         for _ in range(self.n):
-            body = pymunk.Body(float(human["mass"]), float("inf"))
+            body = pymunk.Body(self.mass, float("inf"))
             shape = pymunk.Circle(body, self.human_radius)
             shape.friction = 0.0
             shape.elasticity = 0.0
@@ -76,6 +85,46 @@ class LabWorld:
             space.add(body, shape)
             self._bodies.append(body)
         self.space = space
+        self._index_records()
+        self.yaw = np.zeros(self.n)
+
+    def place_robots(self, robot_xy: np.ndarray) -> None:
+        """Give every episode its own robot disc at ``robot_xy`` (n, 2) instead of the config's one.
+
+        Called at reset by a world with a layout drawn per episode. The first call replaces the shared
+        disc by ``n`` static discs (each human collides only with its own: other pairs are dropped at
+        first contact); later calls move them.
+        """
+        robot_xy = np.asarray(robot_xy, dtype=np.float64).reshape(self.n, 2)
+        if not self._robot_bodies:
+            self.space.remove(self._disc)
+            for i, body in enumerate(self._bodies):
+                for shape in body.shapes:
+                    shape.collision_type = _HUMAN_TYPE
+                    self._episode_of[shape] = i
+                robot = pymunk.Body(body_type=pymunk.Body.STATIC)
+                disc = pymunk.Circle(robot, self.robot_radius)
+                disc.friction = 0.0
+                disc.elasticity = 0.0
+                disc.collision_type = _ROBOT_TYPE
+                self._episode_of[disc] = i
+                self.space.add(robot, disc)
+                self._robot_bodies.append(robot)
+            self.space.on_collision(_HUMAN_TYPE, _ROBOT_TYPE, begin=self._own_robot_only)
+            self._index_records()
+        for body, xy in zip(self._robot_bodies, robot_xy, strict=True):
+            body.position = (float(xy[0]), float(xy[1]))
+            self.space.reindex_shapes_for_body(body)
+        self.robot_xy = robot_xy.copy()
+
+    def _own_robot_only(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        a, b = arbiter.shapes
+        if self._episode_of.get(a) != self._episode_of.get(b):
+            arbiter.process_collision = False  # another episode's robot: ignored until they separate
+
+    def _index_records(self) -> None:
+        """Where each human's record sits in :mod:`pymunk.batch`'s native order (static bodies included)."""
+        space = self.space
 
         # Record order of pymunk.batch (native iteration order; the space's static body is in it).
         buf = pb.Buffer()
@@ -89,7 +138,7 @@ class LabWorld:
         self._force = np.zeros((self._n_records, pb.get_body_layout(pb.BodyFields.FORCE).float_stride))
         self._force_buf = pb.Buffer()
         self._force_buf.set_float_buf(self._force)
-        self._mass_per_dt = float(human["mass"]) / self.dt_sub
+        self._mass_per_dt = self.mass / self.dt_sub
 
         pose_layout = pb.get_body_layout(_POSE_FIELDS)
         self._pose_stride = pose_layout.float_stride
@@ -97,8 +146,6 @@ class LabWorld:
 
         set_layout = pb.get_body_layout(_SET_POS_FIELDS)
         self._set_layout = set_layout
-
-        self.yaw = np.zeros(self.n)
 
     def positions(self) -> np.ndarray:
         """(n, 2) current human positions in the lab frame (m), a fresh array."""

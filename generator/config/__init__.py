@@ -34,7 +34,17 @@ ADDED_AFTER_1_0: tuple[str, ...] = (
     "behaviours.route", "behaviours.pause", "behaviours.collaborative.brake",
     "sensors.camera.torso_needs_visibility", "sensors.camera.pan_follows_track", "sensors.camera.pan_limit_deg",
     "sensors.camera.pan_rate_deg_s",
+    # the 3.0 world (one controller, commitment, a layout drawn per episode, per-person gaze rates)
+    "robot.x_jitter", "robot.y_jitter", "robot.yaw_jitter", "behaviours.controller",
+    "behaviours.collaborative.approach_jitter_along", "behaviours.collaborative.approach_jitter_lateral",
+    "behaviours.collaborative.keep_out", "behaviours.collaborative.glance_rate_mean",
+    "behaviours.adversarial.dropoff_jitter_x", "behaviours.adversarial.dropoff_jitter_y",
+    "behaviours.adversarial.dropoff_wall_margin", "behaviours.adversarial.glance_rate_mean",
+    "behaviours.neutral.keep_out", "behaviours.neutral.glance_rate_mean",
+    "behaviours.commit", "behaviours.gaze", "sensors.cues.glance_rate_per_s.route",
 )
+CONTROLLERS = ("per_intent", "shared")
+COMMIT_MODES = ("route", "time")
 
 
 def _read_yaml(path: Path) -> Any:
@@ -106,10 +116,21 @@ def _check_consistency(config: dict[str, Any]) -> None:
               config["behaviours"]["route"]["via_max"]),
              ("behaviours.pause", config["behaviours"]["pause"]["min_s"], config["behaviours"]["pause"]["max_s"]),
              ("behaviours.neutral.near_robot", config["behaviours"]["neutral"]["near_robot_min"],
-              config["behaviours"]["neutral"]["near_robot_max"])]
+              config["behaviours"]["neutral"]["near_robot_max"]),
+             ("behaviours.commit.time", config["behaviours"]["commit"]["time_min_s"],
+              config["behaviours"]["commit"]["time_max_s"])]
     for name, low, high in pairs:
         if low > high:
             raise ConfigError(f"config keys {name}_min / _max: min must not exceed max, got {low} > {high}.")
+    for key, value, allowed in (("behaviours.controller", config["behaviours"]["controller"], CONTROLLERS),
+                                ("behaviours.commit.mode", config["behaviours"]["commit"]["mode"], COMMIT_MODES)):
+        if value not in allowed:
+            hint = did_you_mean(value, allowed)
+            raise ConfigError(f"config key {key} must be one of {', '.join(allowed)}, got {value!r}.{hint}")
+    if config["behaviours"]["commit"]["mode"] == "time" and config["behaviours"]["controller"] != "shared":
+        raise ConfigError("config key behaviours.commit.mode is 'time', which needs behaviours.controller: shared "
+                          "(a drawn commitment time switches the one controller's goal); set both, or use "
+                          "commit mode 'route'.")
     region = config["behaviours"]["route"]["via_region"]
     if (len(region) != 4 or not all(isinstance(v, (int, float)) for v in region)
             or not (0 <= region[0] < region[1] <= world["lab_width"]

@@ -13,6 +13,9 @@ robot:
   y: 2.0
   yaw: 1.5707963267948966   # +pi/2: facing into the room
   radius: 0.3               # m, TIAGo-like disc
+  x_jitter: 0.0             # m: each episode moves the robot by a uniform offset in [-j, j] (1.0, 2.0: none);
+  y_jitter: 0.0             #   its drop-off tables and approach point move with it (the layout drawn per episode)
+  yaw_jitter: 0.0           # rad: uniform in [-j, j] around yaw
 
 human:
   radius: 0.25              # m
@@ -39,18 +42,28 @@ episode:
   duration_s: 60.0          # 600 frames at 10 Hz
 
 behaviours:
+  controller: per_intent    # 'per_intent': one SAC policy per intent (1.0, 2.0); 'shared': one goal-conditioned
+                            #   policy for every intent, the intent entering only through goals and keep-out discs
   collaborative:
     approach_offset: 0.8    # m in front of the robot
     engaged_radius: 1.2     # m: stays engaged within this distance, facing the robot
     arrival_radius: 0.4     # m: counts as reached (approach point + 0.4 = engaged radius)
     brake: false            # true: slow down on the way in so as to stop at the approach point (a person
                             #   does not walk into the robot); 1.0: no braking before the hold
+    approach_jitter_along: 0.0    # m: per-episode uniform offset of the approach point along the robot heading
+    approach_jitter_lateral: 0.0  # m: ... and across it
+    keep_out: 0.0           # m: keep-out disc around the robot after commitment (shared controller only)
+    glance_rate_mean: 0.0   # glances at the robot per second: mean of the per-person Gamma draw (0: not drawn)
   adversarial:
     dropoffs: [[0.8, 0.8], [5.2, 0.8]]
     clearance: 1.0          # m: closer to the robot is a failed delivery
     margin: 0.5             # m: shaping band outside the clearance disc
     margin_penalty: 2.0     # reward per step at the clearance edge, falling linearly to 0 at clearance + margin
     arrival_radius: 0.4     # m
+    dropoff_jitter_x: 0.0   # m: per-episode uniform offset of each drop-off table (on top of the robot's)
+    dropoff_jitter_y: 0.0
+    dropoff_wall_margin: 0.0  # m: a jittered table is kept at least this far from the walls (0: not checked)
+    glance_rate_mean: 0.0
   neutral:
     arrival_radius: 0.4     # m: a waypoint counts as visited
     waypoint_margin: 0.6    # m from the walls
@@ -59,6 +72,8 @@ behaviours:
     near_robot_share: 0.0   # share of waypoints drawn near the robot (a ring in front of it): people pass by
     near_robot_min: 1.3     # m, ring radii (centre to centre)
     near_robot_max: 2.5
+    keep_out: 0.0           # m: keep-out disc around the robot after commitment (shared controller only)
+    glance_rate_mean: 0.0
   route:                    # a shared start of every class's route, so intention shows late
     via_min: 0              # shared via points walked before the class's own goal: a uniform count in
     via_max: 0              #   [via_min, via_max] (1.0: none), each drawn in the via region
@@ -68,6 +83,15 @@ behaviours:
     probability: 0.0        # chance of a pause at each of them (1.0: never)
     min_s: 1.0
     max_s: 3.0
+  commit:                   # when a person leaves the shared route for the class goal
+    mode: route             # 'route': once the route's via points are passed (1.0, 2.0); 'time': at a time drawn
+                            #   per episode from one lognormal for every class, the route going on until then
+    time_median_s: 4.9      # s, median of the lognormal
+    time_sigma: 0.41        # its log standard deviation
+    time_min_s: 2.0         # s, the draw is clipped to [min, max]
+    time_max_s: 12.0
+  gaze:
+    shape: 3.0              # Gamma shape of the per-person glance rate (mean: behaviours.<class>.glance_rate_mean)
 
 seeds:
   base: 0
@@ -123,5 +147,6 @@ sensors:
       deliver: 0.25
       explore: 0.15
       failed: 0.25
+      route: 0.0              # the shared route before commitment (a phase of the 3.0 world only)
     wave_rate_per_s: 0.05     # wave-gesture onsets per second while the phase is 'engaged'
     wave_duration_s: 2.0

@@ -38,11 +38,14 @@ def detect_people(geometry: LidarGeometry, scan: ScanWindows) -> np.ndarray:
     index = scan.index.reshape(frames, k)
     ranges = scan.ranges.reshape(frames, k)
     safe = np.clip(index, 0, geometry.n_beams - 1)
-    fg = scan.valid.reshape(frames, k) & np.isfinite(ranges) & (ranges < geometry.wall_range[safe] - cfg[
+    episode = np.arange(frames) // t  # each frame row's episode (its laser's pose)
+    row = episode[:, None]
+    fg = scan.valid.reshape(frames, k) & np.isfinite(ranges) & (ranges < geometry.wall_range[row, safe] - cfg[
         "background_margin"])
     rr = np.where(fg, ranges, 0.0)
-    px = geometry.origin[0] + rr * geometry.cos[safe]
-    py = geometry.origin[1] + rr * geometry.sin[safe]
+    origin = geometry.origin[episode]
+    px = origin[:, 0:1] + rr * geometry.cos[row, safe]
+    py = origin[:, 1:2] + rr * geometry.sin[row, safe]
 
     # A foreground beam starts a new cluster unless the previous beam is its neighbour, also
     # foreground, and close enough.
@@ -66,7 +69,7 @@ def detect_people(geometry: LidarGeometry, scan: ScanWindows) -> np.ndarray:
     width = np.hypot(fx[last] - fx[first], fy[last] - fy[first])
     frame = flat_fg[first] // k
     # The visible arc of a circle lies on its near side: its centroid is about r * pi / 4 from the centre.
-    bx, by = cx - geometry.origin[0], cy - geometry.origin[1]
+    bx, by = cx - origin[frame, 0], cy - origin[frame, 1]
     norm = np.maximum(np.hypot(bx, by), 1e-9)
     push = cfg["leg_radius"] * math.pi / 4
     cx, cy = cx + push * bx / norm, cy + push * by / norm

@@ -1,7 +1,8 @@
 """A planar laser on the stationary robot, ray-cast against the walls and the human's two legs.
 
-The robot and the room do not move, so the wall part of a scan is the same every frame: it is
-computed once (:class:`LidarGeometry`). Each frame only the beams inside the angular span of the
+The robot and the room do not move during an episode, so the wall part of a scan is the same every
+frame: it is computed once per episode (:class:`LidarGeometry`; the 3.0 world draws the robot's pose
+per episode). Each frame only the beams inside the angular span of the
 two leg circles are ray-cast (a fixed-width window of beams around each leg), vectorized over
 episodes, frames and beams. Beams outside those windows return the static wall range plus range
 noise; the detector's background margin is far above that noise (ten standard deviations at the
@@ -22,11 +23,11 @@ from generator.sensors.gait import HIP_WIDTH, Gait, shin_offsets
 
 @dataclass(frozen=True)
 class LidarGeometry:
-    """The static part of the scan: beam angles (lab frame) and the wall range of every beam."""
+    """The static part of each episode's scan: beam angles (lab frame) and the wall range of every beam."""
 
-    origin: np.ndarray  # (2,) laser position in the lab frame
-    angles: np.ndarray  # (B,) beam directions in the lab frame, rad
-    wall_range: np.ndarray  # (B,) range to the nearest wall, m (inf beyond range_max)
+    origin: np.ndarray  # (E, 2) laser position in the lab frame
+    angles: np.ndarray  # (E, B) beam directions in the lab frame, rad
+    wall_range: np.ndarray  # (E, B) range to the nearest wall, m (inf beyond range_max)
     resolution: float  # rad between beams
     window: int  # beams ray-cast around each leg
     cfg: dict[str, Any]
@@ -45,19 +46,20 @@ class LidarGeometry:
 
     @property
     def n_beams(self) -> int:
-        return int(self.angles.size)
+        return int(self.angles.shape[-1])
 
 
 def lidar_geometry(config: dict[str, Any], robot_pose: np.ndarray) -> LidarGeometry:
-    """Beam angles and the precomputed wall ranges for a laser at ``robot_pose`` (x, y, yaw)."""
+    """Beam angles and the precomputed wall ranges for lasers at ``robot_pose`` (E, 3) ``x, y, yaw``."""
+    robot_pose = np.asarray(robot_pose, dtype=np.float64).reshape(-1, 3)
     cfg = config["sensors"]["lidar"]
     width, length = config["world"]["lab_width"], config["world"]["lab_length"]
     half = math.radians(cfg["fov_deg"]) / 2.0
     res = math.radians(cfg["resolution_deg"])
     n = round(2 * half / res) + 1
-    angles = robot_pose[2] + np.linspace(-half, half, n)
+    angles = robot_pose[:, 2:3] + np.linspace(-half, half, n)
     c, s = np.cos(angles), np.sin(angles)
-    x0, y0 = float(robot_pose[0]), float(robot_pose[1])
+    x0, y0 = robot_pose[:, 0:1], robot_pose[:, 1:2]
     with np.errstate(divide="ignore", invalid="ignore"):
         tx = np.where(c > 1e-12, (width - x0) / c, np.where(c < -1e-12, -x0 / c, np.inf))
         ty = np.where(s > 1e-12, (length - y0) / s, np.where(s < -1e-12, -y0 / s, np.inf))
@@ -67,7 +69,7 @@ def lidar_geometry(config: dict[str, Any], robot_pose: np.ndarray) -> LidarGeome
     nearest = max(config["robot"]["radius"], 1.05 * cfg["leg_radius"])
     span = math.asin(min(1.0, cfg["leg_radius"] / nearest))
     window = 2 * math.ceil(span / res) + 3
-    return LidarGeometry(origin=np.array([x0, y0]), angles=angles, wall_range=wall, resolution=res,
+    return LidarGeometry(origin=robot_pose[:, :2].copy(), angles=angles, wall_range=wall, resolution=res,
                          window=window, cfg=cfg)
 
 
@@ -114,11 +116,12 @@ def scan_legs(geometry: LidarGeometry, legs: np.ndarray, range_noise: np.ndarray
     noise; the same draws at every noise level keep the levels paired.
     """
     cfg = geometry.cfg
-    rel = legs - geometry.origin  # (E, T, 2, 2)
+    rel = legs - geometry.origin[:, None, None, :]  # (E, T, 2, 2)
     bearing = np.arctan2(rel[..., 1], rel[..., 0])
     # Angle from the first beam, wrapped so that the blind sector is split evenly at both ends.
-    gap = 2 * np.pi - (geometry.angles[-1] - geometry.angles[0])
-    offset = np.mod(bearing - geometry.angles[0] + gap / 2, 2 * np.pi) - gap / 2
+    first = geometry.angles[:, 0, None, None]
+    gap = 2 * np.pi - (geometry.angles[:, -1, None, None] - first)
+    offset = np.mod(bearing - first + gap / 2, 2 * np.pi) - gap / 2
     centre = np.rint(offset / geometry.resolution).astype(np.int32)  # (E, T, 2)
     w = geometry.window
     half = w // 2
@@ -132,9 +135,9 @@ def scan_legs(geometry: LidarGeometry, legs: np.ndarray, range_noise: np.ndarray
                      lower[..., None] - half + steps)
     valid = (index >= 0) & (index < geometry.n_beams)
     safe = np.clip(index, 0, geometry.n_beams - 1)
-    cos_t, sin_t = geometry.cos, geometry.sin
-    c, s = cos_t[safe], sin_t[safe]
-    true = geometry.wall32[safe]
+    episode = np.arange(len(safe))[:, None, None]
+    c, s = geometry.cos[episode, safe], geometry.sin[episode, safe]
+    true = geometry.wall32[episode, safe]
     r2 = np.float32(cfg["leg_radius"] ** 2)
     rel32 = rel.astype(np.float32)  # float32 halves the memory traffic; ranges stay exact to ~1 um
     for leg in range(2):

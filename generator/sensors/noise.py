@@ -36,10 +36,11 @@ def uniforms(seeds: np.ndarray, stream: int, shape: Sequence[int]) -> np.ndarray
 
 def odometry(robot_pose: np.ndarray, seeds: np.ndarray, n_frames: int, config: dict[str, Any],
              sigma: float) -> np.ndarray:
-    """(E, T, 3) odometry ``x_R, y_R, yaw_R``: the true pose plus baseline noise plus the level's sigma."""
+    """(E, T, 3) odometry ``x_R, y_R, yaw_R``: each episode's true pose ``robot_pose`` (E, 3) plus baseline
+    noise plus the level's sigma."""
     cfg = config["sensors"]["odometry"]
     base = normals(seeds, STREAMS["odometry"], (n_frames, 3))
-    pose = robot_pose[None, None, :] + base * np.array([cfg["position_noise"], cfg["position_noise"],
+    pose = robot_pose[:, None, :] + base * np.array([cfg["position_noise"], cfg["position_noise"],
                                                          cfg["yaw_noise"]])
     if sigma > 0:
         pose[..., :2] += sigma * normals(seeds, level_stream(sigma, 2), (n_frames, 2))

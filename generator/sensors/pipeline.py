@@ -49,7 +49,7 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
     detections = detect_people(geometry, scan)
 
     head_yaw, wave = behaviour_cues(
-        batch.human_xy, batch.human_yaw, batch.target_xy, batch.phase.astype(np.int64), batch.robot_pose[:2],
+        batch.human_xy, batch.human_yaw, batch.target_xy, batch.phase.astype(np.int64), batch.robot_pose[:, None, :2],
         config, batch.rate_hz, noise.uniforms(seeds, noise.STREAMS["cues"], (2, t)).transpose(1, 0, 2))
     motion = BodyMotion(xy=batch.human_xy, yaw=batch.human_yaw, head_yaw=head_yaw, wave=wave, gait=g,
                         t=np.arange(t) / batch.rate_hz)

@@ -179,18 +179,19 @@ def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[st
     ``jitter`` (1 + len(sigmas), E, T, 33, 3) holds standard-normal draws: the first set scaled by
     the config's baseline landmark noise, one further set per noise level. ``pan`` (E, T) is the
     head's pan angle relative to the robot heading (:mod:`generator.sensors.head`); None: a fixed head.
+    ``robot_pose`` (E, 3) is each episode's robot ``x, y, yaw``.
     """
     cam = config["sensors"]["camera"]
     lab = body_landmarks(motion, height).astype(np.float32)
-    rel = lab[..., :2] - robot_pose[:2].astype(np.float32)
+    rel = lab[..., :2] - robot_pose[:, None, None, :2].astype(np.float32)
     if pan is None:
-        yaw_r = robot_pose[2]
-        fwd = np.array([math.cos(yaw_r), math.sin(yaw_r)], np.float32)
-        right = np.array([math.sin(yaw_r), -math.cos(yaw_r)], np.float32)
-        x = rel[..., 0] * right[0] + rel[..., 1] * right[1]
-        z = rel[..., 0] * fwd[0] + rel[..., 1] * fwd[1]
+        yaw_r = robot_pose[:, 2].tolist()
+        fwd = np.array([[math.cos(y), math.sin(y)] for y in yaw_r], np.float32).reshape(-1, 1, 1, 2)
+        right = np.array([[math.sin(y), -math.cos(y)] for y in yaw_r], np.float32).reshape(-1, 1, 1, 2)
+        x = rel[..., 0] * right[..., 0] + rel[..., 1] * right[..., 1]
+        z = rel[..., 0] * fwd[..., 0] + rel[..., 1] * fwd[..., 1]
     else:
-        yaw_c = (robot_pose[2] + pan)[..., None]  # (E, T, 1): the camera heading of each frame
+        yaw_c = (robot_pose[:, None, 2] + pan)[..., None]  # (E, T, 1): the camera heading of each frame
         cos_c, sin_c = np.cos(yaw_c).astype(np.float32), np.sin(yaw_c).astype(np.float32)
         x = rel[..., 0] * sin_c - rel[..., 1] * cos_c
         z = rel[..., 0] * cos_c + rel[..., 1] * sin_c

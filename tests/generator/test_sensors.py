@@ -41,10 +41,30 @@ def walking():
 def test_wall_ranges_of_the_static_scan():
     geo = lidar_geometry(CONFIG, ROBOT)
     assert geo.n_beams == 541  # 270 deg at 0.5 deg
-    ahead = np.argmin(np.abs(geo.angles - math.pi / 2))
-    right = np.argmin(np.abs(geo.angles - 0.0))
-    assert geo.wall_range[ahead] == pytest.approx(8.0)  # robot at y = 2 in a 10 m long lab
-    assert geo.wall_range[right] == pytest.approx(3.0)
+    ahead = np.argmin(np.abs(geo.angles[0] - math.pi / 2))
+    right = np.argmin(np.abs(geo.angles[0] - 0.0))
+    assert geo.wall_range[0, ahead] == pytest.approx(8.0)  # robot at y = 2 in a 10 m long lab
+    assert geo.wall_range[0, right] == pytest.approx(3.0)
+
+
+def test_each_episode_has_its_own_laser_pose():
+    moved = ROBOT + np.array([0.5, 1.0, 0.3])
+    geo = lidar_geometry(CONFIG, np.stack([ROBOT, moved]))
+    alone = lidar_geometry(CONFIG, moved)
+    np.testing.assert_array_equal(geo.wall_range[1], alone.wall_range[0])
+    np.testing.assert_array_equal(geo.angles[1], alone.angles[0])
+    assert not np.array_equal(geo.wall_range[0], geo.wall_range[1])
+    # a person standing at the same place relative to each robot is seen at the same range by both
+    ahead = 3.0 * np.array([math.cos(moved[2]), math.sin(moved[2])])
+    person = np.stack([ROBOT[:2] + np.array([0.0, 3.0]), moved[:2] + ahead])
+    yaw = np.array([math.pi / 2, moved[2]])
+    g = gm.gait(np.zeros((2, 1)), 1.75, 10, np.zeros(2))
+    legs = leg_positions(person[:, None], yaw[:, None], g, CONFIG)
+    scan = scan_legs(geo, legs, np.zeros((2, 1, window_size(geo))))
+    det = detect_people(geo, scan)
+    for e in range(2):
+        found = det[e][~np.isnan(det[e][..., 0])]
+        assert len(found) and np.linalg.norm(found - person[e], axis=-1).min() < 0.1
 
 
 def test_scan_returns_the_near_side_of_the_legs():
@@ -53,7 +73,7 @@ def test_scan_returns_the_near_side_of_the_legs():
     g = gm.gait(batch.human_speed, 1.75, 10, np.zeros(1))
     legs = leg_positions(batch.human_xy, batch.human_yaw, g, CONFIG)
     scan = scan_legs(geo, legs, np.zeros((1, 1, window_size(geo))))
-    hits = scan.valid & (scan.ranges < geo.wall_range[np.clip(scan.index, 0, geo.n_beams - 1)] - 0.1)
+    hits = scan.valid & (scan.ranges < geo.wall_range[0][np.clip(scan.index, 0, geo.n_beams - 1)] - 0.1)
     assert hits.sum() >= 4  # both legs, a few beams each at 3 m
     nearest = np.linalg.norm(legs[0, 0] - ROBOT[:2], axis=-1).min() - CONFIG["sensors"]["lidar"]["leg_radius"]
     assert scan.ranges[hits].min() == pytest.approx(nearest, abs=0.01)

@@ -88,11 +88,12 @@ def labels_table(episode_ids: list[str], labels: np.ndarray) -> pa.Table:
 
 def truth_table(episode_ids: list[str], robot_pose: np.ndarray, human_xy: np.ndarray, human_yaw: np.ndarray,
                 d_hr: np.ndarray, phase: np.ndarray, rate_hz: int) -> pa.Table:
-    """``test/truth.parquet``: keys, ground-truth poses (float64), d_HR, phase (name)."""
-    e, n_frames = human_yaw.shape
+    """``test/truth.parquet``: keys, ground-truth poses (float64; ``robot_pose`` (E, 3) per episode), d_HR,
+    phase (name)."""
+    n_frames = human_yaw.shape[1]
     cols = _keys(episode_ids, n_frames, rate_hz)
     for i, name in enumerate(("x_R", "y_R", "yaw_R")):
-        cols[name] = pa.array(np.full(e * n_frames, float(robot_pose[i])))
+        cols[name] = pa.array(np.repeat(robot_pose[:, i].astype(np.float64), n_frames))
     cols["x_H"] = pa.array(human_xy[..., 0].reshape(-1).astype(np.float64))
     cols["y_H"] = pa.array(human_xy[..., 1].reshape(-1).astype(np.float64))
     cols["yaw_H"] = pa.array(human_yaw.reshape(-1).astype(np.float64))

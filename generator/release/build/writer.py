@@ -363,7 +363,6 @@ def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scra
                 meta: dict[str, str]) -> dict[str, Any]:
     """The test set (opaque ids, rows sorted by id), triggers and snapshots; returns the data card's inputs."""
     rate = kept[0]["rate_hz"]
-    robot_pose = kept[0]["robot_pose"]
     ids = [eid for c in chunks for eid in c.episode_ids]
     if len(set(ids)) != len(ids):
         raise ReleaseError("two test episodes got the same opaque id; choose another --seed.")
@@ -372,10 +371,11 @@ def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scra
     labels = np.concatenate([np.array(c.labels, np.int8) for c in chunks])[order]
     cw, pw = (a[order] for a in _addresses(chunks, 0))
     d_hr = _joined(kept, "d_hr")[order]
+    robot_pose = _joined(kept, "robot_pose")[order]
     groups = _row_groups(len(test_ids))
     log.write_table(FILES["test_labels"], tables.labels_table(test_ids, labels), meta)
     log.write_row_groups(FILES["test_truth"], (tables.truth_table(
-        test_ids[g], robot_pose, scratch.gather("human_xy", cw[g], pw[g], 0),
+        test_ids[g], robot_pose[g], scratch.gather("human_xy", cw[g], pw[g], 0),
         scratch.gather("human_yaw", cw[g], pw[g], 0), d_hr[g], scratch.gather("phase", cw[g], pw[g], 0), rate)
         for g in groups), meta)
     triggers = find_triggers(test_ids, labels, d_hr, rate)

@@ -286,7 +286,8 @@ def sensor_settings_section(card: Card) -> list[str]:
                    f"{s['camera']['landmark_noise']:g} m"],
         ["head toward target", f"weight {cues['head_target_weight']:g} (0 = walking direction, 1 = target), "
                                f"at most {cues['max_head_yaw_deg']:g} deg from the torso"],
-        ["glances at the robot", ", ".join(f"{k} {v:g}/s" for k, v in cues["glance_rate_per_s"].items())
+        ["glances at the robot", ", ".join(f"{k} {v:g}/s" for k, v in cues["glance_rate_per_s"].items()
+                                           if k != "route" or v > 0)  # the route phase exists only in 3.0
          + f"; {cues['glance_duration_s']:g} s each"],
         ["wave gesture", f"{cues['wave_rate_per_s']:g}/s while engaged, {cues['wave_duration_s']:g} s each"],
     ])]
