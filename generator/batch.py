@@ -32,6 +32,15 @@ Pauses (``behaviours.pause``, off in 1.0): in record mode a person who reaches a
 drop-off or a waypoint stops there with that probability for a uniform ``min_s..max_s``
 (the hold replaces the policy's action, like the engaged collaborator's).
 
+One shared controller (``behaviours.controller: shared``, the 3.0 world): the goals come from
+:mod:`generator.planner` (shared route, commitment, class goals), the layout is drawn per episode
+(:mod:`generator.layout`), and the observation has a 13th entry, the radius of the keep-out disc
+around the robot times ``S`` (entries 3-5 are that disc's centre): the policy never sees the class.
+
+====  =====================================================================
+12    keep-out radius around the robot times ``S`` (shared controller only)
+====  =====================================================================
+
 Modes: ``"record"`` (data generation) runs ``episode.duration_s`` and continues after every goal
 (collaborators hold engaged, adversaries alternate drop-offs, neutrals re-target); nothing
 terminates except leaving the lab. ``"train"`` (agent training) ends an episode at its first goal,
@@ -47,11 +56,14 @@ from typing import Any
 import numpy as np
 
 from generator import behaviours as bh
+from generator import planner
 from generator.errors import GeneratorError
+from generator.layout import draw_layout, fixed_layout, jitters, layout_rngs
 from generator.world import LabWorld
 from schemas.kit.params import OneOf, Param
 
 OBS_DIM = 12
+SHARED_OBS_DIM = 13  # the shared controller also sees the keep-out radius
 OBS_SCALE = 0.2
 OBS_BOUND = 5.0
 MODES = ("record", "train")
@@ -107,6 +119,8 @@ class LabBatch:
         self.n = int(n)
         self.mode = mode
         self.world = LabWorld(config, self.n)
+        self.shared = planner.shared(config)
+        self.obs_dim = SHARED_OBS_DIM if self.shared else OBS_DIM
         human = config["human"]
         self.v_max, self.omega_max = float(human["v_max"]), float(human["omega_max"])
         self.dv = float(human["accel_max"]) * self.world.dt
@@ -145,11 +159,14 @@ class LabBatch:
         else:
             drawn = np.full(self.n, float(human["preferred_speed_max"]))
         self.v_top = np.minimum(drawn, self.v_max)  # v_max bounds everyone
-        state = bh.initial_state(labels, rngs, xy, self.config, people)
         speed = np.zeros(self.n)
-        if self.mode == "train":
-            for i, rng in enumerate(rngs):
-                speed[i] = _train_start(i, rng, xy, state, self.config, people[i], float(self.v_top[i]))
+        if self.shared:
+            state = self._shared_state(labels, seeds, rngs, people, xy, yaw, speed)
+        else:
+            state = bh.initial_state(labels, rngs, xy, self.config, people)
+            if self.mode == "train":
+                for i, rng in enumerate(rngs):
+                    speed[i] = _train_start(i, rng, xy, state, self.config, people[i], float(self.v_top[i]))
         self.world.place(np.arange(self.n), xy, yaw)
         self.xy = self.world.positions()
         self.v[:] = speed
@@ -160,6 +177,30 @@ class LabBatch:
         self.state = state
         return self.observe()
 
+    def _shared_state(self, labels: np.ndarray, seeds: np.ndarray, rngs: list[np.random.Generator],
+                      people: list[np.random.Generator], xy: np.ndarray, yaw: np.ndarray,
+                      speed: np.ndarray) -> bh.BehaviourState:
+        """The planner's state at reset (shared controller): the drawn layout, the route, the training legs."""
+        traits = layout_rngs(seeds)
+        layout = draw_layout(self.config, traits) if jitters(self.config) else fixed_layout(self.config, self.n)
+        if jitters(self.config):
+            self.world.place_robots(layout.robot_xy)
+        state = planner.initial_state(labels, rngs, people, traits, xy, self.config, layout)
+        if self.mode == "train":
+            for i, rng in enumerate(rngs):
+                speed[i], heading = planner.train_start(i, rng, xy, state, self.config, float(self.v_top[i]))
+                if heading is not None:
+                    yaw[i] = heading
+        return state
+
+    @property
+    def robot_xy(self) -> np.ndarray:
+        """(n, 2) each episode's robot position."""
+        assert self.state is not None, "reset() first"
+        if self.state.layout is not None:
+            return self.state.layout.robot_xy
+        return np.broadcast_to(self.world.robot_xy, (self.n, 2))
+
     def place(self, index: np.ndarray, xy: np.ndarray, yaw: np.ndarray) -> None:
         """Move episodes ``index`` to ``xy`` with heading ``yaw``, at rest (tests, demonstrations)."""
         index = np.atleast_1d(np.asarray(index, dtype=np.intp))
@@ -169,16 +210,18 @@ class LabBatch:
         self.omega[index] = 0.0
 
     def observe(self) -> np.ndarray:
-        """(n, 12) float32 observation of the current state (layout in the module docstring)."""
+        """(n, 12) float32 observation of the current state (layout in the module docstring); (n, 13) with a
+        shared controller."""
         assert self.state is not None, "reset() first"
         xy, yaw = self.xy, self.world.yaw
         target = _polar(self.state.target - xy, yaw)
-        robot = _polar(self.world.robot_xy - xy, yaw)
+        robot = _polar((self.robot_xy if self.shared else self.world.robot_xy) - xy, yaw)
         walls = [_wall_distance(xy, yaw + turn, self.world.width, self.world.length)
                  for turn in (0.0, np.pi / 2, -np.pi / 2, np.pi)]
+        extra = [self.state.keep_out * OBS_SCALE] if self.shared else []
         obs = np.stack([
             target[0] * OBS_SCALE, target[1], target[2], robot[0] * OBS_SCALE, robot[1], robot[2],
-            self.v / self.v_top, self.omega / self.omega_max, *(w * OBS_SCALE for w in walls),
+            self.v / self.v_top, self.omega / self.omega_max, *(w * OBS_SCALE for w in walls), *extra,
         ], axis=1)
         return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
@@ -189,7 +232,8 @@ class LabBatch:
         if self.mode == "record":
             hold = self.state.phase == bh.P_ENGAGED
             if hold.any():
-                actions[hold] = bh.engaged_actions(self.world.yaw[hold], self.xy[hold], self.config)
+                robots = self.robot_xy[hold] if self.shared else None
+                actions[hold] = bh.engaged_actions(self.world.yaw[hold], self.xy[hold], self.config, robots)
             paused = self.pause_left > 0
             if paused.any():  # standing still: stop, no turning
                 actions[paused] = (-1.0, 0.0)
@@ -203,8 +247,12 @@ class LabBatch:
         prev = self.xy
         self.xy = self.world.step(self.v, self.omega)
         self.steps += 1
-        outcome = bh.update(self.state, prev, self.xy, self.v, self.omega, self.steps / self.rate_hz,
-                            self.world.in_bounds(self.xy), self.config)
+        if self.shared:
+            outcome = planner.update(self.state, prev, self.xy, self.v, self.omega, self.steps,
+                                     self.world.in_bounds(self.xy), self.config, commit_now=self.mode == "record")
+        else:
+            outcome = bh.update(self.state, prev, self.xy, self.v, self.omega, self.steps / self.rate_hz,
+                                self.world.in_bounds(self.xy), self.config)
         if self.mode == "train":
             terminated = outcome.goal | outcome.failed | outcome.left
             if outcome.via is not None:

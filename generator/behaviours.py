@@ -21,7 +21,11 @@ Rules (docs/design.md section 3; the numbers live in ``sim_params.yaml``):
 * **shared route** (``behaviours.route``, off in 1.0): every class first walks through
   ``via_min..via_max`` via points drawn in the same region, then heads for its own goal, so the
   start of a route says nothing about the intent. A via point is passed within ``via_radius``;
-  for neutrals it counts as a visited waypoint.
+  for neutrals it counts as a visited waypoint. The frame from which the class goal is the target
+  is the episode's ``commit_frame`` (0 without a route).
+
+These are the rules of the worlds with one policy per intent (1.0, 2.0). A world with one shared
+controller (3.0) plans its goals with :mod:`generator.planner`, on the same :class:`BehaviourState`.
 
 Reward per 0.1 s control step: ``5 * progress - 2 * |omega| * dt`` (collaborative, adversarial;
 ``progress`` = decrease of the distance to the current target), ``5 * progress - 2 * (|v| +
@@ -41,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from generator.episodes import INTENTS, PHASES
+from generator.layout import Layout
 
 ADV, COL, NEU = (INTENTS.index(name) for name in ("adversarial", "collaborative", "neutral"))
 P_APPROACH, P_ENGAGED, P_DELIVER, P_EXPLORE, P_FAILED, P_ROUTE = (PHASES.index(name) for name in PHASES)
@@ -71,25 +76,28 @@ def arrival_radii(config: dict[str, Any]) -> np.ndarray:
     return np.array([beh[name]["arrival_radius"] for name in INTENTS], dtype=np.float64)
 
 
-def sample_waypoint(rng: np.random.Generator, config: dict[str, Any], here: np.ndarray) -> np.ndarray:
+def sample_waypoint(rng: np.random.Generator, config: dict[str, Any], here: np.ndarray,
+                    robot_pose: np.ndarray | None = None) -> np.ndarray:
     """A neutral waypoint: inside the wall margin, clear of the robot, at least ``_MIN_LEG`` from ``here``.
 
     With ``waypoints_behind_robot`` false it also lies at least ``behind_margin`` in front of the
     robot; a ``near_robot_share`` of the waypoints are drawn in the ring ``near_robot_min..max``
-    around the robot (its front half), so neutral people also pass close by.
+    around the robot (its front half), so neutral people also pass close by. ``robot_pose`` (3,) is
+    the episode's robot (default: the config's).
     """
     world, robot = config["world"], config["robot"]
     neutral = config["behaviours"]["neutral"]
     margin = neutral["waypoint_margin"]
     keep_out = robot["radius"] + config["human"]["radius"] + 0.5
-    centre = np.array([robot["x"], robot["y"]])
-    heading = np.array([np.cos(robot["yaw"]), np.sin(robot["yaw"])])
+    x, y, yaw = (robot["x"], robot["y"], robot["yaw"]) if robot_pose is None else (float(v) for v in robot_pose)
+    centre = np.array([x, y])
+    heading = np.array([np.cos(yaw), np.sin(yaw)])
     near = neutral["near_robot_share"] > 0.0 and rng.random() < neutral["near_robot_share"]
     point = here
     for _ in range(_WAYPOINT_TRIES):
         if near:
             radius = rng.uniform(neutral["near_robot_min"], neutral["near_robot_max"])
-            angle = robot["yaw"] + rng.uniform(-np.pi / 2, np.pi / 2)
+            angle = yaw + rng.uniform(-np.pi / 2, np.pi / 2)
             point = centre + radius * np.array([np.cos(angle), np.sin(angle)])
         else:
             point = np.array([rng.uniform(margin, world["lab_width"] - margin),
@@ -130,6 +138,14 @@ class BehaviourState:
     via_left: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     goal_target: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     person_rngs: list[np.random.Generator] = field(default_factory=list)
+    # the episode's commitment: the frame from which its class goal is the target (-1: not yet)
+    commit_frame: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    # the shared-controller world (generator.planner): per-episode layout, keep-out radius, commitment, gaze
+    layout: Layout | None = None
+    keep_out: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    committed: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    commit_step: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    glance_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def select(self, index: np.ndarray) -> dict[str, np.ndarray]:
         """The counters of episodes ``index`` as a dict of arrays (for evaluation)."""
@@ -172,7 +188,7 @@ def initial_state(labels: np.ndarray, rngs: list[np.random.Generator], xy: np.nd
         deliveries=np.zeros(e, dtype=np.int64), failures=np.zeros(e, dtype=np.int64),
         first_goal_t=np.full(e, np.nan), min_robot_distance=np.linalg.norm(xy - robot, axis=1),
         out_of_bounds=np.zeros(e, dtype=bool), rngs=list(rngs), via_left=via_left, goal_target=goal_target,
-        person_rngs=list(person_rngs or []),
+        person_rngs=list(person_rngs or []), commit_frame=np.where(via_left > 0, -1, 0).astype(np.int32),
     )
 
 
@@ -254,6 +270,8 @@ def update(state: BehaviourState, prev_xy: np.ndarray, xy: np.ndarray, v: np.nda
             state.target[i] = sample_waypoint(state.rngs[i], config, xy[i])
         else:
             state.target[i] = state.goal_target[i]
+        if state.via_left[i] == 0:
+            state.commit_frame[i] = round(t * config["rates"]["control_hz"])
     goal |= via & (labels == NEU)  # a via point is a waypoint to a neutral walker
 
     state.goals += goal
@@ -264,9 +282,11 @@ def update(state: BehaviourState, prev_xy: np.ndarray, xy: np.ndarray, v: np.nda
                        arrived=via | adv_reached | visited)
 
 
-def engaged_actions(yaw: np.ndarray, xy: np.ndarray, config: dict[str, Any]) -> np.ndarray:
-    """(k, 2) hold actions for engaged collaborators: stop (a1 = -1) and turn to face the robot."""
-    robot = np.array([config["robot"]["x"], config["robot"]["y"]])
+def engaged_actions(yaw: np.ndarray, xy: np.ndarray, config: dict[str, Any],
+                    robot_xy: np.ndarray | None = None) -> np.ndarray:
+    """(k, 2) hold actions for engaged collaborators: stop (a1 = -1) and turn to face the robot
+    (``robot_xy`` (k, 2) each one's robot; default the config's)."""
+    robot = np.array([config["robot"]["x"], config["robot"]["y"]]) if robot_xy is None else robot_xy.T
     bearing = np.arctan2(robot[1] - xy[:, 1], robot[0] - xy[:, 0])
     error = np.arctan2(np.sin(bearing - yaw), np.cos(bearing - yaw))
     turn = np.clip(2.0 * error, -1.0, 1.0)

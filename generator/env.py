@@ -32,6 +32,11 @@ Reward (docs/design.md section 3): ``5 * progress - 2 * |omega| * dt`` per step,
 ``- 2 * |v| * dt``; +100 per goal reached, -100 for a failed adversarial delivery (within 1.0 m of
 the robot) and for leaving the lab. See :mod:`generator.behaviours` for phases and re-targeting.
 
+A world with one shared controller (``behaviours.controller: shared``, 3.0) adds a 13th entry, the
+radius of the keep-out disc around the robot (see :mod:`generator.batch`); its training env
+(``intent=None, mode="train"``) walks one leg of any class, or of the shared route, per episode
+(:func:`generator.planner.train_start`).
+
 ``mode="record"`` (default) runs the full 60 s and continues after each goal; it terminates only
 if the person leaves the lab. ``mode="train"`` ends at the first goal, failure or exit and
 truncates after ``duration_s`` (the agents train on it). Seeding: ``reset(seed=s)`` fixes the
@@ -48,16 +53,18 @@ import numpy as np
 from gymnasium import spaces
 
 from generator import ENV_ID as ENV_ID  # the id is registered in generator/__init__.py
-from generator.batch import OBS_BOUND, OBS_DIM, LabBatch
+from generator.batch import OBS_BOUND, LabBatch
 from generator.config import load_config
 from generator.episodes import PHASES, check_intent
+from generator.errors import GeneratorError
 
 
 class LabEnv(gym.Env):
     """One person of ``intent`` in the lab (see the module docstring for spaces and rules).
 
     Args:
-        intent: ``"adversarial"``, ``"collaborative"`` or ``"neutral"``.
+        intent: ``"adversarial"``, ``"collaborative"`` or ``"neutral"``; None for the training env of a
+            shared controller (each episode then draws whose leg it walks).
         config: a validated config dict; default: ``load_config(config_path)``.
         config_path: YAML file overriding the defaults (ignored when ``config`` is given).
         mode: ``"record"`` (default) or ``"train"``.
@@ -67,14 +74,18 @@ class LabEnv(gym.Env):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, intent: str = "collaborative", config: dict[str, Any] | None = None,
+    def __init__(self, intent: str | None = "collaborative", config: dict[str, Any] | None = None,
                  config_path: str | Path | None = None, mode: str = "record", duration_s: float | None = None,
                  render_mode: str | None = None) -> None:
-        self.intent = intent
-        self.label = check_intent(intent, caller="LabEnv")
         self.config = config if config is not None else load_config(config_path)
         self.batch = LabBatch(self.config, 1, mode=mode, duration_s=duration_s)
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)
+        if intent is None and not (self.batch.shared and mode == "train"):
+            raise GeneratorError("LabEnv needs an intent (adversarial, collaborative or neutral); only the training "
+                                 "env of a shared controller (behaviours.controller: shared, mode='train') draws one "
+                                 "per episode.")
+        self.intent = intent
+        self.label = 0 if intent is None else check_intent(intent, caller="LabEnv")
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(self.batch.obs_dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.render_mode = render_mode
         self._path: list[np.ndarray] = []
@@ -94,7 +105,9 @@ class LabEnv(gym.Env):
         result = self.batch.step(np.asarray(action, dtype=np.float64)[None, :])
         self._path.append(self.batch.xy[0].copy())
         info = self._info()
-        info.update(goal=bool(result.outcome.goal[0]), failed=bool(result.outcome.failed[0]))
+        via = result.outcome.via
+        info.update(goal=bool(result.outcome.goal[0]), failed=bool(result.outcome.failed[0]),
+                    via=bool(via is not None and via[0]))
         return (result.obs[0], float(result.reward[0]), bool(result.terminated[0]), bool(result.truncated[0]), info)
 
     def _info(self) -> dict[str, Any]:
@@ -102,7 +115,7 @@ class LabEnv(gym.Env):
         assert state is not None
         return {
             "seed": self._seed, "phase": PHASES[int(state.phase[0])], "target": state.target[0].copy(),
-            "robot_distance": float(np.linalg.norm(self.batch.xy[0] - self.batch.world.robot_xy)),
+            "robot_distance": float(np.linalg.norm(self.batch.xy[0] - self.batch.robot_xy[0])),
             "goals": int(state.goals[0]), "deliveries": int(state.deliveries[0]),
         }
 

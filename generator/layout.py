@@ -44,11 +44,6 @@ class Layout:
         """(E, 2) robot positions."""
         return self.robot_pose[:, :2]
 
-    @property
-    def varies(self) -> bool:
-        """True when the episodes do not all share one robot position (the world needs a disc per episode)."""
-        return bool(len(self.robot_pose)) and bool(np.any(self.robot_pose[:, :2] != self.robot_pose[0, :2]))
-
 
 def jitters(config: dict[str, Any]) -> bool:
     """True when ``config`` draws a layout per episode (any jitter above 0)."""

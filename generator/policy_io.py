@@ -1,6 +1,8 @@
 """Save and load the behaviour policies: an SB3 zip, a sidecar JSON and the training curves.
 
-For intent ``I`` the folder holds ``I.zip`` (the SAC model, no replay buffer), ``I.json``
+A world with one policy per intent (1.0, 2.0) has one set of files per intent; a world with one shared
+controller (3.0) has one set, named :data:`CONTROLLER` (:func:`policy_names`). For policy ``I`` the folder
+holds ``I.zip`` (the SAC model, no replay buffer), ``I.json``
 (training config, steps, seed, demonstration count, training time, library versions, config
 digest, sha256 of the zip), ``I-curves.csv`` (step, episode return, actor loss, critic Q) and
 ``I-actor.npz`` (the actor's float32 weights and the sha256 of the zip they come from: the
@@ -24,10 +26,29 @@ from schemas.kit.atomic import write_atomically
 from schemas.kit.sha256 import sha256_file
 
 POLICY_DIR = Path(__file__).resolve().parent / "agents" / "policies"
+CONTROLLER = "controller"  # the one policy of a world with a shared controller
 FORMAT = "hint-bench-policy/1"
 ACTOR_FORMAT = "hint-bench-actor/1"
 _RETRAIN = ("Retrain it with `hint-gen agents train --intent {intent}` (add `--world W` for a named world's policies) "
             "or restore the shipped file from git.")
+
+
+def policy_names(config: dict[str, Any]) -> tuple[str, ...]:
+    """The policies a world's config needs: one per intent, or the one shared controller."""
+    return (CONTROLLER,) if config["behaviours"]["controller"] == "shared" else INTENTS
+
+
+def world_policy_names(world: str = "default") -> tuple[str, ...]:
+    """:func:`policy_names` of a named world (``generator.config.load_world``)."""
+    from generator.config import load_world
+
+    return policy_names(load_world(world))
+
+
+def check_policy_name(name: str, caller: str = "check_policy_name") -> None:
+    """Refuse a name that is neither an intent nor :data:`CONTROLLER` (with a suggestion)."""
+    if name != CONTROLLER:
+        check_intent(name, caller=caller)
 
 
 def world_policy_dir(world: str = "default") -> Path:
@@ -161,5 +182,5 @@ def load_policies(intents: list[str] | tuple[str, ...] = INTENTS,
                   directory: str | Path | None = None) -> dict[str, Any]:
     """Load the SAC policy of each of ``intents`` from ``directory`` (default: the shipped ones)."""
     for intent in intents:
-        check_intent(intent, caller="load_policies")
+        check_policy_name(intent, caller="load_policies")
     return {intent: load_policy(intent, directory) for intent in intents}

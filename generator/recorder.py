@@ -22,7 +22,7 @@ from generator.batch import LabBatch, episode_rngs
 from generator.config import load_config
 from generator.episodes import INTENTS, EpisodeBatch
 from generator.errors import GeneratorError
-from generator.policy_io import load_policies
+from generator.policy_io import CONTROLLER, load_policies, policy_names
 from generator.sampling import policy_actions
 from schemas.kit.params import Param, Satisfies
 
@@ -52,7 +52,9 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
         config: validated config; default :func:`generator.config.load_config`.
         policies: intent name -> policy (an SB3 SAC model, or anything with
             ``predict(obs, deterministic=...)``); default: the shipped SAC policies
-            (:func:`generator.policy_io.load_policies`).
+            (:func:`generator.policy_io.load_policies`). A world with one shared controller
+            (``behaviours.controller: shared``) takes one policy, ``{"controller": policy}``, for every
+            episode.
         deterministic: use the policies' mean actions instead of sampling (data generation samples).
         progress: show a progress bar over frames.
 
@@ -69,7 +71,8 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
                              f"{labels.shape} and {seeds.shape}.")
     if not LABELS.constraint.accepts(labels):
         raise GeneratorError(LABELS.message(sorted(set(labels.tolist()))))  # the distinct values: it may be long
-    needed = [INTENTS[k] for k in sorted(set(labels.tolist()))]
+    shared = policy_names(config) == (CONTROLLER,)
+    needed = [CONTROLLER] if shared else [INTENTS[k] for k in sorted(set(labels.tolist()))]
     if policies is None:
         policies = load_policies(needed)
     missing = [name for name in needed if name not in policies]
@@ -83,7 +86,10 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
     obs = batch.reset(labels.astype(np.int8), seeds.astype(np.int64))
     _, noise_rngs = episode_rngs(seeds)
     eps = np.stack([rng.standard_normal((frames, 2)) for rng in noise_rngs]) if e else np.zeros((0, frames, 2))
-    groups = [(INTENTS[k], np.flatnonzero(labels == k)) for k in range(len(INTENTS))]
+    if shared:  # one network for every class: one batched call
+        groups = [(CONTROLLER, np.arange(e))]
+    else:
+        groups = [(INTENTS[k], np.flatnonzero(labels == k)) for k in range(len(INTENTS))]
 
     human_xy = np.zeros((e, frames, 2))
     human_yaw = np.zeros((e, frames))
@@ -115,9 +121,12 @@ def simulate(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any] | Non
         actions[:, f] = result.actions
         obs = result.obs
     robot = config["robot"]
+    pose = (state.layout.robot_pose if state.layout is not None
+            else np.array([robot["x"], robot["y"], robot["yaw"]], dtype=np.float64))
     out = EpisodeBatch(
         labels=labels.astype(np.int8), seeds=seeds.astype(np.int64), human_xy=human_xy, human_yaw=human_yaw,
         human_speed=human_speed, human_omega=human_omega, actions=actions, target_xy=target_xy, phase=phase,
-        robot_pose=np.array([robot["x"], robot["y"], robot["yaw"]], dtype=np.float64), rate_hz=batch.rate_hz,
+        robot_pose=pose, rate_hz=batch.rate_hz, commit_frame=state.commit_frame,
+        glance_rate_per_s=state.glance_rate if len(state.glance_rate) else None,
     )
     return out, state.select(np.arange(e))

@@ -49,7 +49,7 @@ class ReleaseVersion:
     """One entry of ``schemas/versions.json``: how to regenerate the release and where it is hosted.
 
     The field names are the file's keys (``schemas/versions.schema.json`` describes each). The
-    generator reads ``episodes_per_class``, ``seed``, ``config``, ``ids`` and ``gate`` (its
+    generator reads ``episodes_per_class``, ``seed``, ``config``, ``ids``, ``gate`` and ``spatial_triggers`` (its
     ``Preset`` is this class, with the overrides of ``hint-gen dataset`` applied); ``hint_data``
     reads the hosting fields ``mirrors``, ``archive_sha256``, ``archive_bytes`` and ``manifest_sha256``.
     """
@@ -61,6 +61,7 @@ class ReleaseVersion:
     config: str
     ids: str
     gate: bool
+    spatial_triggers: tuple[int, ...]
     mirrors: tuple[str, ...]
     archive_sha256: str | None
     archive_bytes: int | None
@@ -89,7 +90,8 @@ class ReleaseVersion:
     def as_dict(self) -> dict[str, Any]:
         """A JSON-ready view (for ``hint-data info --json`` and reports)."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
-        return {**out, "episodes_per_class": dict(self.episodes_per_class), "mirrors": list(self.mirrors)}
+        return {**out, "episodes_per_class": dict(self.episodes_per_class), "mirrors": list(self.mirrors),
+                "spatial_triggers": list(self.spatial_triggers)}
 
 
 def archive_name(version: str, public: bool = False) -> str:
@@ -129,7 +131,8 @@ def parse(document: Any) -> dict[str, ReleaseVersion]:
 
 def _entry(name: str, raw: dict[str, Any]) -> ReleaseVersion:
     return ReleaseVersion(name=name, **{**raw, "episodes_per_class": dict(raw["episodes_per_class"]),
-                                        "mirrors": tuple(raw["mirrors"])})
+                                        "mirrors": tuple(raw["mirrors"]),
+                                        "spatial_triggers": tuple(sorted(raw["spatial_triggers"]))})
 
 
 def _entry_rank(error: Any, order: list[str]) -> int:

@@ -3,8 +3,9 @@
 They come from :class:`~generator.agents.scripted.ScriptedPolicy` (pursuit with a keep-out disc;
 adversarial demonstrations walk around the 1.0 m clearance disc with 0.4 m margin) run with
 Gaussian action noise (std 0.15) in the training environment. Only episodes that end in a goal
-(arrival, completed delivery, visited waypoint) are kept, whole, until ``n`` transitions are
-collected; the last episode is cut at ``n``.
+(arrival, completed delivery, visited waypoint; for the shared controller also a passed via point,
+the end of a route leg) are kept, whole, until ``n`` transitions are collected; the last episode is
+cut at ``n``.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 from generator.agents.scripted import ScriptedPolicy
 from generator.env import LabEnv
+from generator.policy_io import CONTROLLER
 
 DEMO_NOISE = 0.15
 
@@ -22,7 +24,7 @@ DEMO_NOISE = 0.15
 def collect_demonstrations(intent: str, n: int, seed: int, config: dict[str, Any],
                            duration_s: float) -> dict[str, np.ndarray]:
     """``n`` transitions (obs, next_obs, action, reward, done) from successful scripted episodes."""
-    env = LabEnv(intent, config=config, mode="train", duration_s=duration_s)
+    env = LabEnv(None if intent == CONTROLLER else intent, config=config, mode="train", duration_s=duration_s)
     policy = ScriptedPolicy(intent, config, noise=DEMO_NOISE, seed=seed)
     keep: dict[str, list[Any]] = {"obs": [], "next_obs": [], "action": [], "reward": [], "done": []}
     count, episode, tries = 0, 0, 0
@@ -41,7 +43,7 @@ def collect_demonstrations(intent: str, n: int, seed: int, config: dict[str, Any
                 trace[key].append(value)
             obs = next_obs
             if terminated or truncated:
-                success = bool(info["goal"])
+                success = bool(info["goal"]) or (intent == CONTROLLER and bool(info["via"]))
                 break
         if success:
             take = min(len(trace["obs"]), n - count)

@@ -13,7 +13,7 @@ from schemas.kit.params import EndsWith, Param
 OUT = Param("out", EndsWith((".png",)), caller="plot_curves", fix="Name it e.g. training-curves.png.")
 
 PANELS = (("actor_loss", "actor loss"), ("critic_q", "critic Q-value"), ("episode_return", "episodic return"))
-COLOURS = {"adversarial": "tab:red", "collaborative": "tab:green", "neutral": "tab:blue"}
+COLOURS = {"adversarial": "tab:red", "collaborative": "tab:green", "neutral": "tab:blue", "controller": "tab:purple"}
 
 
 def plot_curves(out: str | Path, directory: str | Path | None = None, intents: tuple[str, ...] = INTENTS) -> Path:

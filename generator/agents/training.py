@@ -1,4 +1,5 @@
-"""Train one SAC behaviour policy per intent (stable-baselines3), with replay-buffer seeding.
+"""Train the SAC behaviour policies (stable-baselines3), with replay-buffer seeding: one per intent
+(1.0, 2.0), or the one goal-conditioned controller of a shared-controller world (3.0, ``"controller"``).
 
 Recipe (see docs/generator.md): the ``"train"`` mode of the lab env (episodes end at the first
 goal, failure or exit; 30 s limit; varied start states), SAC ``MlpPolicy`` with two hidden
@@ -19,13 +20,13 @@ import numpy as np
 
 from generator.config import config_digest, load_config
 from generator.env import LabEnv
-from generator.episodes import check_intent
+from generator.policy_io import CONTROLLER, check_policy_name
 
 DEMO_FRACTION = 0.2
 TRAIN_EPISODE_S = 30.0
 CURVE_EVERY = 100
 NET_ARCH = (64, 64)
-DEFAULT_STEPS = {"adversarial": 20_000, "collaborative": 15_000, "neutral": 15_000}
+DEFAULT_STEPS = {"adversarial": 20_000, "collaborative": 15_000, "neutral": 15_000, CONTROLLER: 30_000}
 
 
 BEHAVIOUR_SECTIONS = ("world", "robot", "human", "spawn", "rates", "episode", "behaviours")
@@ -47,12 +48,15 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
                 init_from: str | Path | None = None) -> dict[str, Any]:
     """Train the ``intent`` agent for ``steps`` environment steps and save it; return its sidecar meta.
 
+    ``intent`` ``"controller"`` trains the one controller of a shared-controller world: its training
+    env walks a leg of any class, or of the shared route, per episode (:func:`generator.planner.train_start`).
+
     ``init_from`` (a policy folder) starts from that folder's ``intent`` policy instead of random
     weights (actor, critics and entropy coefficient; the replay buffer starts empty but for the
     demonstrations): a world that changes the dynamics but not the task, such as 2.0 after 1.0,
     fine-tunes in a fraction of the steps.
     """
-    check_intent(intent, caller="train_agent")
+    check_policy_name(intent, caller="train_agent")
     import pandas as pd
     import stable_baselines3
     import torch
@@ -67,7 +71,7 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
     steps = int(steps if steps is not None else DEFAULT_STEPS[intent])
     n_demo = demo_count(steps)
     started = time.perf_counter()
-    env = LabEnv(intent, config=config, mode="train", duration_s=TRAIN_EPISODE_S)
+    env = LabEnv(None if intent == CONTROLLER else intent, config=config, mode="train", duration_s=TRAIN_EPISODE_S)
     model = SAC("MlpPolicy", env, learning_starts=0, buffer_size=steps + n_demo + 10, batch_size=256,
                 policy_kwargs={"net_arch": list(net_arch)}, seed=seed, device="cpu", verbose=0,
                 ent_coef=ent_coef)

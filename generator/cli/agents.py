@@ -30,6 +30,19 @@ def _config(path: str | None, world: str) -> dict[str, Any]:
     return load_config(path) if path is not None else load_world(world)
 
 
+def _policy_names(config: dict[str, Any], intent: str | None) -> list[str]:
+    """The policies to train: one per intent named by ``--intent``, or a shared-controller world's one."""
+    from generator.policy_io import policy_names
+
+    names = list(policy_names(config))
+    if names == list(INTENTS):
+        return intent_option(intent)
+    if intent is not None:
+        raise GeneratorError(f"this world drives every intent with one shared controller ({names[0]!r}), so there is "
+                             f"no {intent!r} policy to train on its own; leave --intent out.")
+    return names
+
+
 def _policy_dir(policy_dir: str | None, world: str) -> Path:
     from generator.policy_io import world_policy_dir
 
@@ -63,11 +76,12 @@ def agents() -> None:
 @reports_errors
 def train_cmd(intent: str | None, steps: int | None, seed: int, config_path: str | None, out_dir: str | None,
               init_from: str | None, world: str) -> None:
-    """Train one SAC policy per intent and save it with its sidecar JSON and training curves."""
+    """Train one SAC policy per intent (or a shared-controller world's one) and save it with its sidecar JSON and
+    training curves."""
     from generator.agents.training import train_agent
 
-    names = intent_option(intent)
     config = _config(config_path, world)
+    names = _policy_names(config, intent)
     out_dir = out_dir if out_dir is not None else str(TRAINED_POLICIES / world)  # never the shipped ones unless named
     for name in names:
         meta = train_agent(name, steps=steps, seed=seed, config=config, out_dir=out_dir, progress=True,
@@ -93,10 +107,12 @@ def eval_cmd(episodes: int, seed: int, intent: str | None, as_json: bool, determ
     """Run seeded 60 s episodes per intent and report the behaviour bars."""
     from generator.agents import load_policies
     from generator.agents.evaluate import BARS, bar_failures, evaluate_agents, world_bar_failures
+    from generator.policy_io import policy_names
 
     names = tuple(intent_option(intent))
     config = _config(config_path, world)
-    policies = load_policies(names, _policy_dir(policy_dir, world))
+    needed = policy_names(config)
+    policies = load_policies(names if needed == INTENTS else needed, _policy_dir(policy_dir, world))
     result = evaluate_agents(episodes, seed, config=config, policies=policies, intents=names,
                              deterministic=deterministic, progress=not as_json)
     if as_json:
@@ -119,7 +135,9 @@ def eval_cmd(episodes: int, seed: int, intent: str | None, as_json: bool, determ
 @world_option
 @reports_errors
 def plot_cmd(out: str, policy_dir: str | None, world: str) -> None:
-    """Draw the training curves of the three agents (actor loss, critic Q, episodic return)."""
+    """Draw the training curves of the agents (actor loss, critic Q, episodic return)."""
     from generator.agents.plot import plot_curves
+    from generator.config import load_world
+    from generator.policy_io import policy_names
 
-    click.echo(str(plot_curves(Path(out), _policy_dir(policy_dir, world))))
+    click.echo(str(plot_curves(Path(out), _policy_dir(policy_dir, world), policy_names(load_world(world)))))

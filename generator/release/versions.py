@@ -2,7 +2,8 @@
 
 ``schemas/versions.json`` is data shared with ``hint_data`` (which reads the hosting fields), read
 and checked against its schema by the one reader :mod:`schemas.registry`; the generator reads
-``episodes_per_class``, ``seed``, ``config``, ``ids`` and ``gate``.
+``episodes_per_class``, ``seed``, ``config``, ``ids``, ``gate`` and ``spatial_triggers`` (the spatial
+trigger distances of the release, default the layout's 1-5 m; 3.0 has no 1 m trigger).
 
 Per-episode seeds are arithmetic, so they are disjoint by construction and easy to reproduce::
 

@@ -17,7 +17,7 @@ import numpy as np
 
 import schemas
 from generator.episodes import EpisodeBatch
-from generator.release.build.triggers import find_triggers, snapshot_bytes
+from generator.release.build.triggers import SPATIAL, find_triggers, snapshot_bytes
 from generator.release.versions import episode_seed, test_episode_id, train_episode_id
 from generator.sensors.pipeline import observe
 from generator.world_stats import wall_distance
@@ -43,6 +43,7 @@ class Chunk:
     version: str
     base_seed: int
     id_key: bytes | None = field(default=None, repr=False)  # None: 1.0's recipe ids; in memory only
+    spatial: tuple[int, ...] = SPATIAL  # the release's spatial trigger distances (its preset's)
 
     @property
     def episode_ids(self) -> list[str]:
@@ -54,7 +55,7 @@ class Chunk:
 
 
 def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas: tuple[float, ...],
-                id_key: bytes | None = None) -> list[Chunk]:
+                id_key: bytes | None = None, spatial: tuple[int, ...] = SPATIAL) -> list[Chunk]:
     """The chunks of one split: its episodes in class order, in runs of ``CHUNK`` (classes may share a chunk)."""
     episodes = [(label, k) for label in range(3) for k in range(per_class)]
     chunks = []
@@ -62,7 +63,7 @@ def make_chunks(version: str, base_seed: int, split: str, per_class: int, sigmas
         run = episodes[lo: lo + CHUNK]
         labels, ks = tuple(e[0] for e in run), tuple(e[1] for e in run)
         seeds = tuple(episode_seed(base_seed, split, lab, k) for lab, k in run)
-        chunks.append(Chunk(split, labels, ks, seeds, sigmas, version, base_seed, id_key))
+        chunks.append(Chunk(split, labels, ks, seeds, sigmas, version, base_seed, id_key, spatial))
     return chunks
 
 
@@ -86,13 +87,12 @@ def shipped_recorder(labels: np.ndarray, seeds: np.ndarray, config: dict[str, An
 def behaviour_source(recorder: Recorder | None, world: str = "default") -> dict[str, Any]:
     """What drove the episodes, for the manifest: the shipped policies' sha256, or the custom recorder's name."""
     if recorder is None:
-        from generator.episodes import INTENTS
-        from generator.policy_io import policy_paths, world_policy_dir
+        from generator.policy_io import policy_paths, world_policy_dir, world_policy_names
         from schemas.kit.sha256 import sha256_file
 
         folder = world_policy_dir(world)
         return {"recorder": "generator.recorder.record_episodes", "sampling": "stochastic",
-                "policies": {i: sha256_file(policy_paths(i, folder)["zip"]) for i in INTENTS}}
+                "policies": {i: sha256_file(policy_paths(i, folder)["zip"]) for i in world_policy_names(world)}}
     func = getattr(recorder, "func", recorder)  # functools.partial
     name = f"{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', type(func).__name__)}"
     policies = getattr(recorder, "keywords", {}).get("policies")
@@ -111,12 +111,12 @@ def preload_policies(world: str = "default") -> int | None:
     stable-baselines3 import, which cost seconds per build), else from the SB3 zip; both give the same
     actions (see :class:`generator.sampling.NumpyActor`).
     """
-    from generator.episodes import INTENTS
-    from generator.policy_io import load_actor, load_policy, world_policy_dir
+    from generator.policy_io import load_actor, load_policy, world_policy_dir, world_policy_names
 
     if world not in _POLICIES:
         folder = world_policy_dir(world)
-        _POLICIES[world] = {intent: load_actor(intent, folder) or load_policy(intent, folder) for intent in INTENTS}
+        _POLICIES[world] = {name: load_actor(name, folder) or load_policy(name, folder)
+                            for name in world_policy_names(world)}
     if "torch" not in sys.modules:
         return None
     torch = sys.modules["torch"]
@@ -127,12 +127,12 @@ def preload_policies(world: str = "default") -> int | None:
 
 def check_shipped_policies(world: str = "default") -> None:
     """Refuse early (before any worker starts) when a shipped policy file of ``world`` is missing."""
-    from generator.episodes import INTENTS
     from generator.errors import PolicyError
-    from generator.policy_io import policy_paths, world_policy_dir
+    from generator.policy_io import policy_paths, world_policy_dir, world_policy_names
 
     folder = world_policy_dir(world)
-    missing = [str(policy_paths(i, folder)["zip"]) for i in INTENTS if not policy_paths(i, folder)["zip"].is_file()]
+    missing = [str(policy_paths(i, folder)["zip"]) for i in world_policy_names(world)
+               if not policy_paths(i, folder)["zip"].is_file()]
     if missing:
         raise PolicyError(f"the shipped behaviour policies of world {world!r} are missing ({', '.join(missing)}). "
                           f"Expected the trained SAC zip files in {folder}. Restore them from git or train them "
@@ -159,6 +159,8 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any], w
         "human_xy": batch.human_xy.astype(np.float64), "human_yaw": batch.human_yaw.astype(np.float64),
         "human_speed": batch.human_speed.astype(np.float32), "phase": batch.phase.astype(np.int8),
         "d_hr": batch.distance_to_robot(),
+        # a world with an explicit commitment time (3.0) writes it to the truth table
+        "commit_frame": batch.commit_frame.copy() if config["behaviours"]["commit"]["mode"] == "time" else None,
         "wall_distance": wall_distance(batch.human_xy, config).astype(np.float32),  # for the data card
         "actions": np.ascontiguousarray(batch.actions.astype(np.float32).transpose(2, 0, 1)),
         # column-major (C, E, T): the transposition for the Parquet columns happens here, in parallel
@@ -169,7 +171,8 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any], w
 
 def _snapshots(chunk: Chunk, batch: EpisodeBatch, observations: list[Any]) -> list[tuple[str, bytes, str]]:
     """Every snapshot file of a test chunk, made here in the worker: (relative path, bytes, sha256)."""
-    triggers = find_triggers(chunk.episode_ids, batch.labels, batch.distance_to_robot(), batch.rate_hz)
+    triggers = find_triggers(chunk.episode_ids, batch.labels, batch.distance_to_robot(), batch.rate_hz,
+                             chunk.spatial)
     out = []
     for o in observations:
         for trig in triggers:

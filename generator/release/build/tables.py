@@ -87,9 +87,9 @@ def labels_table(episode_ids: list[str], labels: np.ndarray) -> pa.Table:
 
 
 def truth_table(episode_ids: list[str], robot_pose: np.ndarray, human_xy: np.ndarray, human_yaw: np.ndarray,
-                d_hr: np.ndarray, phase: np.ndarray, rate_hz: int) -> pa.Table:
+                d_hr: np.ndarray, phase: np.ndarray, rate_hz: int, commit_frame: np.ndarray | None = None) -> pa.Table:
     """``test/truth.parquet``: keys, ground-truth poses (float64; ``robot_pose`` (E, 3) per episode), d_HR,
-    phase (name)."""
+    phase (name), and with ``commit_frame`` (E,) the episode's commitment frame on each of its rows (int32; 3.0)."""
     n_frames = human_yaw.shape[1]
     cols = _keys(episode_ids, n_frames, rate_hz)
     for i, name in enumerate(("x_R", "y_R", "yaw_R")):
@@ -100,4 +100,6 @@ def truth_table(episode_ids: list[str], robot_pose: np.ndarray, human_xy: np.nda
     cols["d_HR"] = pa.array(d_hr.reshape(-1).astype(np.float64))
     names = np.array(PHASES, dtype=object)
     cols["phase"] = pa.array(names[phase.reshape(-1).astype(np.int64)], pa.string())
+    if commit_frame is not None:
+        cols["commit_frame"] = pa.array(np.repeat(np.asarray(commit_frame, np.int32), n_frames))
     return pa.table(cols)

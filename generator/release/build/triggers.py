@@ -2,7 +2,10 @@
 
 Spatial trigger at ``r`` m: the first frame whose ground-truth ``d_HR <= r`` (none if the episode
 never comes that close). Temporal trigger at ``tau`` s: frame ``rate_hz * tau``. Trigger frames
-come from the ground truth, so they are the same at every noise level.
+come from the ground truth, so they are the same at every noise level. A release may use fewer
+spatial distances than the layout's (its preset's ``spatial_triggers``): 3.0 has no 1 m trigger,
+because adversaries keep 1 m from the robot by definition, so the mere existence of a 1 m snapshot
+would say "not adversarial".
 """
 
 from __future__ import annotations
@@ -32,12 +35,17 @@ class Trigger:
     label: int
 
 
-def find_triggers(episode_ids: list[str], labels: np.ndarray, d_hr: np.ndarray, rate_hz: int) -> list[Trigger]:
-    """Every trigger of the test episodes, in episode order, then spatial before temporal, by value."""
+SPATIAL: tuple[int, ...] = tuple(int(r) for r in LAYOUT["triggers"]["spatial"])
+
+
+def find_triggers(episode_ids: list[str], labels: np.ndarray, d_hr: np.ndarray, rate_hz: int,
+                  spatial: tuple[int, ...] = SPATIAL) -> list[Trigger]:
+    """Every trigger of the test episodes, in episode order, then spatial (at the distances ``spatial``)
+    before temporal, by value."""
     out = []
     n_frames = d_hr.shape[1]
     for e, eid in enumerate(episode_ids):
-        for r in LAYOUT["triggers"]["spatial"]:
+        for r in spatial:
             hit = np.flatnonzero(d_hr[e] <= r)
             if hit.size:
                 out.append(Trigger(f"{eid}-s{r}", e, eid, "spatial", int(r), int(hit[0]), int(labels[e])))

@@ -221,6 +221,7 @@ def _kept(result: dict[str, Any]) -> dict[str, Any]:
     the triggers and the data card (copies, so a Ray result's shared memory is released)."""
     xy = result["human_xy"]
     return {"rate_hz": int(result["rate_hz"]), "robot_pose": np.array(result["robot_pose"]),
+            "commit_frame": result.get("commit_frame"),
             "speed": np.array(result["human_speed"]), "d_hr": np.array(result["d_hr"]),
             "wall_distance": np.array(result["wall_distance"]),
             "levels": [{"err": position_error(o["lidar"], xy), "valid": np.array(o["valid"]),
@@ -243,7 +244,8 @@ def _spilled(result: dict[str, Any]) -> dict[str, np.ndarray]:
 def _write(build: _Build, root: Path) -> None:
     """Every file of the release into ``root``: tables, triggers, snapshots, data card, tool metadata, manifest."""
     p = build.preset
-    test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS, build.id_key)
+    test_chunks = make_chunks(p.version, p.seed, "test", p.test_per_class, NOISE_LEVELS, build.id_key,
+                              p.spatial_triggers)
     train_chunks = make_chunks(p.version, p.seed, "train", p.train_per_class, (0.0,))
     log = FileLog(root)
     meta = {"hint.dataset_version": p.version, "hint.format_version": LAYOUT["format_version"],
@@ -372,13 +374,14 @@ def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scra
     cw, pw = (a[order] for a in _addresses(chunks, 0))
     d_hr = _joined(kept, "d_hr")[order]
     robot_pose = _joined(kept, "robot_pose")[order]
+    commit = _joined(kept, "commit_frame")[order] if kept[0]["commit_frame"] is not None else None
     groups = _row_groups(len(test_ids))
     log.write_table(FILES["test_labels"], tables.labels_table(test_ids, labels), meta)
     log.write_row_groups(FILES["test_truth"], (tables.truth_table(
         test_ids[g], robot_pose[g], scratch.gather("human_xy", cw[g], pw[g], 0),
-        scratch.gather("human_yaw", cw[g], pw[g], 0), d_hr[g], scratch.gather("phase", cw[g], pw[g], 0), rate)
-        for g in groups), meta)
-    triggers = find_triggers(test_ids, labels, d_hr, rate)
+        scratch.gather("human_yaw", cw[g], pw[g], 0), d_hr[g], scratch.gather("phase", cw[g], pw[g], 0), rate,
+        None if commit is None else commit[g]) for g in groups), meta)
+    triggers = find_triggers(test_ids, labels, d_hr, rate, p.spatial_triggers)
     log.write_table(FILES["test_triggers"], trigger_table(triggers, rate), meta)
     levels = {}
     for level, sigma in enumerate(NOISE_LEVELS):

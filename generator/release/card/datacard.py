@@ -177,9 +177,15 @@ def snapshots_section(card: Card) -> list[str]:
            f"{len(triggers) * len(card.noise_levels)} files). Test episodes per class: {p.test_per_class}.\n"]
     counts: dict[str, dict[str, dict[str, int]]] = {}
     rows, notes = [], []
+    dropped = [r for r in LAYOUT["triggers"]["spatial"] if r not in p.spatial_triggers]
+    if dropped:  # 3.0: a cell whose existence says the class is no trigger of the release
+        clearance = card.inputs["config"]["behaviours"]["adversarial"]["clearance"]
+        out.append(f"Spatial triggers at {', '.join(f'{r} m' for r in dropped)} are not part of this release: "
+                   f"adversarial people keep at least {clearance:g} m from the robot by definition, so the mere "
+                   f"existence of such a snapshot would tell the class.\n")
     for ttype, values in LAYOUT["triggers"].items():
         counts[ttype] = {}
-        for v in values:
+        for v in (p.spatial_triggers if ttype == "spatial" else values):
             cell = {name: sum(1 for t in triggers if t.trigger_type == ttype and t.trigger_value == v and
                               t.label == lab) for lab, name in enumerate(LABELS)}
             counts[ttype][str(v)] = cell
