@@ -38,7 +38,7 @@ def detect_people(geometry: LidarGeometry, scan: ScanWindows) -> np.ndarray:
     index = scan.index.reshape(frames, k)
     ranges = scan.ranges.reshape(frames, k)
     safe = np.clip(index, 0, geometry.n_beams - 1)
-    episode = np.arange(frames) // t  # each frame row's episode (its laser's pose)
+    episode = geometry.rows(e)[np.arange(frames) // t]  # each frame row's laser pose
     row = episode[:, None]
     fg = scan.valid.reshape(frames, k) & np.isfinite(ranges) & (ranges < geometry.wall_range[row, safe] - cfg[
         "background_margin"])

@@ -21,13 +21,14 @@ def head_pan(track_xy: np.ndarray, valid: np.ndarray, robot_pose: np.ndarray, co
     Args:
         track_xy: (E, T, 2) tracked person position in the lab frame (ignored where not ``valid``).
         valid: (E, T) bool, the track is valid.
-        robot_pose: (E, 3) each episode's robot ``x, y, yaw``.
+        robot_pose: (E, 3) each episode's robot ``x, y, yaw`` (or one (3,) pose for all).
         config: the sim config (``sensors.camera``).
         rate_hz: frames per second.
     """
     cam = config["sensors"]["camera"]
     limit = math.radians(cam["pan_limit_deg"])
     step = math.radians(cam["pan_rate_deg_s"]) / rate_hz
+    robot_pose = np.broadcast_to(np.asarray(robot_pose, np.float64).reshape(-1, 3), (len(valid), 3))
     rel = track_xy - robot_pose[:, None, :2]
     bearing = np.arctan2(rel[..., 1], rel[..., 0]) - robot_pose[:, None, 2]
     bearing = np.clip((bearing + np.pi) % (2 * np.pi) - np.pi, -limit, limit)

@@ -48,9 +48,14 @@ class LidarGeometry:
     def n_beams(self) -> int:
         return int(self.angles.shape[-1])
 
+    def rows(self, e: int) -> np.ndarray:
+        """(e,) the pose row of each of ``e`` episodes: its own, or the one pose a geometry of one laser has."""
+        return np.zeros(e, np.intp) if len(self.origin) == 1 else np.arange(e)
+
 
 def lidar_geometry(config: dict[str, Any], robot_pose: np.ndarray) -> LidarGeometry:
-    """Beam angles and the precomputed wall ranges for lasers at ``robot_pose`` (E, 3) ``x, y, yaw``."""
+    """Beam angles and the precomputed wall ranges for lasers at ``robot_pose`` (E, 3) ``x, y, yaw`` (or one (3,)
+    pose for every episode)."""
     robot_pose = np.asarray(robot_pose, dtype=np.float64).reshape(-1, 3)
     cfg = config["sensors"]["lidar"]
     width, length = config["world"]["lab_width"], config["world"]["lab_length"]
@@ -116,11 +121,12 @@ def scan_legs(geometry: LidarGeometry, legs: np.ndarray, range_noise: np.ndarray
     noise; the same draws at every noise level keep the levels paired.
     """
     cfg = geometry.cfg
-    rel = legs - geometry.origin[:, None, None, :]  # (E, T, 2, 2)
+    pose = geometry.rows(len(legs))
+    rel = legs - geometry.origin[pose, None, None, :]  # (E, T, 2, 2)
     bearing = np.arctan2(rel[..., 1], rel[..., 0])
     # Angle from the first beam, wrapped so that the blind sector is split evenly at both ends.
-    first = geometry.angles[:, 0, None, None]
-    gap = 2 * np.pi - (geometry.angles[:, -1, None, None] - first)
+    first = geometry.angles[pose, 0, None, None]
+    gap = 2 * np.pi - (geometry.angles[pose, -1, None, None] - first)
     offset = np.mod(bearing - first + gap / 2, 2 * np.pi) - gap / 2
     centre = np.rint(offset / geometry.resolution).astype(np.int32)  # (E, T, 2)
     w = geometry.window
@@ -135,7 +141,7 @@ def scan_legs(geometry: LidarGeometry, legs: np.ndarray, range_noise: np.ndarray
                      lower[..., None] - half + steps)
     valid = (index >= 0) & (index < geometry.n_beams)
     safe = np.clip(index, 0, geometry.n_beams - 1)
-    episode = np.arange(len(safe))[:, None, None]
+    episode = pose[:, None, None]
     c, s = geometry.cos[episode, safe], geometry.sin[episode, safe]
     true = geometry.wall32[episode, safe]
     r2 = np.float32(cfg["leg_radius"] ** 2)

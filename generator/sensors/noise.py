@@ -40,6 +40,7 @@ def odometry(robot_pose: np.ndarray, seeds: np.ndarray, n_frames: int, config: d
     noise plus the level's sigma."""
     cfg = config["sensors"]["odometry"]
     base = normals(seeds, STREAMS["odometry"], (n_frames, 3))
+    robot_pose = np.broadcast_to(np.asarray(robot_pose, np.float64).reshape(-1, 3), (len(seeds), 3))
     pose = robot_pose[:, None, :] + base * np.array([cfg["position_noise"], cfg["position_noise"],
                                                          cfg["yaw_noise"]])
     if sigma > 0:

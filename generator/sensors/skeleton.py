@@ -179,9 +179,10 @@ def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[st
     ``jitter`` (1 + len(sigmas), E, T, 33, 3) holds standard-normal draws: the first set scaled by
     the config's baseline landmark noise, one further set per noise level. ``pan`` (E, T) is the
     head's pan angle relative to the robot heading (:mod:`generator.sensors.head`); None: a fixed head.
-    ``robot_pose`` (E, 3) is each episode's robot ``x, y, yaw``.
+    ``robot_pose`` (E, 3) is each episode's robot ``x, y, yaw`` (or one (3,) pose for all).
     """
     cam = config["sensors"]["camera"]
+    robot_pose = np.broadcast_to(np.asarray(robot_pose, np.float64).reshape(-1, 3), (len(motion.xy), 3))
     lab = body_landmarks(motion, height).astype(np.float32)
     rel = lab[..., :2] - robot_pose[:, None, None, :2].astype(np.float32)
     if pan is None:

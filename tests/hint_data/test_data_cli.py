@@ -30,7 +30,7 @@ def test_list_shows_every_version():
 
 def test_list_json_has_the_hosting_fields():
     entries = json.loads(run("list", "--json").output)
-    assert [e["name"] for e in entries] == ["1.0", "2.0", "mini"]
+    assert [e["name"] for e in entries] == ["1.0", "2.0", "3.0", "mini"]
     assert {"mirrors", "archive_sha256", "manifest_sha256", "cache"} <= set(entries[0])
 
 
@@ -50,7 +50,7 @@ def test_info_of_a_cached_version_verifies_it(mini_installed):
 def test_info_unknown_version_exits_1_with_suggestion():
     result = run("info", "mnii")
     assert result.exit_code == 1
-    assert "Did you mean 'mini'?" in result.output and "1.0, 2.0, mini" in result.output
+    assert "Did you mean 'mini'?" in result.output and "1.0, 2.0, 3.0, mini" in result.output
 
 
 def test_verify_ok_and_damaged(mini_installed):
@@ -89,8 +89,8 @@ def test_get_replaces_a_corrupt_parquet(fake_generator, mini_installed):
 
 
 def test_get_unknown_version_exits_1(fake_generator, hint_data_home):
-    result = run("get", "3.0", "--no-progress")
-    assert result.exit_code == 1 and "unknown dataset version '3.0'" in result.output
+    result = run("get", "9.0", "--no-progress")
+    assert result.exit_code == 1 and "unknown dataset version '9.0'" in result.output
     assert fake_generator.calls == [] and list(hint_data_home.iterdir()) == []
 
 

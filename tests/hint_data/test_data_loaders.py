@@ -135,7 +135,7 @@ def test_noise_is_matched_to_the_released_level(mini_installed):
 def test_unknown_version_suggests_the_closest(hint_data_home):
     with pytest.raises(UnknownVersionError) as err:
         hint_data.load_train("mnii")
-    assert "Did you mean 'mini'?" in str(err.value) and "1.0, 2.0, mini" in str(err.value)
+    assert "Did you mean 'mini'?" in str(err.value) and "1.0, 2.0, 3.0, mini" in str(err.value)
 
 
 def test_registered_version_not_in_cache_says_how_to_get_it(hint_data_home):

@@ -18,7 +18,7 @@ pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_
 
 def test_registry_knows_the_three_releases():
     table = hint_data.versions()
-    assert list(table) == ["1.0", "2.0", "mini"]
+    assert list(table) == ["1.0", "2.0", "3.0", "mini"]
     paper = table["1.0"]
     assert paper.episodes_per_class == {"train": 100, "test": 100}
     assert table["2.0"].episodes_per_class == paper.episodes_per_class and table["2.0"].seed != paper.seed
@@ -33,7 +33,7 @@ def test_unknown_version_says_did_you_mean_and_lists_known(name, suggestion):
     with pytest.raises(UnknownVersionError) as err:
         registry.get_version(name)
     text = str(err.value)
-    assert f"Did you mean {suggestion!r}?" in text and "Known versions: 1.0, 2.0, mini" in text
+    assert f"Did you mean {suggestion!r}?" in text and "Known versions: 1.0, 2.0, 3.0, mini" in text
     assert isinstance(err.value, KeyError) and isinstance(err.value, DataError)
 
 
