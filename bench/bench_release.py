@@ -1,16 +1,19 @@
 """Time the dataset release writer (``hint-gen dataset``) and its peak memory.
 
-Builds ``mini`` with one worker (the reference) and with all cores, then the full ``1.0``
-release (600 episodes x 60 s, three noise levels, every snapshot) and the full ``2.0`` release
-(same counts, the 2.0 world, its shortcut gate included) with all cores, each in a fresh
-temporary folder and in a child process so that peak memory (max RSS of the process and of its
-workers) is measured per build. After each full build the same child times ``hint-data audit``
-on it (test snapshots); 2.0's build time, memory and audit time are reported as ratios against
-the 1.0 build of the same run. Episodes come from the behaviour recorder with the
-shipped SAC policies when they exist; otherwise from the same recorder and physics driven by the
-scripted stand-in policies (``--episodes scripted-policies``), which the output says.
+Builds ``mini`` with one worker (the reference) and with all cores, a mini-sized ``3.0`` (5 training
+and 5 test episodes per class: there is no 3.0 preset of mini's size; its gate is skipped as mini's
+is) with all cores, then the full ``1.0`` release (600 episodes x 60 s, three noise levels, every
+snapshot), the full ``2.0`` release (same counts, the 2.0 world, its shortcut gate included) and the
+full ``3.0`` release (same counts, the 3.0 world: one shared controller, a layout per episode, gated)
+with all cores, each in a fresh temporary folder and in a child process so that peak memory (max RSS
+of the process and of its workers) is measured per build. After each full build the same child times
+``hint-data audit`` on it (test snapshots); 2.0's build time, memory and audit time are reported as
+ratios against the 1.0 build of the same run, 3.0's against the 2.0 build. Episodes come from the
+behaviour recorder with the shipped SAC policies when they exist; otherwise from the same recorder
+and physics driven by the scripted stand-in policies (``--episodes scripted-policies``), which the
+output says.
 
-Usage: ``python bench/bench_release.py [--skip-full] [--episodes shipped|scripted-policies]``
+Usage: ``python bench/bench_release.py [--skip-full] [--full 2.0 3.0] [--episodes shipped|scripted-policies]``
 """
 
 from __future__ import annotations
@@ -28,14 +31,20 @@ import functools, json, resource, sys, time
 from pathlib import Path
 from generator.release import ReleaseOptions, build_release
 version, out, workers, source = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+per_class = int(sys.argv[5]) if sys.argv[5] != "-" else None
 recorder = None
 if source == "scripted-policies":
-    from generator.agents.scripted import scripted_policies
-    from generator.config import load_config
+    from generator.agents.scripted import ScriptedPolicy
+    from generator.config import load_world
+    from generator.policy_io import policy_names
     from generator.recorder import record_episodes
-    recorder = functools.partial(record_episodes, policies=scripted_policies(load_config()))
+    from generator.release.versions import preset
+    world = load_world(preset(version).config)
+    policies = {name: ScriptedPolicy(name, world) for name in policy_names(world)}
+    recorder = functools.partial(record_episodes, policies=policies)
 t0 = time.perf_counter()
-path = build_release(version, out, ReleaseOptions(workers=workers, progress=False, recorder=recorder))
+path = build_release(version, out, ReleaseOptions(workers=workers, progress=False, recorder=recorder,
+                                                   episodes_per_class=per_class))
 wall = time.perf_counter() - t0
 manifest = json.loads((path / "manifest.json").read_text())
 size = sum(f["size"] for f in manifest["files"])
@@ -115,10 +124,12 @@ def _tree_rss_mb(root: int) -> float:
     return total / 2**20
 
 
-def run(version: str, workers: int, source: str, audit: bool = False) -> dict:
-    """Build ``version`` in a child process; return its timing and size figures and the peak tree memory."""
+def run(version: str, workers: int, source: str, audit: bool = False, per_class: int | None = None) -> dict:
+    """Build ``version`` (``per_class`` episodes per class and split, default the preset's) in a child process;
+    return its timing and size figures and the peak tree memory."""
     with tempfile.TemporaryDirectory() as tmp:
-        proc = subprocess.Popen([sys.executable, "-c", CHILD, version, tmp, str(workers), source],
+        proc = subprocess.Popen([sys.executable, "-c", CHILD, version, tmp, str(workers), source,
+                                 "-" if per_class is None else str(per_class)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         peak = 0.0
         while proc.poll() is None:
@@ -141,7 +152,9 @@ def run(version: str, workers: int, source: str, audit: bool = False) -> dict:
 def main() -> int:
     """Run the builds and print a markdown summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--skip-full", action="store_true", help="only time mini")
+    parser.add_argument("--skip-full", action="store_true", help="only time mini and the mini-sized 3.0")
+    parser.add_argument("--full", nargs="+", default=["1.0", "2.0", "3.0"], choices=("1.0", "2.0", "3.0"),
+                        help="the full releases to build (default all three)")
     parser.add_argument("--episodes", choices=("auto", "shipped", "scripted-policies"), default="auto")
     args = parser.parse_args()
     source = args.episodes
@@ -158,9 +171,10 @@ def main() -> int:
     ref = run("mini", 1, source)
     rows.append(("mini", 1, ref))
     rows.append(("mini", cores, run("mini", cores, source)))
+    rows.append(("3.0 (5 + 5 per class)", cores, run("3.0", cores, source, per_class=5)))
     if not args.skip_full:
-        rows.append(("1.0", cores, run("1.0", cores, source, audit=True)))
-        rows.append(("2.0", cores, run("2.0", cores, source, audit=True)))
+        for version in args.full:
+            rows.append((version, cores, run(version, cores, source, audit=True)))
     print("| release | workers | episodes | wall s | CPU s (all processes) | wall / mini x1 wall | "
           "real-time collection / wall | files | MB | peak memory MB (PSS, all processes) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -172,15 +186,16 @@ def main() -> int:
     print(f"load average after: {os.getloadavg()[0]:.1f} (other processes share these cores)")
     for version, workers, r in rows:
         print(f"tracker RMS ({version}, workers {workers}): {json.dumps(r['tracker_rms_m'])}")
-    full = {version: r for version, _, r in rows if version in ("1.0", "2.0")}
-    if len(full) == 2:
-        one, two = full["1.0"], full["2.0"]
-        print(f"\n2.0 / 1.0 (same run): build wall {two['wall_s'] / one['wall_s']:.2f}, peak memory "
-              f"{two['tree_rss_mb'] / one['tree_rss_mb']:.2f} (2.0's build includes its shortcut gate: {two['gate']})")
-        for version, r in full.items():
-            print(f"hint-data audit {version}: {r['audit_s']:.1f} s wall ({r['audit_s'] / one['wall_s']:.2f} of the "
-                  f"1.0 build), {r['audit_cpu_s']:.1f} CPU s, {r['audit_rss_mb']:.0f} MB peak, probes "
-                  f"{'pass' if r['audit_passed'] else 'find a shortcut'}")
+    full = {version: r for version, _, r in rows if version in ("1.0", "2.0", "3.0")}
+    for new, old in (("2.0", "1.0"), ("3.0", "2.0")):
+        if new in full and old in full:
+            a, b = full[old], full[new]
+            print(f"\n{new} / {old} (same run): build wall {b['wall_s'] / a['wall_s']:.2f}, peak memory "
+                  f"{b['tree_rss_mb'] / a['tree_rss_mb']:.2f} ({new}'s build includes its shortcut gate: {b['gate']})")
+    for version, r in full.items():
+        print(f"hint-data audit {version}: {r['audit_s']:.1f} s wall ({r['audit_s'] / r['wall_s']:.2f} of its "
+              f"build), {r['audit_cpu_s']:.1f} CPU s, {r['audit_rss_mb']:.0f} MB peak, probes "
+              f"{'pass' if r['audit_passed'] else 'find a shortcut'}")
     return 0
 
 

@@ -17,7 +17,7 @@ from generator.cli import cli
 from generator.config import load_config, load_world
 from generator.episodes import INTENTS
 from generator.errors import PolicyError
-from generator.policy_io import FORMAT, load_policy, policy_paths, read_meta
+from generator.policy_io import FORMAT, load_policy, policy_names, policy_paths, read_meta
 from schemas.kit.sha256 import sha256_file
 
 CONFIG = load_config()
@@ -92,6 +92,24 @@ def test_recorded_sac_episodes_are_reproducible(tiny_policies):
     assert np.array_equal(one.human_xy[0], a.human_xy[1]) and np.array_equal(one.actions[0], a.actions[1])
 
 
+@pytest.mark.training
+def test_the_shared_controller_trains_as_one_policy_for_every_class(tmp_path):
+    """3.0: one 13-input network, trained on the legs of every class, drives all three."""
+    from generator.agents.training import train_agent
+    from generator.policy_io import CONTROLLER
+    from generator.recorder import record_episodes
+
+    world = load_world("3.0")
+    meta = train_agent(CONTROLLER, steps=TINY_STEPS, seed=1, config=world, out_dir=tmp_path, progress=False)
+    assert meta["demonstrations"] == demo_count(TINY_STEPS)
+    assert meta["behaviour_config_digest"] == behaviour_digest(world)
+    policies = load_policies((CONTROLLER,), tmp_path)
+    assert policies[CONTROLLER].observation_space.shape == (13,)
+    batch = record_episodes(np.array([0, 1, 2]), np.array([9, 9, 9]), world, policies)
+    c = int(batch.commit_frame[0])
+    np.testing.assert_array_equal(batch.actions[0, :c], batch.actions[2, :c])  # one network, one command stream
+
+
 def test_missing_and_corrupt_policy_files_are_refused(tmp_path, tiny_policies):
     with pytest.raises(PolicyError, match="is missing"):
         load_policy("adversarial", tmp_path)
@@ -160,6 +178,7 @@ def test_plot_cli_draws_the_curves(tmp_path, tiny_policies):
      ["The 'intent' parameter of hint-gen agents --intent", "Got 'adversary' instead", "Did you mean 'adversarial'"]),
     (["agents", "train", "--intent", "friendly"],
      ["'intent'", "must be one of 'adversarial', 'collaborative', 'neutral'", "Got 'friendly' instead"]),
+    (["agents", "train", "--world", "3.0", "--intent", "neutral"], ["one shared controller", "leave --intent out"]),
     (["agents", "eval", "--policies", "{empty}"], ["is missing", "hint-gen agents train"]),
     (["agents", "eval", "--config", "{bad_config}"], ["unknown config key 'human.speed'"]),
     (["agents", "plot", "--out", "{empty}/x.png", "--policies", "{empty}"], ["training curves", "missing"]),
@@ -185,17 +204,19 @@ def test_usage_errors_exit_2():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("world", ["default", "2.0"])
+@pytest.mark.parametrize("world", ["default", "2.0", "3.0"])
 def test_shipped_policies_meet_the_behaviour_bars(world):
     """The policies in the repository, evaluated like `hint-gen agents eval --episodes 50 --world W`;
-    the 2.0 world's agents also meet section 11's world bars (wall contact, visibility)."""
+    the named worlds' agents also meet section 11's world bars (wall contact, visibility). 3.0 has one
+    controller for every intent."""
     config = load_world(world)
     folder = world_policy_dir(world)
-    result = evaluate_agents(episodes=50, seed=0, config=config, policies=load_policies(directory=folder))
+    names = policy_names(config)
+    result = evaluate_agents(episodes=50, seed=0, config=config, policies=load_policies(names, directory=folder))
     assert bar_failures(result) == [], result
     if world != "default":
         assert world_bar_failures(result) == [], result
-    for intent in INTENTS:
+    for intent in names:
         meta = read_meta(intent, folder)
         assert meta["behaviour_config_digest"] == behaviour_digest(config), f"{intent}: trained with another config"
         assert policy_paths(intent, folder)["zip"].stat().st_size < 1_000_000

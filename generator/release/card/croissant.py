@@ -104,6 +104,8 @@ def column_description(table: str, column: str, rate_hz: int) -> str:
         "a2": "The behaviour agent's angular-velocity command, normalised to [-1, 1].",
         "d_HR": "Ground-truth distance between the person and the robot (m).",
         "phase": "Behaviour phase of the agent: approach, engaged, deliver, explore or failed.",
+        "commit_frame": "Private: the episode's commitment frame, the same on each of its rows: before it the person "
+                        "walks the route shared by every class (phase route), from it toward the class goal.",
         "snapshot_id": "Snapshot id: <episode_id>-s<r> (spatial) or <episode_id>-t<tau> (temporal).",
         "trigger_type": "spatial (first frame within r m of the robot) or temporal (frame 10 * tau).",
         "trigger_value": "r in metres for a spatial trigger, tau in seconds for a temporal one.",
