@@ -33,7 +33,7 @@ def record(world: str, per_class: int, seed: int):
     """Ground-truth episodes of ``world`` with its shipped policies, ``per_class`` per class."""
     from generator.config import load_world
     from generator.episodes import EpisodeBatch
-    from generator.release.simulate import preload_policies, shipped_recorder
+    from generator.release.build.simulate import preload_policies, shipped_recorder
 
     config = load_world(world, overrides={"episode": {"duration_s": SECONDS}})
     preload_policies(world)

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from generator.episodes import INTENTS, PHASES
-from generator.layout import Layout
+from generator.layout import Layout, approach_point, dropoffs  # the config's one layout (1.0, 2.0)
 
 ADV, COL, NEU = (INTENTS.index(name) for name in ("adversarial", "collaborative", "neutral"))
 P_APPROACH, P_ENGAGED, P_DELIVER, P_EXPLORE, P_FAILED, P_ROUTE = (PHASES.index(name) for name in PHASES)
@@ -56,18 +56,6 @@ GOAL_BONUS = 100.0
 FAIL_PENALTY = -100.0
 _MIN_LEG = 1.5  # m: a new neutral waypoint is at least this far from the person
 _WAYPOINT_TRIES = 64
-
-
-def approach_point(config: dict[str, Any]) -> np.ndarray:
-    """(2,) the collaborative target: ``approach_offset`` in front of the robot."""
-    robot = config["robot"]
-    offset = config["behaviours"]["collaborative"]["approach_offset"]
-    return np.array([robot["x"] + offset * np.cos(robot["yaw"]), robot["y"] + offset * np.sin(robot["yaw"])])
-
-
-def dropoffs(config: dict[str, Any]) -> np.ndarray:
-    """(k, 2) the adversarial drop-off zone centres, in alternation order."""
-    return np.asarray(config["behaviours"]["adversarial"]["dropoffs"], dtype=np.float64)
 
 
 def arrival_radii(config: dict[str, Any]) -> np.ndarray:

@@ -45,6 +45,18 @@ class Layout:
         return self.robot_pose[:, :2]
 
 
+def approach_point(config: dict[str, Any]) -> np.ndarray:
+    """(2,) the config's collaborative target: ``approach_offset`` in front of the robot."""
+    robot = config["robot"]
+    offset = config["behaviours"]["collaborative"]["approach_offset"]
+    return np.array([robot["x"] + offset * np.cos(robot["yaw"]), robot["y"] + offset * np.sin(robot["yaw"])])
+
+
+def dropoffs(config: dict[str, Any]) -> np.ndarray:
+    """(k, 2) the config's adversarial drop-off zone centres, in alternation order."""
+    return np.asarray(config["behaviours"]["adversarial"]["dropoffs"], dtype=np.float64)
+
+
 def jitters(config: dict[str, Any]) -> bool:
     """True when ``config`` draws a layout per episode (any jitter above 0)."""
     robot = config["robot"]
@@ -62,8 +74,6 @@ def nominal_pose(config: dict[str, Any]) -> np.ndarray:
 
 def fixed_layout(config: dict[str, Any], n: int) -> Layout:
     """The config's one layout, repeated for ``n`` episodes (1.0, 2.0)."""
-    from generator.behaviours import approach_point, dropoffs
-
     return Layout(robot_pose=np.tile(nominal_pose(config), (n, 1)), approach=np.tile(approach_point(config), (n, 1)),
                   dropoffs=np.tile(dropoffs(config)[None], (n, 1, 1)))
 
@@ -74,8 +84,6 @@ def draw_layout(config: dict[str, Any], rngs: list[np.random.Generator]) -> Layo
     Each episode makes the same draws in the same order whatever its class, so its later draws
     from the same generator do not depend on the class either.
     """
-    from generator.behaviours import dropoffs
-
     robot, col = config["robot"], config["behaviours"]["collaborative"]
     adv, world = config["behaviours"]["adversarial"], config["world"]
     nominal, tables = nominal_pose(config), dropoffs(config)

@@ -27,9 +27,10 @@ ORDER: dict[str, list[str]] = {
     "schemas": ["kit", "registry"],
     "schemas.kit": ["atomic extras lazy sha256 suggest version", "clikit params"],
     "generator": [
-        "errors sampling world world_stats",
+        "errors layout sampling world world_stats",
         "config episodes",
         "behaviours policy_io sensors",
+        "planner",
         "batch",
         "recorder",
         "render",  # render_simulated_episode records the episode it draws

@@ -13,8 +13,8 @@ from generator.agents.scripted import ScriptedPolicy
 from generator.config import load_world
 from generator.policy_io import CONTROLLER
 from generator.recorder import record_episodes
-from generator.release import build_release
-from generator.release.scripted import scripted_episodes
+from generator.release import ReleaseOptions, build_release
+from generator.release.build.scripted import scripted_episodes
 from generator.release.versions import preset
 from hint_data.release import open_release
 
@@ -25,8 +25,8 @@ LAYOUT = schemas.layout()
 def release_3_0(tmp_path_factory):
     """3.0 with two episodes per class, from the physics recorder driven by the scripted controller."""
     recorder = functools.partial(record_episodes, policies={CONTROLLER: ScriptedPolicy(CONTROLLER, load_world("3.0"))})
-    return build_release("3.0", tmp_path_factory.mktemp("r3"), episodes_per_class=2, workers=1, recorder=recorder,
-                         progress=False)
+    return build_release("3.0", tmp_path_factory.mktemp("r3"),
+                         ReleaseOptions(episodes_per_class=2, workers=1, recorder=recorder, progress=False))
 
 
 def test_the_3_0_preset_has_the_counts_of_2_0_and_no_1_m_trigger():
@@ -64,7 +64,7 @@ def test_a_3_0_release_has_no_1_m_cell_and_records_the_commitment(release_3_0):
 
 
 def test_a_2_0_truth_table_keeps_its_columns(tmp_path):
-    root = build_release("mini", tmp_path, episodes_per_class=1, workers=1, recorder=scripted_episodes,
-                         progress=False)
+    root = build_release("mini", tmp_path, ReleaseOptions(episodes_per_class=1, workers=1, recorder=scripted_episodes,
+                                                          progress=False))
     truth = open_release(root).read_numpy_table("test_truth")
     assert [c for c in truth.columns if c not in ("episode_id", "frame", "t")] == LAYOUT["truth_columns"]

@@ -40,9 +40,9 @@ def test_optional_fields_take_the_schema_default():
 
 
 def test_a_new_entry_with_the_fields_of_another_is_read():
-    table = registry.parse(broken(lambda d: d.update({"3.0": {**d["2.0"], "seed": 4}})))
-    assert list(table)[-1] == "3.0" and table["3.0"].seed == 4
-    assert dataclasses.replace(table["3.0"], name="2.0", seed=table["2.0"].seed) == table["2.0"]
+    table = registry.parse(broken(lambda d: d.update({"9.0": {**d["2.0"], "seed": 4}})))
+    assert list(table)[-1] == "9.0" and table["9.0"].seed == 4
+    assert dataclasses.replace(table["9.0"], name="2.0", seed=table["2.0"].seed) == table["2.0"]
 
 
 def _wrong_type(spec: dict) -> object:
