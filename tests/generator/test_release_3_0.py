@@ -60,11 +60,15 @@ def test_a_3_0_release_has_no_1_m_cell_and_records_the_commitment(release_3_0):
     assert np.abs(lidar["x_R"].to_numpy() - truth["x_R"].to_numpy()).max() < 0.05  # odometry sees the drawn pose
     card = (release_3_0 / "DATACARD.md").read_text()
     assert "Spatial triggers at 1 m are not part of this release" in card and "| spatial 1 m |" not in card
+    assert "### One controller, a commitment time, a layout per episode" in card
+    assert set(rel.manifest["counts"]["commit_s"]) == {"adversarial", "collaborative", "neutral"}
     assert set(rel.manifest["behaviour"]["policies"]) == {CONTROLLER}
 
 
 def test_a_2_0_truth_table_keeps_its_columns(tmp_path):
     root = build_release("mini", tmp_path, ReleaseOptions(episodes_per_class=1, workers=1, recorder=scripted_episodes,
                                                           progress=False))
-    truth = open_release(root).read_numpy_table("test_truth")
+    rel = open_release(root)
+    truth = rel.read_numpy_table("test_truth")
     assert [c for c in truth.columns if c not in ("episode_id", "frame", "t")] == LAYOUT["truth_columns"]
+    assert "commit_s" not in rel.manifest["counts"] and "One controller" not in (root / "DATACARD.md").read_text()

@@ -355,7 +355,9 @@ def _write_train(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], fir
         splits[g], labels[g], scratch.gather("actions", cw[g], pw[g], 1)) for g in groups), meta)
     log.write_row_groups(FILES["train_skeleton"], (tables.skeleton_table(
         ids[g], scratch.gather("skeleton0", cw[g], pw[g], 1), rate, splits[g], labels[g]) for g in groups), meta)
+    commit = _joined(kept, "commit_frame") if kept[0]["commit_frame"] is not None else None
     return {"labels": labels, "splits": splits, "speed": _joined(kept, "speed"), "d_hr": _joined(kept, "d_hr"),
+            "commit_frame": commit,
             "err": _joined(kept, "err", 0), "valid": _joined(kept, "valid", 0),
             "skeleton_counts": _joined(kept, "skeleton_counts", 0), "person": _joined(kept, "person", 0),
             "wall_distance": _joined(kept, "wall_distance")}
@@ -396,4 +398,5 @@ def _write_test(p: Preset, chunks: list[Chunk], kept: list[dict[str, Any]], scra
     if sum(1 for f in log.entries if f.endswith(".pkl")) != len(triggers) * len(NOISE_LEVELS):
         raise ReleaseError("the snapshot files do not match the trigger table; this is a bug, please report it.")
     return {"labels": labels, "speed": _joined(kept, "speed")[order], "d_hr": d_hr, "levels": levels,
+            "commit_frame": commit,
             "wall_distance": _joined(kept, "wall_distance")[order], "triggers": triggers, "rate_hz": rate}

@@ -85,4 +85,47 @@ def render_world_section(inputs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
         "valid-track shares within 10 points between classes): "
         + ("all met." if not misses else "MISSED: " + "; ".join(misses) + "."),
     ])
-    return text, {"world_shares": {name: {k: round(v, 4) for k, v in s.items()} for name, s in shares.items()}}
+    summary: dict[str, Any] = {"world_shares": {name: {k: round(v, 4) for k, v in s.items()}
+                                                for name, s in shares.items()}}
+    if inputs["config"]["behaviours"]["controller"] == "shared":
+        commit_text, summary["commit_s"] = render_commitment(inputs)
+        text += commit_text
+    return text, summary
+
+
+def render_commitment(inputs: dict[str, Any]) -> tuple[str, dict[str, list[float]]]:
+    """The 3.0 world's paragraph: one controller, the commitment times per class, the layout and gaze draws."""
+    config, train, test = inputs["config"], inputs["train"], inputs["test"]
+    beh, robot = config["behaviours"], config["robot"]
+    commit, adv, col = beh["commit"], beh["adversarial"], beh["collaborative"]
+    rate = inputs["rate_hz"]
+    labels = np.concatenate([train["labels"], test["labels"]])
+    frames = np.concatenate([train["commit_frame"], test["commit_frame"]]) if train.get("commit_frame") is not None \
+        else np.full(len(labels), -1)
+    quantiles, rows = {}, []
+    for lab, name in enumerate(LABELS):
+        seconds = frames[(labels == lab) & (frames >= 0)] / rate
+        if not seconds.size:
+            continue
+        q = np.quantile(seconds, [0.1, 0.5, 0.9])
+        quantiles[name] = [round(float(v), 2) for v in q]
+        rows.append([name, int(seconds.size), f"{q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f}",
+                     f"{beh[name]['glance_rate_mean']:g}/s"])
+    text = "\n".join([
+        "\n\n### One controller, a commitment time, a layout per episode (docs/design.md section 13)\n",
+        "One goal-conditioned SAC policy walks every class; it never sees the class. Each episode draws its "
+        f"commitment time from one lognormal for every class (median {commit['time_median_s']:g} s, log std "
+        f"{commit['time_sigma']:g}, clipped to {commit['time_min_s']:g}-{commit['time_max_s']:g} s): before it "
+        "the person walks via points of the shared route with the adversary's keep-out disc (phase `route`), from "
+        "it toward the class goal. Before commitment every class's motion comes from the same draws and the same "
+        "controller; the commitment frame is in the private `test/truth.parquet` (`commit_frame`). Each person "
+        f"also draws a rate of glances at the robot, Gamma with shape {beh['gaze']['shape']:g} and the class "
+        "mean below. The layout is drawn per episode: the robot moves by up to "
+        f"+-{robot['x_jitter']:g} m / +-{robot['y_jitter']:g} m and turns by up to +-{robot['yaw_jitter']:g} rad; "
+        f"its drop-off tables move with it, plus up to +-{adv['dropoff_jitter_x']:g} m / "
+        f"+-{adv['dropoff_jitter_y']:g} m each; the approach point lies "
+        f"{col['approach_offset']:g} +- {col['approach_jitter_along']:g} m ahead of it and up to "
+        f"{col['approach_jitter_lateral']:g} m to either side.\n",
+        _table(["class", "episodes", "commitment s p10 / p50 / p90", "glance rate mean"], rows),
+    ])
+    return text, quantiles
