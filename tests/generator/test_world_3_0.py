@@ -174,3 +174,26 @@ def test_2_0_records_the_frame_it_leaves_the_shared_route():
     one = record_episodes(np.array([ADV]), np.array([21]), load_config(),
                           {i: ScriptedPolicy(i, load_config()) for i in INTENTS})
     assert one.commit_frame[0] == 0  # 1.0 has no shared route
+
+
+def test_the_controller_training_env_draws_every_kind_of_leg():
+    """LabEnv(None, mode="train") of a shared world: gymnasium's checker passes; each leg sets its class goal."""
+    from gymnasium.utils.env_checker import check_env
+
+    from generator.env import LabEnv
+    from generator.errors import GeneratorError
+
+    env = LabEnv(None, config=WORLD, mode="train", duration_s=30.0)
+    check_env(env, skip_render_check=True)
+    seen = set()
+    for seed in range(60):
+        env.reset(seed=seed)
+        state = env.batch.state
+        seen.add(PHASES[int(state.phase[0])])
+        radius = env.batch.observe()[0, 12] / OBS_SCALE
+        committed = planner.class_keep_out(WORLD)[state.labels[0]]
+        expected = committed if state.committed[0] else planner.route_keep_out(WORLD)
+        assert radius == pytest.approx(expected, abs=1e-6)
+    assert seen == {"route", "approach", "deliver", "explore"}
+    with pytest.raises(GeneratorError, match="needs an intent"):
+        LabEnv(None, config=WORLD)  # record mode walks one class's episode
