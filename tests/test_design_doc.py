@@ -16,10 +16,10 @@ def _shipped_text_files() -> list[Path]:
     return [ROOT / n for n in names if Path(n).suffix in suffixes and (ROOT / n).is_file()]
 
 
-def test_design_doc_sections_are_numbered_one_to_twelve():
+def test_design_doc_sections_are_numbered_from_one_without_gaps():
     text = (ROOT / "docs" / "design.md").read_text(encoding="utf-8")
     numbers = [int(n) for n in re.findall(r"^## (\d+)\. ", text, flags=re.M)]
-    assert numbers == list(range(1, 13))
+    assert numbers == list(range(1, len(numbers) + 1)) and len(numbers) >= 14  # 13: release 3.0, 14: the board
 
 
 def test_no_file_cites_a_design_file_outside_the_repository():
