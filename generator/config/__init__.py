@@ -34,6 +34,8 @@ ADDED_AFTER_1_0: tuple[str, ...] = (
     "behaviours.route", "behaviours.pause", "behaviours.collaborative.brake",
     "sensors.camera.torso_needs_visibility", "sensors.camera.pan_follows_track", "sensors.camera.pan_limit_deg",
     "sensors.camera.pan_rate_deg_s",
+    "sensors.camera.estimator", "sensors.cues.head_lag_s", "sensors.cues.per_person_glances",
+    "sensors.cues.glance_min_s", "sensors.cues.glance_max_s", "sensors.cues.anticipation",
 )
 
 
@@ -106,7 +108,11 @@ def _check_consistency(config: dict[str, Any]) -> None:
               config["behaviours"]["route"]["via_max"]),
              ("behaviours.pause", config["behaviours"]["pause"]["min_s"], config["behaviours"]["pause"]["max_s"]),
              ("behaviours.neutral.near_robot", config["behaviours"]["neutral"]["near_robot_min"],
-              config["behaviours"]["neutral"]["near_robot_max"])]
+              config["behaviours"]["neutral"]["near_robot_max"]),
+             ("sensors.cues.glance", config["sensors"]["cues"]["glance_min_s"],
+              config["sensors"]["cues"]["glance_max_s"]),
+             ("sensors.cues.anticipation.lead", config["sensors"]["cues"]["anticipation"]["lead_min_s"],
+              config["sensors"]["cues"]["anticipation"]["lead_max_s"])]
     for name, low, high in pairs:
         if low > high:
             raise ConfigError(f"config keys {name}_min / _max: min must not exceed max, got {low} > {high}.")

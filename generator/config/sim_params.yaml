@@ -113,6 +113,16 @@ sensors:
     pan_follows_track: false  # true: the head pans to keep the tracked person centred (TIAGo-like head)
     pan_limit_deg: 75.0       # head pan limit either side of the robot heading
     pan_rate_deg_s: 90.0      # the head's top pan speed
+    estimator:                # the errors of an RGB pose estimator (3.0; docs/dataset.md "The 3.0 world").
+      enabled: false          #   false: 1.0/2.0's exact geometry (jitter landmark_noise, visibility 0 when hidden)
+      jitter_per_m: 0.0       # m: per-landmark jitter std = landmark_noise + jitter_per_m * distance
+      offset_per_m2: 0.0      # m: whole-skeleton offset std per frame = offset_per_m2 * distance^2 (depth error)
+      head_yaw_deg_per_m: 0.0 # deg: the face is turned by an error of std head_yaw_deg_per_m * distance
+      head_yaw_corr_s: 1.0    # s: correlation time of that error (AR(1); 0: white)
+      occluded_noise: 0.0     # m: extra position error std of a hidden or out-of-view landmark
+      occluded_visibility: 0.15   # mean visibility score of a hidden or out-of-view landmark
+      visibility_noise: 0.0   # std of the per-frame noise on every visibility score
+      visibility_depth_drop: 0.0  # a visible landmark's score falls by this share from 0 m to depth_max
   cues:                       # behaviour cues a camera can see (never the label); see DATACARD.md
     head_target_weight: 0.6   # head yaw = walking direction blended toward the current target by this weight
     max_head_yaw_deg: 75.0    # head yaw relative to the torso is limited to this
@@ -125,3 +135,15 @@ sensors:
       failed: 0.25
     wave_rate_per_s: 0.05     # wave-gesture onsets per second while the phase is 'engaged'
     wave_duration_s: 2.0
+    head_lag_s: 0.2           # s: the head turns toward its command as a first-order lag of this time constant
+    per_person_glances: false # true (3.0): glance onsets at the person's own rate (the episode batch's
+                              #   glance_rate_per_s, drawn by the behaviour side) instead of by phase
+    glance_min_s: 0.3         # with per_person_glances: each glance lasts a uniform glance_min_s..glance_max_s
+    glance_max_s: 1.0
+    anticipation:             # 3.0: the head turns toward the next target a lead time before the body
+      enabled: false          #   (Grasso et al. 1998, Patla et al. 1999); false: it follows the current target
+      lead_median_s: 0.8      # lead drawn per change of target: lognormal with this median ...
+      lead_log_sigma: 0.4     #   ... and this sigma of its log ...
+      lead_min_s: 0.2         #   ... clipped to lead_min_s..lead_max_s
+      lead_max_s: 1.5
+      near_target_m: 1.0      # m: closer to its target than this, the head turns back toward the walking direction

@@ -15,7 +15,9 @@ from typing import Any
 
 import numpy as np
 
-STREAMS = {"gait": 1, "range": 2, "cues": 3, "landmarks": 4, "odometry": 5}
+STREAMS = {"gait": 1, "range": 2, "cues": 3, "landmarks": 4, "odometry": 5,
+           # the 3.0 head and pose estimator (new streams, so the draws of 1.0 and 2.0 stay as they were)
+           "glances": 6, "leads": 7, "head_error": 8, "pose_offset": 9, "occluded": 10, "visibility": 11}
 
 
 def level_stream(sigma: float, base: int) -> int:

@@ -8,12 +8,15 @@ from typing import Any
 import numpy as np
 
 from generator.episodes import EpisodeBatch
+from generator.errors import GeneratorError
 from generator.sensors import noise
 from generator.sensors.detection import detect_people, slot_std
+from generator.sensors.estimator import estimator_draws
 from generator.sensors.gait import gait
+from generator.sensors.gaze import glance_frames, person_head, planned_targets
 from generator.sensors.head import head_pan
 from generator.sensors.lidar import leg_positions, lidar_geometry, scan_legs, window_size
-from generator.sensors.skeleton import BodyMotion, behaviour_cues, observe_skeleton
+from generator.sensors.skeleton import BodyMotion, behaviour_cues, observe_skeleton, wave_flags
 from generator.sensors.tracker import track_people
 
 
@@ -48,9 +51,7 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
     scan = scan_legs(geometry, legs, range_draws)
     detections = detect_people(geometry, scan)
 
-    head_yaw, wave = behaviour_cues(
-        batch.human_xy, batch.human_yaw, batch.target_xy, batch.phase.astype(np.int64), batch.robot_pose[:2],
-        config, batch.rate_hz, noise.uniforms(seeds, noise.STREAMS["cues"], (2, t)).transpose(1, 0, 2))
+    head_yaw, wave = _head_and_wave(batch, config)
     motion = BodyMotion(xy=batch.human_xy, yaw=batch.human_yaw, head_yaw=head_yaw, wave=wave, gait=g,
                         t=np.arange(t) / batch.rate_hz)
     # All noise levels are tracked in one pass (stacked along the episode axis).
@@ -66,7 +67,9 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
         [noise.normals(seeds, noise.STREAMS["landmarks"], (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)]
         + [noise.normals(seeds, noise.level_stream(s, 3), (1, t, 33, 3), np.float32).transpose(1, 0, 2, 3, 4)
            for s in sigmas])
-    skeletons = observe_skeleton(motion, batch.robot_pose, config, height, jitter, sigmas, pan)
+    estimator = (estimator_draws(seeds, t, config, batch.rate_hz)
+                 if config["sensors"]["camera"]["estimator"]["enabled"] else None)
+    skeletons = observe_skeleton(motion, batch.robot_pose, config, height, jitter, sigmas, pan, estimator)
 
     out = []
     for k, (sigma, skeleton) in enumerate(zip(sigmas, skeletons, strict=True)):
@@ -75,3 +78,50 @@ def observe(batch: EpisodeBatch, config: dict[str, Any], sigmas: tuple[float, ..
         out.append(Observation(sigma=float(sigma), lidar=lidar.astype(np.float32), track_valid=valid,
                                skeleton=skeleton))
     return out
+
+
+def uses_person_head(config: dict[str, Any]) -> bool:
+    """Whether the config selects the 3.0 head (:mod:`generator.sensors.gaze`) over the 1.0 / 2.0 one."""
+    cues = config["sensors"]["cues"]
+    return bool(cues["per_person_glances"] or cues["anticipation"]["enabled"])
+
+
+def _head_and_wave(batch: EpisodeBatch, config: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """(E, T) head heading and wave flags of the batch's people, by the head model the config selects."""
+    seeds, t, rate = batch.seeds, batch.n_frames, batch.rate_hz
+    cue_draws = noise.uniforms(seeds, noise.STREAMS["cues"], (2, t)).transpose(1, 0, 2)
+    phase = batch.phase.astype(np.int64)
+    if not uses_person_head(config):
+        return behaviour_cues(batch.human_xy, batch.human_yaw, batch.target_xy, phase, batch.robot_pose[:2],
+                              config, rate, cue_draws)
+    cues = config["sensors"]["cues"]
+    planned = batch.target_xy
+    if cues["anticipation"]["enabled"]:
+        planned = planned_targets(batch.target_xy, batch.human_speed, batch.human_omega,
+                                  noise.normals(seeds, noise.STREAMS["leads"], (t,)), config, rate)
+    if cues["per_person_glances"]:
+        glance = glance_frames(person_glance_rates(batch), noise.uniforms(seeds, noise.STREAMS["glances"], (2, t))
+                               .transpose(1, 0, 2), config, rate)
+    else:
+        glance = np.zeros((batch.n_episodes, t), bool)
+    head = person_head(batch.human_xy, batch.human_yaw, planned, glance, batch.robot_pose[:2], config, rate)
+    return head, wave_flags(phase, config, rate, cue_draws[1])
+
+
+def person_glance_rates(batch: EpisodeBatch) -> np.ndarray:
+    """(E,) each person's rate of glances at the robot (per second), drawn by the behaviour side.
+
+    The 3.0 world's recorder sets ``glance_rate_per_s`` on the batch (a trait of the person, like the
+    preferred speed); the sensors read it and never the label.
+    """
+    rates = getattr(batch, "glance_rate_per_s", None)
+    if rates is None:
+        raise GeneratorError(
+            "the config asks for glances at each person's own rate (sensors.cues.per_person_glances) but the "
+            "episode batch has no glance_rate_per_s. Record the episodes with a world that draws it (3.0), or "
+            "set sensors.cues.per_person_glances to false to use the rates by behaviour phase.")
+    rates = np.asarray(rates, float)
+    if rates.shape != (batch.n_episodes,) or not np.all(np.isfinite(rates) & (rates >= 0)):
+        raise GeneratorError(f"the episode batch's glance_rate_per_s must hold one finite rate >= 0 per episode "
+                             f"({batch.n_episodes}), got shape {rates.shape}. Fix the recorder that sets it.")
+    return rates

@@ -13,13 +13,15 @@ fewer than ``min_torso_visible`` of the shoulders and hips are in view has no pe
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from generator.episodes import PHASES
 from generator.sensors import gait as gm
+from generator.sensors.estimator import EstimatorDraws, head_yaw_error, landmark_error, visibility_scores
+from generator.sensors.gaze import relative_bearing, turn_head
 
 N_LANDMARKS = 33
 TORSO = (11, 12, 23, 24)
@@ -40,6 +42,9 @@ _FACE = {
     7: ((0.0, 0.075, 0.01), math.pi / 2), 8: ((0.0, -0.075, 0.01), -math.pi / 2),
     9: ((0.09, 0.025, -0.04), 0.3), 10: ((0.09, -0.025, -0.04), -0.3),
 }
+# (forward, left) of the 11 face landmarks in the head frame of a 1.75 m person: what a reader of the
+# skeleton fits to find the head's yaw (generator.release.head_cues)
+FACE_TEMPLATE = np.array([_FACE[i][0][:2] for i in range(11)])
 _LEFT_BODY = (11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31)
 _RIGHT_BODY = (12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32)
 
@@ -65,36 +70,32 @@ def _events(onset: np.ndarray, duration: int) -> np.ndarray:
     return (cs - shifted) > 0
 
 
+def wave_flags(phase: np.ndarray, config: dict[str, Any], rate_hz: int, uniforms: np.ndarray) -> np.ndarray:
+    """(E, T) frames of the wave gesture: onsets at ``wave_rate_per_s`` while engaged; ``uniforms`` (E, T)."""
+    cues = config["sensors"]["cues"]
+    engaged = phase == PHASES.index("engaged")
+    return _events(engaged & (uniforms < cues["wave_rate_per_s"] * (1.0 / rate_hz)),
+                   max(1, round(cues["wave_duration_s"] * rate_hz))) & engaged
+
+
 def behaviour_cues(human_xy: np.ndarray, human_yaw: np.ndarray, target_xy: np.ndarray, phase: np.ndarray,
                    robot_xy: np.ndarray, config: dict[str, Any], rate_hz: int, uniforms: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Head heading (E, T) and wave flags (E, T) from behaviour; ``uniforms`` (2, E, T) in [0, 1)."""
+    """Head heading (E, T) and wave flags (E, T) from behaviour; ``uniforms`` (2, E, T) in [0, 1).
+
+    The 1.0 / 2.0 head: glance onsets at a rate per behaviour phase, otherwise
+    ``head_target_weight`` of the way toward the current target (:mod:`generator.sensors.gaze` has
+    the 3.0 head that turns ahead of the body and glances at the person's own rate).
+    """
     cues = config["sensors"]["cues"]
     dt = 1.0 / rate_hz
     rates = np.array([cues["glance_rate_per_s"].get(name, 0.0) for name in PHASES])
     glance = _events(uniforms[0] < rates[phase] * dt, max(1, round(cues["glance_duration_s"] * rate_hz)))
-    engaged = phase == PHASES.index("engaged")
-    wave = _events(engaged & (uniforms[1] < cues["wave_rate_per_s"] * dt),
-                   max(1, round(cues["wave_duration_s"] * rate_hz))) & engaged
-
-    def rel(point: np.ndarray) -> np.ndarray:
-        d = point - human_xy
-        ang = np.arctan2(d[..., 1], d[..., 0]) - human_yaw
-        return (ang + np.pi) % (2 * np.pi) - np.pi
-
-    to_target = rel(target_xy)
-    to_robot = rel(np.broadcast_to(robot_xy, human_xy.shape))
+    wave = wave_flags(phase, config, rate_hz, uniforms[1])
+    to_target = relative_bearing(target_xy, human_xy, human_yaw)
+    to_robot = relative_bearing(np.broadcast_to(robot_xy, human_xy.shape), human_xy, human_yaw)
     command = np.where(glance, to_robot, cues["head_target_weight"] * to_target)
-    limit = math.radians(cues["max_head_yaw_deg"])
-    command = np.clip(command, -limit, limit)
-    # The head turns at a finite rate: a first-order lag of 0.2 s.
-    alpha = 1.0 - math.exp(-dt / 0.2)
-    head = np.empty_like(command)
-    current = command[:, 0]
-    for i in range(command.shape[1]):
-        current = current + alpha * (command[:, i] - current)
-        head[:, i] = current
-    return human_yaw + head, wave
+    return human_yaw + turn_head(command, config, rate_hz), wave
 
 
 def body_landmarks(motion: BodyMotion, height: float) -> np.ndarray:
@@ -173,15 +174,21 @@ def _normal_angles() -> tuple[np.ndarray, np.ndarray]:
 
 
 def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[str, Any], height: float,
-                     jitter: np.ndarray, sigmas: tuple[float, ...], pan: np.ndarray | None = None) -> list[np.ndarray]:
+                     jitter: np.ndarray, sigmas: tuple[float, ...], pan: np.ndarray | None = None,
+                     estimator: EstimatorDraws | None = None) -> list[np.ndarray]:
     """Camera-frame landmarks, one (E, T, 135) float32 array per noise level in ``sigmas``.
 
     ``jitter`` (1 + len(sigmas), E, T, 33, 3) holds standard-normal draws: the first set scaled by
     the config's baseline landmark noise, one further set per noise level. ``pan`` (E, T) is the
     head's pan angle relative to the robot heading (:mod:`generator.sensors.head`); None: a fixed head.
+    ``estimator``: the draws of a pose estimator's errors (:mod:`generator.sensors.estimator`, 3.0);
+    None: the exact geometry with the baseline jitter (1.0, 2.0).
     """
     cam = config["sensors"]["camera"]
-    lab = body_landmarks(motion, height).astype(np.float32)
+    distance = np.hypot(motion.xy[..., 0] - robot_pose[0], motion.xy[..., 1] - robot_pose[1])
+    shown = motion if estimator is None else replace(
+        motion, head_yaw=motion.head_yaw + head_yaw_error(estimator, distance, config))
+    lab = body_landmarks(shown, height).astype(np.float32)
     rel = lab[..., :2] - robot_pose[:2].astype(np.float32)
     if pan is None:
         yaw_r = robot_pose[2]
@@ -197,7 +204,8 @@ def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[st
     y = np.float32(cam["height"]) - lab[..., 2]
     tan_h, tan_v = math.tan(math.radians(cam["hfov_deg"]) / 2), math.tan(math.radians(cam["vfov_deg"]) / 2)
     in_view = (z >= cam["depth_min"]) & (z <= cam["depth_max"]) & (np.abs(x) <= tan_h * z) & (np.abs(y) <= tan_v * z)
-    # Self-occlusion: a landmark whose outward normal points away from the camera is hidden.
+    # Self-occlusion: a landmark whose outward normal points away from the camera is hidden (the true
+    # head, not the estimate, decides what the body hides).
     uses_head, angle = _normal_angles()
     base_c = np.where(uses_head, np.cos(motion.head_yaw)[..., None], np.cos(motion.yaw)[..., None]).astype(np.float32)
     base_s = np.where(uses_head, np.sin(motion.head_yaw)[..., None], np.sin(motion.yaw)[..., None]).astype(np.float32)
@@ -206,13 +214,19 @@ def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[st
     dist = np.maximum(np.hypot(rel[..., 0], rel[..., 1]), 1e-6)
     facing = -(rel[..., 0] * nx + rel[..., 1] * ny) / dist  # cosine between the normal and the way to the camera
     threshold = np.where(np.arange(N_LANDMARKS) <= 10, 0.0, -0.5).astype(np.float32)
-    vis = np.where(in_view & (facing > threshold),
-                   np.clip(0.55 + 0.45 * (facing - threshold) / (1 - threshold), 0.55, 1.0), 0.0).astype(np.float32)
+    seen = in_view & (facing > threshold)
+    score = np.clip(0.55 + 0.45 * (facing - threshold) / (1 - threshold), 0.55, 1.0)
     # A person is detected when enough of the torso is in view; with torso_needs_visibility (2.0) the
-    # torso landmarks must also be visible (vis > 0), so a detected frame never has visibility all 0.
-    torso = (vis if cam["torso_needs_visibility"] else in_view)[..., list(TORSO)]
-    person = ((torso > 0).sum(-1) >= cam["min_torso_visible"]).astype(np.float32)[..., None]
-    base = np.stack([x, y, z], -1) + np.float32(cam["landmark_noise"]) * jitter[0]
+    # torso landmarks must also be seen (not hidden by the body), so a detected frame always shows a landmark.
+    torso = (seen if cam["torso_needs_visibility"] else in_view)[..., list(TORSO)]
+    person = (torso.sum(-1) >= cam["min_torso_visible"]).astype(np.float32)[..., None]
+    coords = np.stack([x, y, z], -1)
+    if estimator is None:
+        vis = np.where(seen, score, 0.0).astype(np.float32)
+        base = coords + np.float32(cam["landmark_noise"]) * jitter[0]
+    else:
+        vis = visibility_scores(score, seen, distance, estimator, config)
+        base = coords + landmark_error(estimator, jitter[0], distance, seen, config)
     outputs = []
     for k, sigma in enumerate(sigmas):
         noisy = base + np.float32(sigma) * jitter[1 + k] if sigma > 0 else base
