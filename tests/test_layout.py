@@ -38,7 +38,7 @@ ORDER: dict[str, list[str]] = {
         "cli",
     ],
     "generator.release": ["options versions", "audit card", "build"],
-    "generator.release.audit": ["features", "probes", "folder", "gate"],
+    "generator.release.audit": ["features head_cues", "probes", "folder", "gate"],
     "generator.release.build": ["memory scratch scripted tables triggers", "files simulate", "ray_executor",
                                 "executors", "writer"],
     "generator.release.card": ["croissant figure huggingface world", "flaws metadata", "datacard"],

@@ -24,6 +24,9 @@ from generator.sensors.estimator import EstimatorDraws, head_yaw_error, landmark
 from generator.sensors.gaze import relative_bearing, turn_head
 
 N_LANDMARKS = 33
+# A landmark whose visibility is above this counts as seen (MediaPipe's usual threshold). 1.0 and 2.0 write
+# 0 for hidden landmarks and at least 0.55 for seen ones, so there it is the same as visibility > 0.
+VISIBLE = 0.5
 TORSO = (11, 12, 23, 24)
 NAMES: tuple[str, ...] = (
     "nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye", "right_eye_outer",

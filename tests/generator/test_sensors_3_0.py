@@ -12,8 +12,8 @@ import pytest
 from generator.config import load_config, load_world
 from generator.episodes import PHASES, EpisodeBatch
 from generator.errors import GeneratorError
-from generator.release.head_cues import head_minus_torso, head_to_robot, looking_at_robot
-from generator.release.scripted import scripted_episodes
+from generator.release.audit.head_cues import head_minus_torso, head_to_robot, looking_at_robot
+from generator.release.build.scripted import scripted_episodes
 from generator.sensors import noise
 from generator.sensors.estimator import jitter_std, offset_std
 from generator.sensors.gaze import body_onsets, glance_frames, person_head, planned_targets, target_changes, turn_leads
@@ -295,3 +295,41 @@ def test_new_sensor_keys_are_validated():
         load_config(overrides={"sensors": {"cues": {"anticipation": {"lead_log_sigma": 5.0}}}})
     with pytest.raises(ConfigError, match="must be a boolean"):
         load_config(overrides={"sensors": {"camera": {"estimator": {"enabled": "yes"}}}})
+
+
+def record_3_0(labels, seeds, config=None, **kwargs) -> EpisodeBatch:
+    """A stand-in for the 3.0 recorder: scripted walkers, with the glance rates the behaviour side draws
+    (Gamma, shape 3, class means 0.15 / 0.8 / 0.3 per second, docs/design.md section 13)."""
+    from generator.agents.scripted import scripted_policies
+    from generator.recorder import record_episodes
+
+    kwargs.pop("policies", None)
+    batch = record_episodes(labels, seeds, config=config, policies=scripted_policies(config, noise=0.15), **kwargs)
+    means = np.array([0.15, 0.8, 0.3])[np.asarray(labels)]
+    rates = [np.random.default_rng([int(s), 77]).gamma(3.0, m / 3.0) for s, m in zip(seeds, means, strict=True)]
+    return with_rates(batch, rates)
+
+
+def test_a_3_0_release_carries_the_3_0_sensors_and_says_so(tmp_path, monkeypatch):
+    import dataclasses
+
+    import pyarrow.parquet as pq
+
+    from generator.release import ReleaseOptions
+    from generator.release.build import writer
+    from generator.release.versions import preset
+
+    small = dataclasses.replace(preset("mini", 1), config="3.0")
+    monkeypatch.setattr(writer, "preset", lambda *args, **kwargs: small)
+    root = writer.build_release("mini", tmp_path, ReleaseOptions(recorder=record_3_0, workers=1, progress=False))
+    card = (root / "DATACARD.md").read_text()
+    for words in ("| pose estimator |", "| head ahead of the body |", "| glances, per person |",
+                  "seen through the errors of an RGB pose estimator", "turns toward the next target a drawn lead"):
+        assert words in card
+    table = pq.read_table(root / "train" / "skeleton.parquet")
+    values = np.stack([table.column(f"k{i:03d}").to_numpy() for i in range(132)], axis=1).reshape(-1, 33, 4)
+    person = values[..., 3].max(axis=1) > 0
+    vis = values[person][..., 3]
+    assert (vis > 0).mean() > 0.99 and ((vis > 0.02) & (vis < 0.45)).mean() > 0.05  # guessed landmarks: low, not 0
+    assert len(np.unique(vis.round(3))) > 100  # a score, not a handful of geometric values
+    assert (table.num_columns - 5) == 135  # the 135-column skeleton format

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import schemas
+from generator.sensors.skeleton import VISIBLE
 
 LAYOUT = schemas.layout()
 WINDOW: int = int(LAYOUT["window"])
@@ -143,7 +144,7 @@ def presence_features(w: Windows) -> np.ndarray:
 
 def _skeleton_centre(w: Windows) -> tuple[np.ndarray, np.ndarray]:
     """(N, W) mean camera-frame x (lateral) and z (depth) of the visible landmarks; NaN without a person."""
-    vis = w.skeleton[..., 3:132:4] > 0
+    vis = w.skeleton[..., 3:132:4] > VISIBLE
     count = vis.sum(axis=-1)
     with np.errstate(all="ignore"):
         x = np.where(vis, w.skeleton[..., 0:132:4], 0.0).sum(-1) / count
@@ -191,14 +192,14 @@ def trigger_table_features(snaps: Snapshots) -> np.ndarray:
 
 def _landmark(w: Windows, i: int, axis: int) -> np.ndarray:
     """(N, W) coordinate ``axis`` (0 x, 1 y, 2 z) of MediaPipe landmark ``i``; NaN where it is not visible."""
-    return np.where(w.skeleton[..., 4 * i + 3] > 0, w.skeleton[..., 4 * i + axis], np.nan).astype(np.float64)
+    return np.where(w.skeleton[..., 4 * i + 3] > VISIBLE, w.skeleton[..., 4 * i + axis], np.nan).astype(np.float64)
 
 
 def skeleton_series(w: Windows) -> np.ndarray:
     """(N, W, 11) per-frame skeleton summaries: centre x/y/z, visible share, head offset and turn, body
     turn and width, hands raised, torso height (the cues a camera model reads, without 132 raw columns)."""
     sx, sz = _skeleton_centre(w)
-    vis = w.skeleton[..., 3:132:4] > 0
+    vis = w.skeleton[..., 3:132:4] > VISIBLE
     count = vis.sum(axis=-1)
     with np.errstate(all="ignore"):
         sy = np.where(count > 0, np.where(vis, w.skeleton[..., 1:132:4], 0.0).sum(-1) / count, np.nan)

@@ -12,6 +12,7 @@ import generator
 import schemas
 from generator.release.card.flaws import flaws_section
 from generator.release.card.world import render_world_section
+from generator.sensors.skeleton import VISIBLE
 
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
@@ -49,7 +50,7 @@ def skeleton_counts(skeleton: np.ndarray) -> np.ndarray:
     add up across chunks exactly (the rates are counts over counts)."""
     vis = np.moveaxis(skeleton[3:132:4], 0, -1)  # (E, T, 33)
     person = vis.max(axis=-1) > 0
-    seen = (vis > 0) & person[..., None]
+    seen = (vis > VISIBLE) & person[..., None]
     cols = [person.sum(axis=1)] + [seen[..., list(group)].sum(axis=(1, 2)) for _, group in SKELETON_GROUPS]
     return np.stack(cols, axis=1).astype(np.int64)
 
@@ -239,8 +240,9 @@ def sensor_quality_section(card: Card) -> list[str]:
             row += [f"{_fmt(stats['rms_m'])} / {_fmt(stats['valid_rate'], 2)}"]
         rows.append(row)
     out.append(_table(["data", "RMS m", "p95 m", "valid", *(f"{n} RMS / valid" for n in LABELS)], rows))
+    seen = "> 0" if not card.inputs["config"]["sensors"]["camera"]["estimator"]["enabled"] else f"above {VISIBLE:g}"
     out.append("\nSkeleton visibility: share of frames with a person in view (non-zero frame) and, on those frames, "
-               "the share of landmarks with visibility > 0 (face 0-10, arms 11-22, legs 23-32).\n")
+               f"the share of landmarks with visibility {seen} (face 0-10, arms 11-22, legs 23-32).\n")
     rows = []
     sk_sets = [("train", train["labels"], train["skeleton_counts"])]
     first = next(iter(test["levels"].values()))
@@ -289,13 +291,37 @@ def sensor_settings_section(card: Card) -> list[str]:
         ["glances at the robot", ", ".join(f"{k} {v:g}/s" for k, v in cues["glance_rate_per_s"].items())
          + f"; {cues['glance_duration_s']:g} s each"],
         ["wave gesture", f"{cues['wave_rate_per_s']:g}/s while engaged, {cues['wave_duration_s']:g} s each"],
+        *_head_and_estimator_rows(s),
     ])]
 
 
+def _head_and_estimator_rows(s: dict[str, Any]) -> list[list[str]]:
+    """The 3.0 head and pose-estimator settings, for a config that turns them on (none for 1.0 / 2.0)."""
+    cues, est = s["cues"], s["camera"]["estimator"]
+    rows = []
+    if cues["anticipation"]["enabled"]:
+        ant = cues["anticipation"]
+        rows.append(["head ahead of the body", f"turns toward the next target a lead before the body acts on it "
+                     f"(lognormal, median {ant['lead_median_s']:g} s, log-sigma {ant['lead_log_sigma']:g}, clipped "
+                     f"to {ant['lead_min_s']:g}-{ant['lead_max_s']:g} s); looks along the body within "
+                     f"{ant['near_target_m']:g} m of its target; head lag {cues['head_lag_s']:g} s"])
+    if cues["per_person_glances"]:
+        rows.append(["glances, per person", f"at each person's own rate (drawn per episode by the behaviour side), "
+                     f"from spawn on, {cues['glance_min_s']:g}-{cues['glance_max_s']:g} s each; replaces the "
+                     f"phase rates above"])
+    if est["enabled"]:
+        rows.append(["pose estimator", f"at distance d: landmark jitter {s['camera']['landmark_noise']:g} + "
+                     f"{est['jitter_per_m']:g} d m, whole-skeleton offset {est['offset_per_m2']:g} d^2 m, face yaw "
+                     f"error {est['head_yaw_deg_per_m']:g} d deg (correlated over {est['head_yaw_corr_s']:g} s); "
+                     f"hidden or out-of-view landmarks guessed: {est['occluded_noise']:g} m error, visibility "
+                     f"{est['occluded_visibility']:g} +- noise {est['visibility_noise']:g}"])
+    return rows
+
+
 def modelling_section(card: Card) -> list[str]:
-    """The modelling choices and deviations from the paper (:data:`MODELLING_NOTES`)."""
+    """The modelling choices and deviations from the paper (:func:`modelling_notes`)."""
     return ["\n\n## Modelling choices and deviations from the paper\n",
-            "\n".join(f"- {line}" for line in MODELLING_NOTES), ""]
+            "\n".join(f"- {line}" for line in modelling_notes(card.inputs["config"])), ""]
 
 
 #: The data card's sections in order; each returns its Markdown pieces (joined by newlines). To add a
@@ -335,3 +361,26 @@ MODELLING_NOTES = (
     "are empty or nearly so and are reported, not filled.",
     "Test actions (a1, a2) are not released with the test inputs: they are the agent's commands, not a sensor.",
 )
+
+
+_SKELETON_NOTE_3_0 = (
+    "Skeleton: a kinematic body with Boulic segment lengths and gait, MediaPipe landmark order, seen through the "
+    "errors of an RGB pose estimator that grow with distance (landmark jitter, a whole-skeleton offset, a face "
+    "yaw error); landmarks hidden by the body or outside the image are guessed, with a large position error and "
+    "a low visibility score; visibility is a noisy score in [0, 1], not a learned confidence.")
+_CUES_NOTE_3_0 = (
+    "Intent cues come only from behaviour: the head turns toward the next target a drawn lead before the body "
+    "(the recorded sequence of targets is the person's plan), glances at the robot at each person's own rate "
+    "drawn by the behaviour side, waving while engaged; the sensors never read the label.")
+
+
+def modelling_notes(config: dict[str, Any]) -> tuple[str, ...]:
+    """:data:`MODELLING_NOTES`, with the skeleton and cue notes of the 3.0 sensors when the config turns them on."""
+    s = config["sensors"]
+    new = {}
+    if s["camera"]["estimator"]["enabled"]:
+        new["Skeleton:"] = _SKELETON_NOTE_3_0
+    if s["cues"]["per_person_glances"] or s["cues"]["anticipation"]["enabled"]:
+        new["Intent cues"] = _CUES_NOTE_3_0
+    return tuple(next((text for start, text in new.items() if note.startswith(start)), note)
+                 for note in MODELLING_NOTES)

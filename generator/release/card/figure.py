@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 
 import schemas
 from generator.errors import ReleaseError
+from generator.sensors.skeleton import VISIBLE
 from schemas.kit.atomic import write_atomically
 from schemas.kit.params import EndsWith, Param, must_be
 
@@ -70,7 +71,7 @@ def render_release_episode(release: str | Path, out: str | Path, episode_id: str
     cfg = config or load_config()
     vis = skel.iloc[:, 3:3 + 132].to_numpy().reshape(len(skel), 33, 4)
     if frame is None:
-        frame = int(np.argmax((vis[..., 3] > 0).sum(-1)))
+        frame = int(np.argmax((vis[..., 3] > VISIBLE).sum(-1)))
     if not 0 <= frame < len(skel):
         raise ReleaseError(must_be("frame", "render_release_episode", f"a frame of episode {episode_id}, in "
                                    f"[0, {len(skel) - 1}]", frame, "Leave --frame out to draw the frame where most "
@@ -91,7 +92,7 @@ def render_release_episode(release: str | Path, out: str | Path, episode_id: str
     ax.legend(loc="upper left", fontsize=6, framealpha=0.8)
 
     lm = vis[frame]
-    seen = lm[:, 3] > 0
+    seen = lm[:, 3] > VISIBLE
     for a, b in BONES:
         if seen[a] and seen[b]:
             bx.plot([lm[a, 0], lm[b, 0]], [lm[a, 1], lm[b, 1]], color="0.4", lw=1.5)

@@ -2,7 +2,7 @@
 
 The skeleton holds camera-frame landmarks (x right, y down, z forward) and the camera is on the
 robot, so the way from a person's head to the robot is the way to the camera's origin. The face's
-yaw is the rotation that best fits the face landmarks seen (visibility above ``FACE_VISIBLE``) to
+yaw is the rotation that best fits the face landmarks seen (visibility above ``generator.sensors.skeleton.VISIBLE``) to
 the face template (a weighted 2-D Procrustes fit in the camera's x-z plane: the nose ahead of the
 eyes, the eyes and ears either side); the torso faces perpendicular to the shoulder line. Angles
 in the x-z plane are measured from +z toward +x. These are the per-frame series behind the
@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from generator.sensors.skeleton import FACE_TEMPLATE
+from generator.sensors.skeleton import FACE_TEMPLATE, VISIBLE
 
 LOOKING_DEG = 20.0  # a face within this of the way to the robot looks at the robot
-FACE_VISIBLE = 0.5  # a face landmark with a visibility above this counts as seen (MediaPipe's usual threshold)
 MIN_FACE = 3  # face landmarks needed to read the head's yaw
 
 
@@ -33,7 +32,7 @@ def face_yaw(skeleton: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(...,) yaw of the face in the camera's x-z plane and the centre's (x, z) (..., 2); NaN where fewer
     than ``MIN_FACE`` face landmarks are seen."""
     lm = _landmarks(skeleton)[..., :11, :]
-    w = (lm[..., 3] > FACE_VISIBLE).astype(np.float64)
+    w = (lm[..., 3] > VISIBLE).astype(np.float64)
     n = w.sum(-1)
     safe = np.maximum(n, 1.0)[..., None]
     p = lm[..., [0, 2]]
