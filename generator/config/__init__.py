@@ -42,6 +42,8 @@ ADDED_AFTER_1_0: tuple[str, ...] = (
     "behaviours.adversarial.dropoff_wall_margin", "behaviours.adversarial.glance_rate_mean",
     "behaviours.neutral.keep_out", "behaviours.neutral.glance_rate_mean",
     "behaviours.commit", "behaviours.gaze", "sensors.cues.glance_rate_per_s.route",
+    "sensors.camera.estimator", "sensors.cues.head_lag_s", "sensors.cues.per_person_glances",
+    "sensors.cues.glance_min_s", "sensors.cues.glance_max_s", "sensors.cues.anticipation",
 )
 CONTROLLERS = ("per_intent", "shared")
 COMMIT_MODES = ("route", "time")
@@ -118,7 +120,11 @@ def _check_consistency(config: dict[str, Any]) -> None:
              ("behaviours.neutral.near_robot", config["behaviours"]["neutral"]["near_robot_min"],
               config["behaviours"]["neutral"]["near_robot_max"]),
              ("behaviours.commit.time", config["behaviours"]["commit"]["time_min_s"],
-              config["behaviours"]["commit"]["time_max_s"])]
+              config["behaviours"]["commit"]["time_max_s"]),
+             ("sensors.cues.glance", config["sensors"]["cues"]["glance_min_s"],
+              config["sensors"]["cues"]["glance_max_s"]),
+             ("sensors.cues.anticipation.lead", config["sensors"]["cues"]["anticipation"]["lead_min_s"],
+              config["sensors"]["cues"]["anticipation"]["lead_max_s"])]
     for name, low, high in pairs:
         if low > high:
             raise ConfigError(f"config keys {name}_min / _max: min must not exceed max, got {low} > {high}.")

@@ -66,8 +66,30 @@ sensors:
     pan_follows_track: true
     pan_limit_deg: 75.0
     pan_rate_deg_s: 90.0
+    depth_max: 10.0                # an RGB pose estimator sees people across the 10 m lab, from spawn on
+    estimator:                     # the errors of an RGB pose estimator, growing with distance
+      enabled: true
+      jitter_per_m: 0.001          # per-landmark jitter: 1.15 cm at 1.5 m, 1.5 cm at 5 m
+      offset_per_m2: 0.0015        # whole-skeleton offset: 0.3 cm at 1.5 m, 3.75 cm at 5 m
+      head_yaw_deg_per_m: 2.0      # face yaw error: 3 deg at 1.5 m, 10 deg at 5 m (plus the jitter's share)
+      head_yaw_corr_s: 1.0
+      occluded_noise: 0.15         # a guessed (hidden or out-of-view) landmark is off by about 15 cm
+      occluded_visibility: 0.15
+      visibility_noise: 0.05
+      visibility_depth_drop: 0.25
   cues:
-    glance_rate_per_s:      # 2.0's phase-based glances (the sensors' per-person rates replace them in 3.0)
+    head_target_weight: 1.0        # the head points at where the person walks to (the planned target)
+    per_person_glances: true       # glances at the robot at each person's own rate (batch.glance_rate_per_s)
+    glance_min_s: 0.3
+    glance_max_s: 1.0
+    anticipation:
+      enabled: true                # the head turns toward the next target 0.2-1.5 s before the body
+      lead_median_s: 0.8
+      lead_log_sigma: 0.4
+      lead_min_s: 0.2
+      lead_max_s: 1.5
+      near_target_m: 1.0
+    glance_rate_per_s:      # 2.0's phase-based glances (unused while per_person_glances is on)
       approach: 0.3
       engaged: 0.6
       deliver: 0.3
