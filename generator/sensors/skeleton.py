@@ -207,11 +207,12 @@ def observe_skeleton(motion: BodyMotion, robot_pose: np.ndarray, config: dict[st
     y = np.float32(cam["height"]) - lab[..., 2]
     tan_h, tan_v = math.tan(math.radians(cam["hfov_deg"]) / 2), math.tan(math.radians(cam["vfov_deg"]) / 2)
     in_view = (z >= cam["depth_min"]) & (z <= cam["depth_max"]) & (np.abs(x) <= tan_h * z) & (np.abs(y) <= tan_v * z)
-    # Self-occlusion: a landmark whose outward normal points away from the camera is hidden (the true
-    # head, not the estimate, decides what the body hides).
+    # Self-occlusion: a landmark whose outward normal points away from the camera is hidden. With an
+    # estimator the face's visibility follows the estimated head, like its landmarks: the ears' scores
+    # would otherwise tell the true head's yaw exactly.
     uses_head, angle = _normal_angles()
-    base_c = np.where(uses_head, np.cos(motion.head_yaw)[..., None], np.cos(motion.yaw)[..., None]).astype(np.float32)
-    base_s = np.where(uses_head, np.sin(motion.head_yaw)[..., None], np.sin(motion.yaw)[..., None]).astype(np.float32)
+    base_c = np.where(uses_head, np.cos(shown.head_yaw)[..., None], np.cos(motion.yaw)[..., None]).astype(np.float32)
+    base_s = np.where(uses_head, np.sin(shown.head_yaw)[..., None], np.sin(motion.yaw)[..., None]).astype(np.float32)
     ca, sa = np.cos(angle).astype(np.float32), np.sin(angle).astype(np.float32)
     nx, ny = base_c * ca - base_s * sa, base_s * ca + base_c * sa
     dist = np.maximum(np.hypot(rel[..., 0], rel[..., 1]), 1e-6)

@@ -201,7 +201,8 @@ def test_head_yaw_read_from_the_face_errs_10_to_15_degrees_at_4_5_m():
 
 def test_hidden_landmarks_get_low_visibility_and_a_large_error():
     err, vis, exact = errors_at(3.0, turned=math.pi)  # seen from behind: the face is hidden
-    face, shoulders = list(range(11)), [11, 12]
+    # nose, eyes and mouth face backwards (the ears, side-on, show now and then as the estimated head turns)
+    face, shoulders = [0, 1, 2, 3, 4, 5, 6, 9, 10], [11, 12]
     occluded = EXACT["sensors"]["camera"]["estimator"]["occluded_visibility"]
     assert (exact[..., 3:44:4] == np.float32(occluded)).all()  # hidden: without noise every face score is the low mean
     assert 0.05 < vis[..., face].mean() < 0.25 and vis[..., face].max() < 0.45  # a low score, not a 0/1 flag
