@@ -10,7 +10,10 @@ Modules, one job each:
 - :mod:`~hint_eval.board.jobs`: validation and scoring of one submission (runs in a worker process);
 - :mod:`~hint_eval.board.worker`: the queue: claims submissions, runs jobs in worker processes, records results;
 - :mod:`~hint_eval.board.standings`: the board's JSON and HTML page (the ``hint-eval leaderboard`` renderer);
-- :mod:`~hint_eval.board.app`: the FastAPI app and its endpoints;
+- :mod:`~hint_eval.board.queries`: the SQL the API runs (submissions of a team, the daily count, health);
+- :mod:`~hint_eval.board.deps`: the handlers' dependencies (the board's state, the calling team);
+- :mod:`~hint_eval.board.routes`: the endpoints, module-level handlers on one APIRouter;
+- :mod:`~hint_eval.board.app`: the FastAPI app, its error answers and life cycle;
 - :mod:`~hint_eval.board.client`: ``hint-eval submit`` (progress bar, retries, ``--wait``).
 
 Nothing here is imported by ``import hint_eval``; the board's dependencies are the optional

@@ -52,8 +52,9 @@ def serve(options: ServeOptions) -> None:
     try:
         import uvicorn
 
-        from hint_eval.board.app import Limits, create_app
+        from hint_eval.board.app import create_app
         from hint_eval.board.db import BoardRow, make_engine, sessions, shown_url, transaction
+        from hint_eval.board.deps import Limits
         from hint_eval.board.storage import Storage
         from hint_eval.board.worker import Dispatcher, QueueSettings, call, new_pool
     except ImportError as exc:

@@ -1,0 +1,115 @@
+"""The SQL the board's API runs (SQLAlchemy 2.x): teams' submissions, the daily count, health.
+
+The HTTP handlers (:mod:`~hint_eval.board.routes`) call these with a session factory and turn
+their results into answers; nothing here knows about HTTP.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from datetime import UTC, datetime
+
+from sqlalchemy import func, select, text
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
+
+from hint_eval.board.db import BoardRow, Submission, Team, now, transaction
+
+
+@dataclass(frozen=True)
+class DailyCount:
+    """How many submissions a team made since ``midnight`` (UTC)."""
+
+    count: int
+    midnight: datetime
+
+
+class OverLimit(Exception):
+    """The team reached its daily limit (the caller answers 429)."""
+
+    def __init__(self, today: DailyCount) -> None:
+        super().__init__(today.count)
+        self.today = today
+
+
+def midnight_utc() -> datetime:
+    """The start of the current UTC day."""
+    return datetime.now(UTC).replace(hour=0, minute=0, second=0, microsecond=0)
+
+
+def today_count(session: Session, team_id: int) -> DailyCount:
+    """The team's submissions since 00:00 UTC."""
+    midnight = midnight_utc()
+    count = session.scalar(select(func.count()).select_from(Submission)
+                           .where(Submission.team_id == team_id, Submission.created_at >= midnight)) or 0
+    return DailyCount(int(count), midnight)
+
+
+def by_client_key(session: Session, team_id: int, key: str | None) -> Submission | None:
+    """The team's submission sent with Idempotency-Key ``key``, if any."""
+    if not key:
+        return None
+    return session.scalar(select(Submission).where(Submission.team_id == team_id, Submission.client_key == key))
+
+
+def known_or_count(factory: sessionmaker[Session], team_id: int, key: str | None) -> tuple[str | None, DailyCount]:
+    """Before an upload: the id already stored under ``key`` (or None) and the team's count today."""
+    with factory() as session:
+        found = by_client_key(session, team_id, key)
+        return (found.id if found is not None else None), today_count(session, team_id)
+
+
+def add_submission(factory: sessionmaker[Session], lock: threading.Lock, row: Submission, daily: int) -> str | None:
+    """Insert ``row`` unless the team is at its daily limit (raise OverLimit) or ``row.client_key`` is stored.
+
+    Returns None when inserted, else the id already stored under the key (a retried upload).
+    The team's row is locked for the transaction, so two uploads of one team are counted in turn.
+    """
+    try:
+        with lock, transaction(factory) as session:
+            session.scalar(select(Team.id).where(Team.id == row.team_id).with_for_update())  # serializes per team
+            if (found := by_client_key(session, row.team_id, row.client_key)) is not None:
+                return found.id
+            today = today_count(session, row.team_id)
+            if today.count >= daily:
+                raise OverLimit(today)
+            session.add(row)
+    except IntegrityError:  # the same Idempotency-Key raced in from a retry
+        with factory() as session:
+            found = by_client_key(session, row.team_id, row.client_key)
+        if found is None:
+            raise
+        return found.id
+    return None
+
+
+def is_revealed(session: Session) -> bool:
+    """Whether the host has revealed the private half."""
+    return session.scalar(select(BoardRow.revealed_at).where(BoardRow.id == 1)) is not None
+
+
+def team_submission(session: Session, team_id: int, submission_id: str) -> Submission | None:
+    """The team's submission ``submission_id``; None when it is missing or another team's."""
+    sub = session.get(Submission, submission_id[:32])
+    return sub if sub is not None and sub.team_id == team_id else None
+
+
+def team_submissions(session: Session, team_id: int) -> list[Submission]:
+    """The team's submissions, newest first."""
+    return list(session.scalars(select(Submission).where(Submission.team_id == team_id)
+                                .order_by(Submission.created_at.desc())).all())
+
+
+def pending_count(factory: sessionmaker[Session]) -> int:
+    """Submissions waiting or being scored (the database is asked, so this also checks it answers)."""
+    with factory() as session:
+        session.execute(text("SELECT 1"))
+        return int(session.scalar(select(func.count()).select_from(Submission)
+                                  .where(Submission.status.in_(("queued", "scoring")))) or 0)
+
+
+def new_row(submission_id: str, team_id: int, key: str | None, file_name: str, size: int) -> Submission:
+    """A queued submission row."""
+    return Submission(id=submission_id, team_id=team_id, client_key=key, file_name=file_name, size_bytes=size,
+                      status="queued", created_at=now())
