@@ -18,7 +18,9 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.orm import Session, sessionmaker
 from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from hint_eval.board.admission import UploadGate
 from hint_eval.board.deps import BoardState, Limits, Refused
 from hint_eval.board.routes import ENDPOINTS, router
 from hint_eval.board.storage import Storage
@@ -54,11 +56,39 @@ async def unexpected(request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse({"detail": "internal error; the host's log has the details"}, status_code=500)
 
 
+class BoardApp(FastAPI):
+    """The FastAPI app, with :class:`SecurityHeaders` outside all of its middleware (the 500 answer included)."""
+
+    def build_middleware_stack(self) -> ASGIApp:
+        return SecurityHeaders(super().build_middleware_stack())
+
+
+class SecurityHeaders:
+    """ASGI wrapper: every answer carries ``X-Content-Type-Options: nosniff`` (browsers take JSON as JSON)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                headers = [(k, v) for k, v in message.get("headers", []) if k.lower() != b"x-content-type-options"]
+                message = {**message, "headers": [*headers, (b"x-content-type-options", b"nosniff")]}
+            await send(message)
+
+        await self.app(scope, receive, with_headers)
+
+
 def create_app(factory: sessionmaker[Session], storage: Storage, dispatcher: Dispatcher, limits: Limits) -> FastAPI:
     """The FastAPI app over ``factory`` and ``storage``; ``dispatcher`` starts and stops with it."""
-    app = FastAPI(title="HINT-Bench hidden-label board", lifespan=lifespan, docs_url=None, redoc_url=None,
+    app = BoardApp(title="HINT-Bench hidden-label board", lifespan=lifespan, docs_url=None, redoc_url=None,
                   openapi_url=None)
-    app.state.board = BoardState(factory=factory, storage=storage, dispatcher=dispatcher, limits=limits)
+    gate = UploadGate(quota_bytes=limits.storage_bytes, root=storage.root)
+    app.state.board = BoardState(factory=factory, storage=storage, dispatcher=dispatcher, limits=limits, gate=gate)
     app.add_exception_handler(Refused, refused)  # type: ignore[arg-type]
     app.add_exception_handler(StarletteHTTPException, http_error)  # type: ignore[arg-type]
     app.add_exception_handler(RequestValidationError, bad_request)  # type: ignore[arg-type]

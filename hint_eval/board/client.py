@@ -16,7 +16,7 @@ import ssl
 import time
 import uuid
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -26,6 +26,8 @@ from schemas.kit.params import Param, Satisfies
 
 CHUNK = 1 << 20
 FINAL = ("scored", "invalid", "failed")
+FINAL_STATUS = (507,)  # the board's storage is full: trying again does not help until the host acts
+RETRY_SOON_S = 30  # a 429 with a Retry-After this short (an upload of the team in progress) is tried again
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,7 @@ class Answer:
 
     status: int
     body: dict[str, Any]
+    headers: dict[str, str] = field(default_factory=dict)
 
 
 def _is_board_url(url: str) -> bool:
@@ -73,7 +76,8 @@ def _answer(response: http.client.HTTPResponse) -> Answer:
         body = json.loads(raw.decode("utf-8")) if raw else {}
     except (UnicodeDecodeError, ValueError):
         body = {"detail": raw[:500].decode("utf-8", "replace")}
-    return Answer(response.status, body if isinstance(body, dict) else {"detail": body})
+    headers = {k.lower(): v for k, v in response.getheaders()}
+    return Answer(response.status, body if isinstance(body, dict) else {"detail": body}, headers)
 
 
 def _form(file: Path, meta: Path | None, boundary: str) -> tuple[bytes, bytes, int]:
@@ -123,20 +127,31 @@ def _with_retries(attempt: Callable[[], Answer], what: str, server: _Server, ret
                   say: Callable[[str], None]) -> Answer:
     delay = 1.0
     for tried in range(1, retries + 2):
+        wait = delay
         try:
             answer = attempt()
-            if answer.status < 500:
+            soon = _retry_after(answer)
+            if answer.status in FINAL_STATUS or (answer.status < 500 and soon is None):
                 return answer
             reason = f"HTTP {answer.status}: {answer.body.get('detail', '')}"
+            wait = soon if soon is not None else delay
         except (OSError, http.client.HTTPException) as exc:
             reason = f"{type(exc).__name__}: {exc}"
         if tried > retries:
             raise BoardError(f"{what} failed after {tried} tries ({reason}). Expected a running board at "
                              f"{server.url}: check --server and the board's GET /healthz, then try again.")
-        say(f"{what}: {reason}; retrying in {delay:g} s (try {tried + 1} of {retries + 1})")
-        time.sleep(delay)
+        say(f"{what}: {reason}; retrying in {wait:g} s (try {tried + 1} of {retries + 1})")
+        time.sleep(wait)
         delay = min(delay * 2, 30.0)
     raise AssertionError("unreachable")
+
+
+def _retry_after(answer: Answer) -> float | None:
+    """Seconds to wait before trying a 429 again, when the board says it is soon (another upload in progress)."""
+    if answer.status != 429:
+        return None
+    value = answer.headers.get("retry-after", "")
+    return float(value) if value.isdigit() and int(value) <= RETRY_SOON_S else None
 
 
 def _get(server: _Server, path: str) -> Answer:
@@ -244,3 +259,4 @@ def submit(file: str | Path, server_url: str, token: str, meta: str | Path | Non
         return 1
     say(f"scoring failed: {answer.body.get('error')}")
     return 1
+

@@ -8,6 +8,7 @@ it was or as it became, never half-written.
 
 from __future__ import annotations
 
+import os
 import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -15,7 +16,18 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, ClassVar
 
-from sqlalchemy import JSON, DateTime, Float, ForeignKey, Integer, String, Text, UniqueConstraint, create_engine, event
+from sqlalchemy import (
+    JSON,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    String,
+    Text,
+    UniqueConstraint,
+    create_engine,
+    event,
+)
 from sqlalchemy.engine import Engine, make_url
 from sqlalchemy.exc import ArgumentError, IntegrityError, OperationalError
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
@@ -112,12 +124,33 @@ def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
     cursor.close()
 
 
+def private_sqlite_file(path: Path) -> None:
+    """Make the SQLite file ``path`` (and its -wal, -shm and -journal files) readable by its owner only.
+
+    A missing folder is created for the owner alone; a missing file is created empty with mode
+    0600 before SQLite opens it, so the board secret and the token hashes are never readable by
+    others, not even for a moment. SQLite gives its side files the database file's mode.
+    """
+    if not path.parent.exists():
+        path.parent.mkdir(parents=True, mode=0o700)
+    if not path.exists():
+        os.close(os.open(path, os.O_CREAT | os.O_WRONLY, 0o600))
+    for file in (path, *(path.with_name(path.name + s) for s in ("-wal", "-shm", "-journal"))):
+        if file.exists() and file.stat().st_mode & 0o077:
+            file.chmod(0o600)
+
+
+def open_to_others(folder: Path) -> bool:
+    """Whether users other than the owner may list or change ``folder``."""
+    return bool(folder.stat().st_mode & 0o007)
+
+
 def make_engine(db: str) -> Engine:
     """Open the database ``db`` (a URL or a SQLite file path) and create the tables if they are missing."""
     url = database_url(db)
     try:
         if url.startswith("sqlite"):
-            Path(make_url(url).database or ".").parent.mkdir(parents=True, exist_ok=True)
+            private_sqlite_file(Path(make_url(url).database or "board.sqlite3"))
             engine = create_engine(url, connect_args={"timeout": 30, "check_same_thread": False})
             event.listen(engine, "connect", _sqlite_pragmas)
         else:
@@ -130,6 +163,10 @@ def make_engine(db: str) -> Engine:
     except ModuleNotFoundError as exc:
         raise BoardError(f"the database driver for {shown_url(db)} is not installed ({exc.name}). Install the "
                          "board extra: pip install 'hint-bench[board]' (psycopg 3 for PostgreSQL).") from None
+    except PermissionError as exc:
+        raise BoardError(f"cannot make the board database {shown_url(db)} private to its owner ({exc.strerror}: "
+                         f"{exc.filename}). Expected a file this user owns, or none yet: run the board as the file's "
+                         "owner, or give a --db in a folder of your own.") from None
     except OperationalError as exc:
         reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
         raise BoardError(f"cannot open the board database {shown_url(db)}: {reason}. Check that the server is "

@@ -15,6 +15,7 @@ from typing import Annotated
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session, sessionmaker
 
+from hint_eval.board.admission import UploadGate
 from hint_eval.board.auth import team_for_token
 from hint_eval.board.storage import Storage
 from hint_eval.board.worker import Dispatcher
@@ -30,10 +31,11 @@ class Refused(Exception):
 
 @dataclass(frozen=True)
 class Limits:
-    """Per-team daily submissions and the upload size."""
+    """Per-team daily submissions, the upload size and the storage quota."""
 
     daily: int
     upload_bytes: int
+    storage_bytes: int = 10240 << 20
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,7 @@ class BoardState:
     storage: Storage
     dispatcher: Dispatcher
     limits: Limits
+    gate: UploadGate
     insert_lock: threading.Lock = field(default_factory=threading.Lock)
 
 

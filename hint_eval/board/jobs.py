@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from hint_data.errors import DataError
+from hint_eval.board.redact import redact, submission_paths
 from hint_eval.board.specs import BundleInfo, Job
 from hint_eval.board.split import HALVES, public_mask
 from hint_eval.errors import EvalError, Problem, SubmissionError
@@ -38,13 +39,6 @@ def _testset(bundle: str) -> TestSet:
 def _public(bundle: str, secret: str) -> np.ndarray:
     testset = _testset(bundle)
     return public_mask(testset.episodes, testset.labels, secret)
-
-
-def warm_up(data: str) -> None:
-    """Load the test set of release ``data`` once per worker process, so the first job does not pay for it."""
-    from hint_data.release import open_release
-
-    _testset(str(open_release(data).root))
 
 
 def bundle_info(bundle: str, secret: str) -> BundleInfo:
@@ -70,9 +64,10 @@ def run_job(job: Job) -> dict[str, Any]:
     """Validate and score ``job``; return ``{"status": "scored" | "invalid" | "failed", ...}``."""
     if job.hold_s:
         time.sleep(job.hold_s)  # test hook (hint-eval serve --hold-s): keeps a job in 'scoring' for a while
+    paths = submission_paths(job.predictions, job.meta, job.bundle)
     try:
         testset = _testset(job.bundle)
-        report = validate(job.predictions, data=testset, meta=job.meta)
+        report = check_submission(job, testset)
         check_complete(report)
         keep = _public(job.bundle, job.secret)
         out: dict[str, Any] = {"status": "scored", "model": str(report.meta.get("model") or "") or None}
@@ -83,9 +78,16 @@ def run_job(job: Job) -> dict[str, Any]:
         out["public_rank_score"] = None if ranked is None else ranked["value"]  # picks each team's entry
         return out
     except SubmissionError as exc:
-        return {"status": "invalid", "problems": problems_json(exc, job.predictions)}
+        return {"status": "invalid", "problems": redact(problems_json(exc), paths)}
     except (EvalError, DataError) as exc:
-        return {"status": "failed", "error": str(exc).replace(str(Path(job.predictions).parent), "<submission>")}
+        return {"status": "failed", "error": redact(str(exc), paths)}
+
+
+def check_submission(job: Job, testset: TestSet) -> ValidationReport:
+    """The toolkit's validator on the job's file and meta.json against the board's test set."""
+    # The validator's public-only mode with size limits (issue 20, the validation branch) replaces this call
+    # once it lands; until then the board calls today's validate, and the job limits bound what it may use.
+    return validate(job.predictions, data=testset, meta=job.meta)
 
 
 def check_complete(report: ValidationReport, cap: int = DEFAULT_CAP) -> None:
@@ -182,12 +184,11 @@ def headline(results: Any, episodes: int, version: str, meta: dict[str, Any], jo
     return out
 
 
-def problems_json(exc: SubmissionError, predictions: str) -> dict[str, Any]:
-    """The validator's problems as JSON, with the server's paths left out."""
-    folder = str(Path(predictions).parent) + "/"
+def problems_json(exc: SubmissionError) -> dict[str, Any]:
+    """The validator's problems as JSON (the caller takes the server's paths out)."""
     return {
         "total": exc.total,
         "counts": exc.counts,
-        "message": str(exc).replace(folder, ""),
+        "message": str(exc),
         "items": [dataclasses.asdict(p) for p in exc.problems],
     }

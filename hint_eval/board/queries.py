@@ -39,11 +39,18 @@ def midnight_utc() -> datetime:
 
 
 def today_count(session: Session, team_id: int) -> DailyCount:
-    """The team's submissions since 00:00 UTC."""
+    """The team's submissions since 00:00 UTC, leaving out those the board failed (its fault, not the team's)."""
     midnight = midnight_utc()
     count = session.scalar(select(func.count()).select_from(Submission)
-                           .where(Submission.team_id == team_id, Submission.created_at >= midnight)) or 0
+                           .where(Submission.team_id == team_id, Submission.created_at >= midnight,
+                                  Submission.status != "failed")) or 0
     return DailyCount(int(count), midnight)
+
+
+def stored_bytes(factory: sessionmaker[Session]) -> int:
+    """The bytes of every stored predictions file (what the storage quota counts)."""
+    with factory() as session:
+        return int(session.scalar(select(func.coalesce(func.sum(Submission.size_bytes), 0))) or 0)
 
 
 def by_client_key(session: Session, team_id: int, key: str | None) -> Submission | None:
@@ -113,3 +120,4 @@ def new_row(submission_id: str, team_id: int, key: str | None, file_name: str, s
     """A queued submission row."""
     return Submission(id=submission_id, team_id=team_id, client_key=key, file_name=file_name, size_bytes=size,
                       status="queued", created_at=now())
+

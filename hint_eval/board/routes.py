@@ -20,7 +20,8 @@ from starlette.requests import ClientDisconnect
 from hint_eval.board import queries
 from hint_eval.board.db import Submission
 from hint_eval.board.deps import Board, BoardState, Caller, CallingTeam, Refused, iso
-from hint_eval.board.upload import Upload, UploadRejected, read_upload
+from hint_eval.board.redact import redact
+from hint_eval.board.upload import Upload, UploadRejected, read_upload, too_large, upload_ceiling
 
 log = logging.getLogger("hint_eval.board")
 router = APIRouter()
@@ -72,18 +73,30 @@ def store(board: BoardState, team: Caller, upload: Upload, key: str | None) -> t
 
 @router.post("/api/submissions", status_code=202)
 async def post_submission(request: Request, board: Board, team: CallingTeam) -> JSONResponse:
-    """Stream an upload to disk, queue it and answer 202 with its id."""
+    """Admit the upload (one per team at a time, within the quota and the daily limit), stream it to disk, queue it."""
     key = (request.headers.get("idempotency-key") or "").strip()[:64] or None
-    known = await run_in_threadpool(check_before_upload, board, team, key)
-    if known is not None:
-        return JSONResponse({"id": known, "status": "already received"}, status_code=200)
+    most = upload_ceiling(board.limits.upload_bytes)
+    length = request.headers.get("content-length", "")
+    if length.isdigit() and int(length) > most:
+        raise Refused(*too_large(board.limits.upload_bytes))
+    refusal = await board.gate.admit(board.factory, team.id, team.name, int(length) if length.isdigit() else most)
+    if refusal is not None:
+        raise Refused(refusal.status, refusal.message, refusal.headers)
     try:
-        upload = await read_upload(dict(request.headers), request.stream(), board.storage, board.limits.upload_bytes)
-    except UploadRejected as exc:
-        raise Refused(exc.status, exc.message) from None
-    except ClientDisconnect:
-        return JSONResponse({"detail": "the client went away before the upload was complete"}, status_code=400)
-    submission_id, created = await run_in_threadpool(store, board, team, upload, key)
+        known = await run_in_threadpool(check_before_upload, board, team, key)
+        if known is not None:
+            return JSONResponse({"id": known, "status": "already received"}, status_code=200)
+        try:
+            upload = await read_upload(dict(request.headers), request.stream(), board.storage,
+                                       board.limits.upload_bytes)
+        except UploadRejected as exc:
+            raise Refused(exc.status, exc.message) from None
+        except ClientDisconnect:
+            return JSONResponse({"detail": "the client went away before the upload was complete; nothing was "
+                                           "stored"}, status_code=400)
+        submission_id, created = await run_in_threadpool(store, board, team, upload, key)
+    finally:
+        board.gate.release(team.id)
     if created:
         board.dispatcher.notify()
         log.info("board: team %s submitted %s (%d bytes)", team.name, submission_id, upload.file.size)
@@ -91,7 +104,12 @@ async def post_submission(request: Request, board: Board, team: CallingTeam) -> 
                          "url": f"/api/submissions/{submission_id}"}, status_code=202 if created else 200)
 
 
-def describe(sub: Submission, team_name: str, revealed: bool) -> dict[str, Any]:
+def server_paths(board: BoardState) -> dict[str, str]:
+    """The host's folders as a team may see them (jobs already name files by their name; older rows may not)."""
+    return {str(board.storage.root): "<storage>", str(board.dispatcher.info.root): "the scoring bundle"}
+
+
+def describe(sub: Submission, team_name: str, revealed: bool, paths: dict[str, str]) -> dict[str, Any]:
     """A submission as its team sees it: status, problems or error, and the scores it may see."""
     out: dict[str, Any] = {
         "id": sub.id, "team": team_name, "status": sub.status, "created_at": iso(sub.created_at),
@@ -99,9 +117,9 @@ def describe(sub: Submission, team_name: str, revealed: bool) -> dict[str, Any]:
         "model": sub.model, "attempts": sub.attempts,
     }
     if sub.status == "invalid":
-        out["problems"] = sub.problems
+        out["problems"] = redact(sub.problems, paths)
     if sub.status == "failed":
-        out["error"] = sub.error
+        out["error"] = redact(sub.error, paths)
     if sub.status == "scored":
         out["scores"] = {"public": sub.public_scores}
         if revealed:  # the private half only once the host has revealed it
@@ -117,18 +135,19 @@ def get_submission(submission_id: str, board: Board, team: CallingTeam) -> dict[
         if sub is None:
             raise Refused(404, f"team {team.name!r} has no submission {submission_id!r}: use an id that "
                                "'hint-eval submit' printed for your team (GET /api/submissions lists them)")
-        return describe(sub, team.name, queries.is_revealed(session))
+        return describe(sub, team.name, queries.is_revealed(session), server_paths(board))
 
 
 @router.get("/api/submissions")
 def list_submissions(board: Board, team: CallingTeam) -> dict[str, Any]:
     """The caller's submissions, newest first, and how many it made today."""
+    paths = server_paths(board)
     with board.factory() as session:
         revealed = queries.is_revealed(session)
         rows = queries.team_submissions(session, team.id)
         today = queries.today_count(session, team.id)
         return {"team": team.name, "today": today.count, "daily_limit": board.limits.daily,
-                "submissions": [describe(s, team.name, revealed) for s in rows]}
+                "submissions": [describe(s, team.name, revealed, paths) for s in rows]}
 
 
 # ---- the board -----------------------------------------------------------------------------------------------------
@@ -142,7 +161,6 @@ async def leaderboard(board: Board) -> Response:
 async def page(board: Board) -> HTMLResponse:
     """The HTML board, from memory, under a policy that lets it load nothing."""
     return HTMLResponse(board.dispatcher.cache.html, headers={"Content-Security-Policy": PAGE_POLICY,
-                                                              "X-Content-Type-Options": "nosniff",
                                                               "Cache-Control": "no-cache"})
 
 

@@ -23,6 +23,7 @@ class Job:
     bootstrap: int = 1000
     seed: int = 0
     hold_s: float = 0.0
+    attempt: int = 1
 
 
 @dataclass(frozen=True)

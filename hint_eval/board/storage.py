@@ -92,6 +92,8 @@ class Storage:
         self.tmp = self.root / "tmp"
         self.submissions = self.root / "submissions"
         self.board = self.root / "board"
+        if not self.root.exists():
+            self.root.mkdir(parents=True, mode=0o700)  # teams' uploads: for the host's eyes only
         for folder in (self.tmp, self.submissions, self.board):
             folder.mkdir(parents=True, exist_ok=True)
 

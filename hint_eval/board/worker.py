@@ -1,51 +1,48 @@
-"""The scoring queue: claim queued submissions, score them in worker processes, record the outcome.
+"""The scoring queue: claim queued submissions, score each in a process of its own, record the outcome.
 
 The database is the queue. A dispatcher thread in the server claims a ``queued`` submission by
-switching it to ``scoring`` in one transaction (an UPDATE guarded by the old status, so two
-servers never claim the same row), hands a :class:`~hint_eval.board.specs.Job` to a process
-pool, and records the outcome in another transaction. A server killed mid-scoring leaves the
-row in ``scoring``; the next start puts it back to ``queued`` and scores it again. A worker
-process that dies (out of memory, killed) breaks the pool: its job is queued again, up to
-:data:`MAX_ATTEMPTS` tries, and a new pool is started.
+switching it to ``scoring`` and counting the attempt in one transaction (an UPDATE guarded by
+the old status, so two servers never claim the same row), runs its
+:class:`~hint_eval.board.specs.Job` in a fresh process under the job limits
+(:mod:`~hint_eval.board.isolation`), and records the outcome in another transaction.
 
-Worker processes are spawned (not forked from a threaded server) and import the scorer
-themselves: :func:`call` names its target as ``"module:function"``, so the API process never
-loads pandas or the scorer.
+- A job over its memory or time limit ends ``invalid``, with a problem naming the limit and the fix.
+- A job whose process dies (killed, a crash) ends only itself: it is queued again, and after its
+  :data:`MAX_ATTEMPTS`-th attempt it is ``failed``. Attempts are counted in the database, so a
+  server killed mid-scoring counts that attempt too: the next start queues the job again, or
+  fails it if that was its last attempt.
+- A server that stops cleanly (SIGTERM, Ctrl-C) stops its running jobs and gives their attempts back.
+
+The board page is rendered the same way, in a process of its own after each scored submission.
+The API process never imports pandas or the scorer.
 """
 
 from __future__ import annotations
 
-import importlib
 import logging
-import multiprocessing
 import threading
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from hint_eval.board.db import BoardRow, Submission, Team, now, transaction
+from hint_eval.board.isolation import Isolator, JobLimits, Outcome
 from hint_eval.board.specs import BoardSpec, BundleInfo, EntryRef, Job
 from hint_eval.board.storage import Storage
 
 log = logging.getLogger("hint_eval.board")
 MAX_ATTEMPTS = 3
 POLL_S = 1.0
-
-
-def call(target: str, *args: Any) -> Any:
-    """Run ``"module:function"`` with ``args`` (in a worker process: the import happens there)."""
-    module, name = target.split(":")
-    return getattr(importlib.import_module(module), name)(*args)
-
-
-def new_pool(workers: int, bundle: str) -> ProcessPoolExecutor:
-    """A pool of ``workers`` spawned processes, each loading the test set once."""
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=call, initargs=("hint_eval.board.jobs:warm_up", bundle))
+STOP_WAIT_S = 20.0
+RUN_JOB = "hint_eval.board.jobs:run_job"
+BUILD_BOARD = "hint_eval.board.standings:build_board"
+# Imported once by the fork server, so that each job process starts with the scorer loaded.
+PRELOAD = ("hint_eval.board.forkserver_init", "hint_eval.board.jobs", "hint_eval.board.standings",
+           "hint_eval.scoring.score", "hint_eval.leaderboard.ranking", "hint_eval.leaderboard.html")
+LIMIT_RULES = {"memory": "board.memory_limit", "timeout": "board.time_limit"}
 
 
 @dataclass
@@ -58,56 +55,99 @@ class BoardCache:
 
 @dataclass(frozen=True)
 class QueueSettings:
-    """How submissions are scored."""
+    """How submissions are scored: jobs at once, bootstrap, and each job's limits."""
 
     workers: int = 2
     bootstrap: int = 1000
     seed: int = 0
     hold_s: float = 0.0
+    limits: JobLimits = field(default_factory=JobLimits)
+
+
+def limit_problems(kind: str, outcome: Outcome, limits: JobLimits, file_name: str) -> dict[str, Any]:
+    """The ``problems`` of a submission whose job crossed a limit (``kind`` is ``memory`` or ``timeout``)."""
+    if kind == "memory":
+        expected = f"a submission the board can check and score within its memory limit of {limits.memory_mb} MB " \
+                   "per job (--job-memory-mb)"
+        found = f"its job went over {limits.memory_mb} MB and was stopped"
+    else:
+        expected = f"a submission the board can check and score within its time limit of {limits.timeout_s:g} s " \
+                   "per job (--job-timeout-s)"
+        found = f"its job ran for {outcome.seconds:.0f} s and was stopped"
+    fix = ("send a plain predictions file: one row per test frame and noise level with only the columns "
+           "'hint-eval describe' lists, as written by hint_eval.write_submission (no extra columns, no oversized or "
+           "padded Parquet, no compressed file that inflates far beyond its rows); check it first with "
+           "'hint-eval validate FILE --data <public export>', which runs the same checks on your machine")
+    problem = {"line": None, "column": None, "expected": expected, "found": found, "fix": fix,
+               "rule": LIMIT_RULES[kind]}
+    message = (f"{file_name}: the board stopped checking this submission: expected {expected}, but {found}. "
+               f"Fix: {fix}.")
+    return {"total": 1, "counts": {LIMIT_RULES[kind]: 1}, "message": message, "items": [problem]}
 
 
 class Dispatcher:
     """Moves submissions from ``queued`` to a final status, and keeps :attr:`cache` up to date."""
 
     def __init__(self, factory: sessionmaker[Session], storage: Storage, info: BundleInfo,
-                 settings: QueueSettings, pool: ProcessPoolExecutor | None = None) -> None:
+                 settings: QueueSettings, isolator: Isolator) -> None:
         self.factory = factory
         self.storage = storage
         self.info = info
         self.settings = settings
-        self.pool = pool or new_pool(settings.workers, info.root)
+        self.isolator = isolator
         self.cache = BoardCache()
         self._wake = threading.Event()
         self._stop = threading.Event()
+        self._render = threading.Event()
         self._slots = threading.Semaphore(settings.workers)
-        self._lock = threading.Lock()
-        self._building = False
-        self._dirty = False
+        self._jobs: set[threading.Thread] = set()
+        self._jobs_lock = threading.Lock()
         self._revealed: bool | None = None
         self._thread = threading.Thread(target=self._loop, name="board-dispatcher", daemon=True)
+        self._renderer = threading.Thread(target=self._render_loop, name="board-renderer", daemon=True)
 
     # ---- life cycle ------------------------------------------------------------------------------------------------
     def start(self) -> None:
-        """Requeue what a previous run left in ``scoring``, load the last board, start dispatching."""
-        with transaction(self.factory) as session:
-            left = session.execute(update(Submission).where(Submission.status == "scoring")
-                                   .values(status="queued", started_at=None)).rowcount
-        if left:
-            log.warning("requeued %d submission(s) left in 'scoring' by the previous run", left)
+        """Queue again (or fail) what a previous run left in ``scoring``, load the last board, start dispatching."""
+        self.recover()
         self.storage.clean_tmp()
         board = self.storage.board
         if (board / "leaderboard.json").is_file() and (board / "index.html").is_file():
             self.cache = BoardCache((board / "leaderboard.json").read_bytes(), (board / "index.html").read_bytes())
         self._revealed = self._is_revealed()
-        self.rebuild(wait=not self.cache.json)
+        if not self.cache.json:
+            self._render_now()
+        else:
+            self._render.set()
         self._thread.start()
+        self._renderer.start()
+
+    def recover(self) -> None:
+        """Rows left in ``scoring`` by a run that died: queued again, or ``failed`` after their last attempt."""
+        with transaction(self.factory) as session:
+            spent = session.execute(
+                update(Submission).where(Submission.status == "scoring", Submission.attempts >= MAX_ATTEMPTS)
+                .values(status="failed", finished_at=now(),
+                        error=f"the board stopped while scoring it, {MAX_ATTEMPTS} times (the limit); not tried "
+                              "again. Tell the host; it does not count against your daily limit.")).rowcount
+            left = session.execute(update(Submission).where(Submission.status == "scoring")
+                                   .values(status="queued", started_at=None)).rowcount
+        if left:
+            log.warning("requeued %d submission(s) left in 'scoring' by the previous run", left)
+        if spent:
+            log.warning("failed %d submission(s) left in 'scoring' after their attempt %d", spent, MAX_ATTEMPTS)
 
     def stop(self) -> None:
-        """Stop claiming; running jobs are abandoned and scored again on the next start."""
+        """Stop claiming, stop the running jobs (their attempts are given back) and wait for them."""
         self._stop.set()
         self._wake.set()
+        self._render.set()
         self._thread.join(timeout=5)
-        self.pool.shutdown(wait=False, cancel_futures=True)
+        with self._jobs_lock:
+            running = list(self._jobs)
+        for thread in running:
+            thread.join(timeout=STOP_WAIT_S)
+        self._renderer.join(timeout=5)
 
     def notify(self) -> None:
         """A submission was queued: look at the queue now rather than at the next poll."""
@@ -121,12 +161,12 @@ class Dispatcher:
                 if revealed != self._revealed:  # 'hint-eval board reveal' ran in another process
                     self._revealed = revealed
                     self.rebuild()
-                while self._slots.acquire(blocking=False):
+                while not self._stop.is_set() and self._slots.acquire(blocking=False):
                     job = self._claim()
                     if job is None:
                         self._slots.release()
                         break
-                    self._submit(job)
+                    self._start(job)
             except Exception:  # a database hiccup must not end the loop; the next poll retries
                 log.exception("board dispatcher: poll failed; retrying")
             self._wake.wait(POLL_S)
@@ -154,40 +194,52 @@ class Dispatcher:
                                                                                        candidate.file_name)),
                    meta=str(meta) if meta.is_file() else None, bundle=self.info.root, secret=str(secret),
                    results_dir=str(self.storage.results(candidate.id)), bootstrap=self.settings.bootstrap,
-                   seed=self.settings.seed, hold_s=self.settings.hold_s)
+                   seed=self.settings.seed, hold_s=self.settings.hold_s, attempt=candidate.attempts + 1)
 
-    def _submit(self, job: Job) -> None:
-        try:
-            future = self.pool.submit(call, "hint_eval.board.jobs:run_job", job)
-        except RuntimeError:  # the pool is shut down (server stopping) or broken: give the job back
-            self._retry_or_fail(job, "the worker pool was not available")
-            self._slots.release()
-            self._renew_pool()
-            return
-        future.add_done_callback(lambda f: self._finish(job, f))
+    def _start(self, job: Job) -> None:
+        thread = threading.Thread(target=self._run, args=(job,), name=f"board-job-{job.submission_id[:8]}",
+                                  daemon=True)
+        with self._jobs_lock:
+            self._jobs.add(thread)
+        thread.start()
 
-    def _finish(self, job: Job, outcome: Future) -> None:
+    def _run(self, job: Job) -> None:
         try:
-            error = outcome.exception()
-            if isinstance(error, BrokenProcessPool):
-                self._retry_or_fail(job, "the worker process running it stopped (killed or out of memory)")
-                self._renew_pool()
-            elif error is not None:
-                log.error("board: scoring %s raised", job.submission_id, exc_info=error)
-                self._record(job.submission_id, {"status": "failed",
-                                                 "error": f"internal error while scoring: {type(error).__name__}; "
-                                                          "the host's log has the details"})
-            else:
-                result = outcome.result()
-                self._record(job.submission_id, result)
-                if result.get("status") == "scored":
-                    self.rebuild()
+            def started(pid: int) -> None:
+                log.info("board: scoring %s (attempt %d of %d) in process %d", job.submission_id, job.attempt,
+                         MAX_ATTEMPTS, pid)
+
+            outcome = self.isolator.run(RUN_JOB, (job,), self.settings.limits, cancel=self._stop, on_start=started)
+            log.info("board: job %s ended: %s after %.1f s, peak %.0f MB", job.submission_id, outcome.kind,
+                     outcome.seconds, outcome.peak_mb)
+            self._conclude(job, outcome)
         except Exception:
             log.exception("board: could not record the outcome of %s; it is scored again on restart",
                           job.submission_id)
         finally:
+            with self._jobs_lock:
+                self._jobs.discard(threading.current_thread())
             self._slots.release()
             self._wake.set()
+
+    def _conclude(self, job: Job, outcome: Outcome) -> None:
+        if outcome.kind == "done":
+            result = outcome.value
+            self._record(job.submission_id, result)
+            if result.get("status") == "scored":
+                self.rebuild()
+        elif outcome.kind in LIMIT_RULES:
+            self._record(job.submission_id, {"status": "invalid", "problems": limit_problems(
+                outcome.kind, outcome, self.settings.limits, Path(job.predictions).name)})
+        elif outcome.kind == "crashed":
+            self._retry_or_fail(job, f"the process scoring it stopped ({outcome.detail})")
+        elif outcome.kind == "cancelled":
+            self._give_back(job)
+        else:  # "error": the job raised; a bug, not the submission's fault
+            log.error("board: scoring %s raised:\n%s", job.submission_id, outcome.detail)
+            self._record(job.submission_id, {"status": "failed", "error": (
+                f"internal error while scoring: {type(outcome.value).__name__}; the host's log has the details. "
+                "It does not count against your daily limit.")})
 
     def _retry_or_fail(self, job: Job, why: str) -> None:
         with transaction(self.factory) as session:
@@ -196,18 +248,19 @@ class Dispatcher:
                 return
             if row.attempts >= MAX_ATTEMPTS:
                 row.status, row.finished_at = "failed", now()
-                row.error = f"{why}, {row.attempts} times; not tried again. Tell the host."
+                row.error = (f"{why}, on each of its {row.attempts} attempts; not tried again. Tell the host; it does "
+                             "not count against your daily limit.")
+                log.warning("board: %s failed after %d attempts (%s)", job.submission_id, row.attempts, why)
             else:
                 row.status, row.started_at = "queued", None
+                log.warning("board: %s queued again after attempt %d (%s)", job.submission_id, row.attempts, why)
 
-    def _renew_pool(self) -> None:
-        if self._stop.is_set():
-            return
-        with self._lock:
-            old = self.pool
-            if getattr(old, "_broken", False):
-                self.pool = new_pool(self.settings.workers, self.info.root)
-                old.shutdown(wait=False, cancel_futures=True)
+    def _give_back(self, job: Job) -> None:
+        """A job stopped because the server is stopping: queued again, the attempt not counted."""
+        with transaction(self.factory) as session:
+            session.execute(update(Submission).where(Submission.id == job.submission_id,
+                                                     Submission.status == "scoring")
+                            .values(status="queued", started_at=None, attempts=Submission.attempts - 1))
 
     def _record(self, submission_id: str, result: dict[str, Any]) -> None:
         with transaction(self.factory) as session:
@@ -225,35 +278,28 @@ class Dispatcher:
                 row.model = str(result["model"])[:200]
 
     # ---- the board -------------------------------------------------------------------------------------------------
-    def rebuild(self, wait: bool = False) -> None:
-        """Render the board again in a worker (coalesced: at most one build runs, one more waits)."""
-        with self._lock:
-            if self._building:
-                self._dirty = True
-                return
-            self._building = True
-        try:
-            future = self.pool.submit(call, "hint_eval.board.standings:build_board", self.board_spec())
-        except Exception:
-            with self._lock:
-                self._building = False
-            raise
-        future.add_done_callback(self._built)
-        if wait:
-            future.exception()
+    def rebuild(self) -> None:
+        """Render the board again soon (coalesced: one render runs at a time, and one more follows if asked)."""
+        self._render.set()
 
-    def _built(self, future: Future) -> None:
-        error = future.exception()
-        if error is None:
-            payload, page = future.result()
-            self.cache = BoardCache(payload, page)
-        else:
-            log.error("board: rendering the board failed; the last one stays up", exc_info=error)
-        with self._lock:
-            self._building = False
-            again, self._dirty = self._dirty, False
-        if again:
-            self.rebuild()
+    def _render_loop(self) -> None:
+        while True:
+            self._render.wait()
+            if self._stop.is_set():
+                return
+            self._render.clear()
+            try:
+                self._render_now()
+            except Exception:
+                log.exception("board: rendering the board failed; the last one stays up")
+
+    def _render_now(self) -> None:
+        outcome = self.isolator.run(BUILD_BOARD, (self.board_spec(),), self.settings.limits, cancel=self._stop)
+        if outcome.kind == "done":
+            self.cache = BoardCache(*outcome.value)
+        elif outcome.kind != "cancelled":
+            log.error("board: rendering the board ended %s (%s); the last one stays up", outcome.kind,
+                      outcome.detail or f"{outcome.seconds:.0f} s, {outcome.peak_mb:.0f} MB")
 
     def board_spec(self) -> BoardSpec:
         """Each team's best public submission, and whether the private half is revealed."""

@@ -34,7 +34,10 @@ def _factory(db: str):
               help="The private scoring bundle: the host's full release (a version under $HINT_DATA_HOME or a "
                    "folder), with test labels.")
 @_DB
-@click.option("--host", default="127.0.0.1", show_default=True, help="Address to listen on.")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Address to listen on; anything but loopback also needs --public.")
+@click.option("--public", is_flag=True,
+              help="Allow a --host other machines can reach (put a TLS proxy in front: docs/leaderboard.md).")
 @click.option("--port", type=click.IntRange(0, 65535), default=8000, show_default=True,
               help="Port to listen on (0: any free port; the first line printed names it).")
 @click.option("--storage", type=click.Path(file_okay=False, path_type=Path), default=Path("board-storage"),
@@ -43,21 +46,34 @@ def _factory(db: str):
               help="Submissions per team per UTC day.")
 @click.option("--max-upload-mb", type=click.FloatRange(min=0.001), default=300.0, show_default=True,
               help="Largest predictions file accepted, in MiB.")
+@click.option("--storage-quota-mb", type=click.FloatRange(min=0.001), default=10240.0, show_default=True,
+              help="Most MiB of uploads the board stores in all; an upload that would pass it gets 507.")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
-              help="Worker processes that validate and score.")
+              help="Jobs that validate and score at once (each in a process of its own).")
 @click.option("--bootstrap", type=click.IntRange(min=0), default=1000, show_default=True,
               help="Bootstrap resamples over episodes for the 95% intervals.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap resamples.")
+@click.option("--job-memory-mb", type=click.IntRange(min=64), default=2048, show_default=True,
+              help="Most memory (resident, MB) one validation or scoring job may use; a job over it is stopped and "
+                   "the submission marked invalid, naming the limit.")
+@click.option("--job-timeout-s", type=click.FloatRange(min=1), default=600.0, show_default=True,
+              help="Most wall-clock seconds one job may run; a job over it is stopped and the submission marked "
+                   "invalid, naming the limit.")
 @click.option("--hold-s", type=click.FloatRange(min=0), default=0.0, hidden=True,
               help="Tests only: wait this long in the worker before scoring each submission.")
 @reported
-def serve_command(data: str, db: str, host: str, port: int, storage: Path, daily_limit: int, max_upload_mb: float,
-                  workers: int, bootstrap: int, seed: int, hold_s: float) -> None:
+def serve_command(data: str, db: str, host: str, public: bool, port: int, storage: Path, daily_limit: int,
+                  max_upload_mb: float, storage_quota_mb: float, workers: int, bootstrap: int, seed: int,
+                  job_memory_mb: int, job_timeout_s: float, hold_s: float) -> None:
     """Run the hidden-label board (HTTP API and page) for one release; see docs/leaderboard.md."""
-    from hint_eval.board.server import ServeOptions, serve
+    from hint_eval.board.server import ServeOptions, host_problem, serve
 
+    if (problem := host_problem(host, public)) is not None:
+        raise click.UsageError(problem)
     serve(ServeOptions(data=data, db=db, host=host, port=port, storage=storage, daily_limit=daily_limit,
-                       max_upload_mb=max_upload_mb, workers=workers, bootstrap=bootstrap, seed=seed, hold_s=hold_s))
+                       max_upload_mb=max_upload_mb, storage_quota_mb=storage_quota_mb, public=public,
+                       workers=workers, bootstrap=bootstrap, seed=seed, job_memory_mb=job_memory_mb,
+                       job_timeout_s=job_timeout_s, hold_s=hold_s))
 
 
 @click.group("team")
@@ -149,3 +165,4 @@ def board_reveal(db: str) -> None:
                    "few seconds")
     else:
         click.echo(f"already revealed at {when:%Y-%m-%d %H:%M:%S} UTC; nothing changed")
+

@@ -57,3 +57,69 @@ def test_a_bad_team_name_or_server_url_gets_the_house_message():
     with pytest.raises(BoardError, match=r"^The 'server_url' parameter of submit must be a board URL.* Got 'ftp://b' "
                                          r"instead\. Pass \(with --server\)"):
         _Server("ftp://b", "token", timeout=1.0)
+
+# ---- issue 20: the pieces that hold the board up, without a server --------------------------------------------------
+def test_boundaries_rfc_2046_allows_and_json_depth_is_linear():
+    from hint_eval.board.upload import UploadRejected, boundary_of, json_depth
+
+    assert boundary_of("multipart/form-data; boundary=abc-123") == b"abc-123"
+    assert boundary_of('multipart/form-data; boundary="a b:c"') == b"a b:c"
+    for bad in ("x" * 71, "x" * 257, "ends-in-space ", "semi\x00colon"):
+        with pytest.raises(UploadRejected) as err:
+            boundary_of(f'multipart/form-data; boundary="{bad}"')
+        assert err.value.status == 400 and "RFC 2046" in err.value.message
+    with pytest.raises(UploadRejected) as err:
+        boundary_of("application/json")
+    assert err.value.status == 415
+    assert json_depth(b'{"model": "x", "latency": [{"device": "cpu"}]}') == 3
+    assert json_depth(b'{"text": "[[[[{{{{"}') == 1  # brackets inside strings do not nest
+    assert json_depth(b"[" * 200_000 + b"]" * 200_000) == 200_000
+
+
+def test_host_problem_lets_loopback_through_and_names_the_fix_otherwise():
+    from hint_eval.board.server import host_problem
+
+    assert host_problem("127.0.0.1", False) is None and host_problem("::1", False) is None
+    assert host_problem("localhost", False) is None
+    problem = host_problem("0.0.0.0", False)
+    assert problem is not None and "--public" in problem and "TLS" in problem
+    assert host_problem("0.0.0.0", True) is None
+
+
+def test_redact_names_the_uploaded_file_only():
+    from hint_eval.board.redact import redact, submission_paths
+
+    paths = submission_paths("/srv/st/submissions/ab12/predictions.parquet", "/srv/st/submissions/ab12/meta.json",
+                             "/srv/hint/hint-2.0")
+    problems = {"message": "/srv/st/submissions/ab12/predictions.parquet is not valid",
+                "items": [{"found": "no file at /srv/st/submissions/ab12/meta.json", "fix": "see /srv/hint/hint-2.0",
+                           "line": 3}]}
+    shown = redact(problems, paths)
+    assert shown == {"message": "predictions.parquet is not valid",
+                     "items": [{"found": "no file at meta.json", "fix": "see the scoring bundle", "line": 3}]}
+
+
+def test_a_job_ends_done_error_crashed_or_over_a_limit():
+    import os
+    import signal
+    import threading
+
+    from hint_eval.board.isolation import Isolator, JobLimits
+
+    isolator = Isolator(["hint_eval.board.forkserver_init"])
+    limits = JobLimits(memory_mb=200, timeout_s=2)
+    done = isolator.run("operator:add", (2, 3), limits)
+    assert done.kind == "done" and done.value == 5 and done.pid != os.getpid()
+    error = isolator.run("math:sqrt", (-1,), limits)
+    assert error.kind == "error" and isinstance(error.value, ValueError) and "Traceback" in error.detail
+    assert isolator.run("time:sleep", (30,), limits).kind == "timeout"
+    watched = isolator.run("operator:mul", (b"x", 300 << 20), limits)  # 300 MB touched: over 200, stopped by the watch
+    assert watched.kind == "memory" and watched.peak_mb > 200 and not watched.detail
+    burst = isolator.run("operator:mul", (b"x", 1 << 30), limits)  # past the address-space backstop: MemoryError
+    assert burst.kind == "memory" and "backstop" in burst.detail
+    killed = isolator.run("time:sleep", (30,), limits,
+                          on_start=lambda pid: threading.Timer(0.3, os.kill, (pid, signal.SIGKILL)).start())
+    assert killed.kind == "crashed" and "SIGKILL" in killed.detail
+    stop = threading.Event()
+    threading.Timer(0.3, stop.set).start()
+    assert isolator.run("time:sleep", (30,), limits, cancel=stop).kind == "cancelled"
