@@ -13,6 +13,7 @@ Modules, one job each:
 - :mod:`~hint_eval.board.isolation`: one process per job, under a memory and a wall-clock limit;
 - :mod:`~hint_eval.board.worker`: the queue: claims submissions, runs each job in its process, records results;
 - :mod:`~hint_eval.board.standings`: the board's JSON and HTML page (the ``hint-eval leaderboard`` renderer);
+- :mod:`~hint_eval.board.baselines`: ``board add-baselines``, the reference submissions as marked rows;
 - :mod:`~hint_eval.board.queries`: the SQL the API runs (submissions of a team, the daily count, health);
 - :mod:`~hint_eval.board.deps`: the handlers' dependencies (the board's state, the calling team);
 - :mod:`~hint_eval.board.routes`: the endpoints, module-level handlers on one APIRouter;

@@ -19,7 +19,7 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from hint_eval.board.db import Submission, Team, now, transaction
+from hint_eval.board.db import BASELINE_KEY, Submission, Team, now, transaction
 from hint_eval.board.errors import BoardError
 from schemas.kit.params import Matches, Param
 
@@ -70,7 +70,8 @@ def revoke_team(factory: sessionmaker[Session], name: str) -> None:
     with transaction(factory) as session:
         team = session.scalar(select(Team).where(Team.name == name))
         if team is None:
-            known = ", ".join(session.scalars(select(Team.name).order_by(Team.name))) or "none yet"
+            known = ", ".join(session.scalars(select(Team.name).where(Team.key_id != BASELINE_KEY)
+                                              .order_by(Team.name))) or "none yet"
             raise BoardError(f"no team named {name!r} (teams: {known}). 'hint-eval team list' shows them.")
         if team.revoked_at is None:
             team.revoked_at = now()
@@ -91,4 +92,4 @@ def list_teams(factory: sessionmaker[Session]) -> list[TeamInfo]:
     with factory() as session:
         counts = dict(session.execute(select(Submission.team_id, func.count()).group_by(Submission.team_id)).all())
         return [TeamInfo(t.name, t.created_at, t.revoked_at, int(counts.get(t.id, 0)))
-                for t in session.scalars(select(Team).order_by(Team.name))]
+                for t in session.scalars(select(Team).where(Team.key_id != BASELINE_KEY).order_by(Team.name))]

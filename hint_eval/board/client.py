@@ -154,13 +154,17 @@ def _retry_after(answer: Answer) -> float | None:
     return float(value) if value.isdigit() and int(value) <= RETRY_SOON_S else None
 
 
-def _get(server: _Server, path: str) -> Answer:
+def _request(server: _Server, method: str, path: str) -> Answer:
     conn = server.connect()
     try:
-        conn.request("GET", f"{server.base}{path}", headers=server.headers())
+        conn.request(method, f"{server.base}{path}", headers=server.headers())
         return _answer(conn.getresponse())
     finally:
         conn.close()
+
+
+def _get(server: _Server, path: str) -> Answer:
+    return _request(server, "GET", path)
 
 
 def _refused(answer: Answer, what: str) -> BoardError:
@@ -260,3 +264,17 @@ def submit(file: str | Path, server_url: str, token: str, meta: str | Path | Non
     say(f"scoring failed: {answer.body.get('error')}")
     return 1
 
+
+def mark_final(submission_id: str, server_url: str, token: str, final: bool = True, retries: int = 5,
+               say: Callable[[str], None] = print) -> int:
+    """Mark (``final``) or unmark one of the team's scored submissions as final for the private ranking."""
+    server = _Server(server_url, token, timeout=60.0)
+    path = f"/api/submissions/{submission_id}/final"
+    answer = _with_retries(lambda: _request(server, "POST" if final else "DELETE", path), "final mark", server,
+                           retries, say)
+    if answer.status != 200:
+        raise _refused(answer, f"the final mark of {submission_id}")
+    marked = answer.body.get("finals") or []
+    say(f"submission {submission_id} {'marked' if final else 'no longer'} final; the team's final submissions: "
+        f"{', '.join(marked) or 'none (its best public submission counts)'}")
+    return 0

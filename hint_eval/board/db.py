@@ -27,14 +27,19 @@ from sqlalchemy import (
     UniqueConstraint,
     create_engine,
     event,
+    inspect,
+    text,
 )
 from sqlalchemy.engine import Engine, make_url
-from sqlalchemy.exc import ArgumentError, IntegrityError, OperationalError
+from sqlalchemy.exc import ArgumentError, DBAPIError, IntegrityError, OperationalError
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 
 from hint_eval.board.errors import BoardError
 
 DEFAULT_DB = "board.sqlite3"
+# The reference baselines' team row: a name 'hint-eval team add' refuses and a key id no token has.
+BASELINE_TEAM = "(reference baselines)"
+BASELINE_KEY = "baselines"
 STATUSES = ("queued", "scoring", "scored", "invalid", "failed")
 FINAL_STATUSES = ("scored", "invalid", "failed")
 
@@ -95,6 +100,7 @@ class Submission(Base):
     private_scores: Mapped[dict[str, Any] | None] = mapped_column(default=None)
     public_rank_score: Mapped[float | None] = mapped_column(Float, default=None)  # picks each team's entry
     error: Mapped[str | None] = mapped_column(Text, default=None)
+    final_at: Mapped[datetime | None] = mapped_column(default=None)  # marked final by its team (at most two)
 
 
 def database_url(db: str) -> str:
@@ -145,6 +151,22 @@ def open_to_others(folder: Path) -> bool:
     return bool(folder.stat().st_mode & 0o007)
 
 
+def _add_missing_columns(engine: Engine) -> None:
+    """Add the columns a database made by an older board lacks (all nullable, so old rows stay valid)."""
+    table = Submission.__tablename__
+    known = {c["name"] for c in inspect(engine).get_columns(table)}
+    for column in Submission.__table__.columns:
+        if column.name in known:
+            continue
+        try:
+            with engine.begin() as connection:
+                connection.execute(text(f"ALTER TABLE {table} ADD COLUMN {column.name} "
+                                        f"{column.type.compile(engine.dialect)}"))
+        except DBAPIError:  # another process (a 'hint-eval team add' beside the server) added it first
+            if column.name not in {c["name"] for c in inspect(engine).get_columns(table)}:
+                raise
+
+
 def make_engine(db: str) -> Engine:
     """Open the database ``db`` (a URL or a SQLite file path) and create the tables if they are missing."""
     url = database_url(db)
@@ -156,6 +178,7 @@ def make_engine(db: str) -> Engine:
         else:
             engine = create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
         Base.metadata.create_all(engine)
+        _add_missing_columns(engine)
     except ArgumentError as exc:
         raise BoardError(f"--db {db!r} is not a database URL SQLAlchemy understands ({exc}). Expected a SQLite "
                          "file path (board.sqlite3) or a URL such as postgresql://user:password@host:5432/board.") \

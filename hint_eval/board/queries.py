@@ -121,3 +121,52 @@ def new_row(submission_id: str, team_id: int, key: str | None, file_name: str, s
     return Submission(id=submission_id, team_id=team_id, client_key=key, file_name=file_name, size_bytes=size,
                       status="queued", created_at=now())
 
+
+MAX_FINAL = 2
+
+
+class FinalRefused(Exception):
+    """A final mark the board refuses: ``status`` (404 or 409) and the reason."""
+
+    def __init__(self, status: int, message: str) -> None:
+        super().__init__(message)
+        self.status, self.message = status, message
+
+
+def finals(session: Session, team_id: int) -> list[str]:
+    """The ids of the team's submissions marked final, in the order they were marked."""
+    return list(session.scalars(select(Submission.id).where(Submission.team_id == team_id,
+                                                            Submission.final_at.is_not(None))
+                                .order_by(Submission.final_at, Submission.id)))
+
+
+def mark_final(factory: sessionmaker[Session], lock: threading.Lock, team_id: int, team_name: str,
+               submission_id: str, final: bool) -> list[str]:
+    """Mark (or unmark) one of the team's scored submissions as final; return the team's final ids after.
+
+    At most :data:`MAX_FINAL` per team, and only before the host reveals the private half.
+    """
+    with lock, transaction(factory) as session:
+        session.scalar(select(Team.id).where(Team.id == team_id).with_for_update())  # one change per team at a time
+        sub = team_submission(session, team_id, submission_id)
+        if sub is None:
+            raise FinalRefused(404, f"team {team_name!r} has no submission {submission_id!r}: use an id that "
+                                    "'hint-eval submit' printed for your team (GET /api/submissions lists them)")
+        if is_revealed(session):
+            raise FinalRefused(409, "the challenge is over (the host revealed the private half), so the final "
+                                    "choices are fixed")
+        marked = finals(session, team_id)
+        if not final:
+            sub.final_at = None
+            return [i for i in marked if i != sub.id]
+        if sub.status != "scored":
+            raise FinalRefused(409, f"submission {sub.id} is {sub.status}; only a scored submission can be marked "
+                                    "final. Wait until it is scored, or mark another.")
+        if sub.id in marked:
+            return marked
+        if len(marked) >= MAX_FINAL:
+            raise FinalRefused(409, f"team {team_name!r} has already marked {MAX_FINAL} submissions final "
+                                    f"({', '.join(marked)}); a team may mark at most {MAX_FINAL}. Unmark one first: "
+                                    "'hint-eval submit --unfinal ID' (DELETE /api/submissions/ID/final).")
+        sub.final_at = now()
+        return [*marked, sub.id]

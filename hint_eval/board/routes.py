@@ -1,6 +1,7 @@
 """The board's endpoints: module-level handlers on one APIRouter, their state and caller from dependencies.
 
 ``POST /api/submissions``, ``GET /api/submissions/{id}``, ``GET /api/submissions``,
+``POST /api/submissions/{id}/final`` and ``DELETE`` of it (a team's final choice),
 ``GET /api/leaderboard``, ``GET /`` and ``GET /healthz`` (docs/design.md section 12). The SQL is in
 :mod:`~hint_eval.board.queries`, the upload parser in :mod:`~hint_eval.board.upload`.
 """
@@ -27,7 +28,8 @@ log = logging.getLogger("hint_eval.board")
 router = APIRouter()
 # The page inlines its CSS, script and figures; nothing else may load (as its own meta tag says).
 PAGE_POLICY = "default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inline'; img-src data:"
-ENDPOINTS = ("POST /api/submissions, GET /api/submissions/{id}, GET /api/leaderboard, GET / and GET /healthz")
+ENDPOINTS = ("POST /api/submissions, GET /api/submissions/{id}, POST and DELETE /api/submissions/{id}/final, "
+             "GET /api/leaderboard, GET / and GET /healthz")
 
 
 # ---- submissions ---------------------------------------------------------------------------------------------------
@@ -114,7 +116,7 @@ def describe(sub: Submission, team_name: str, revealed: bool, paths: dict[str, s
     out: dict[str, Any] = {
         "id": sub.id, "team": team_name, "status": sub.status, "created_at": iso(sub.created_at),
         "started_at": iso(sub.started_at), "finished_at": iso(sub.finished_at), "size_bytes": sub.size_bytes,
-        "model": sub.model, "attempts": sub.attempts,
+        "model": sub.model, "attempts": sub.attempts, "final": sub.final_at is not None,
     }
     if sub.status == "invalid":
         out["problems"] = redact(sub.problems, paths)
@@ -148,6 +150,29 @@ def list_submissions(board: Board, team: CallingTeam) -> dict[str, Any]:
         today = queries.today_count(session, team.id)
         return {"team": team.name, "today": today.count, "daily_limit": board.limits.daily,
                 "submissions": [describe(s, team.name, revealed, paths) for s in rows]}
+
+
+def _final(board: BoardState, team: Caller, submission_id: str, final: bool) -> dict[str, Any]:
+    try:
+        marked = queries.mark_final(board.factory, board.insert_lock, team.id, team.name, submission_id, final)
+    except queries.FinalRefused as exc:
+        raise Refused(exc.status, exc.message) from None
+    board.dispatcher.rebuild()
+    return {"id": submission_id, "final": final, "finals": marked,
+            "counts": "after reveal, the best private score of these counts" if marked else
+                      "with none marked, the best public submission counts after reveal"}
+
+
+@router.post("/api/submissions/{submission_id}/final")
+def mark_final(submission_id: str, board: Board, team: CallingTeam) -> dict[str, Any]:
+    """Mark one of the caller's scored submissions final for the private ranking (at most two)."""
+    return _final(board, team, submission_id, True)
+
+
+@router.delete("/api/submissions/{submission_id}/final")
+def unmark_final(submission_id: str, board: Board, team: CallingTeam) -> dict[str, Any]:
+    """Take the final mark off one of the caller's submissions."""
+    return _final(board, team, submission_id, False)
 
 
 # ---- the board -----------------------------------------------------------------------------------------------------

@@ -37,10 +37,14 @@ class EntryRef:
     results_dir: str
     public: dict[str, Any]
     private: dict[str, Any] | None
+    baseline: bool = False
+    chosen: str = "best public"  # why this submission is the team's entry: "best public" or "final mark"
 
     @property
     def label(self) -> str:
-        """The name shown on the page: the team, and the model when meta.json names one."""
+        """The name shown on the page: the team, and the model when meta.json names one; a baseline as such."""
+        if self.baseline:
+            return f"baseline: {self.model or self.submission_id[:8]}"
         return f"{self.team} / {self.model}" if self.model else self.team
 
 

@@ -1,8 +1,11 @@
 """The board's standings as JSON and as the HTML page of ``hint-eval leaderboard``.
 
-Each team's entry is its scored submission with the best public accuracy (the earliest among
-equals), as Kaggle picks one when a team selects none. During the challenge entries are ranked
-on the public half; after reveal on the private half, with both halves' scores in the JSON.
+Each team's entry is its scored submission with the best public score (the earliest among
+equals); after reveal, the better private score of the (at most two) submissions it marked
+final, or its best public one if it marked none, as Kaggle does. During the challenge entries
+are ranked on the public half; after reveal on the private half, with both halves' scores in
+the JSON. The reference baselines are rows of their own, at their score's place, unranked and
+marked ``baseline``.
 Ranking and page are the leaderboard package's own (:func:`~hint_eval.leaderboard.rank_entries`,
 :func:`~hint_eval.leaderboard.html.render_page`): the same paired bootstrap, shared ranks and page.
 """
@@ -35,19 +38,51 @@ def load_results(results_dir: str | Path, half: str, label: str):
                    stamp=document.get("stamp") or {}, missing=document.get("missing") or [], model=label)
 
 
+def _merge_baselines(board, baselines) -> None:
+    """Put the baselines' standings into ``board`` where their ranking score falls, unranked and marked."""
+    key = board.ranking.key
+    for standing in baselines:
+        standing.rank, standing.shared, standing.vs_above = None, False, None
+        standing.entry.status = "unranked"
+        standing.entry.reason = ("a reference baseline (the shipped submissions of the toolkit's models), shown for "
+                                 "comparison; not ranked among the teams")
+
+    def value(standing) -> float | None:
+        est = standing.scores.get(key)
+        return None if est is None else est.value
+
+    ranked = [s for s in board.standings if s.rank is not None]
+    rest = [s for s in board.standings if s.rank is None]
+    merged = []
+    pending = sorted((b for b in baselines if value(b) is not None), key=lambda b: -value(b))  # type: ignore[operator]
+    for standing in ranked:
+        while pending and value(pending[0]) >= value(standing):  # type: ignore[operator]
+            merged.append(pending.pop(0))
+        merged.append(standing)
+    board.standings = merged + pending + rest + [b for b in baselines if value(b) is None]
+
+
 def build_board(spec: BoardSpec) -> tuple[bytes, bytes]:
-    """Rank the entries, write ``leaderboard.json`` and ``index.html`` into ``spec.out_dir`` and return both."""
+    """Rank the entries, write ``leaderboard.json`` and ``index.html`` into ``spec.out_dir`` and return both.
+
+    Teams are ranked among themselves; the reference baselines are scored the same way and shown
+    at their score's place, with no rank, marked as baselines.
+    """
     from hint_eval.leaderboard.html import render_page
     from hint_eval.leaderboard.labels import rank_label
     from hint_eval.leaderboard.ranking import Entry, rank_entries
 
     half = "private" if spec.revealed else "public"
     by_label = {ref.label: ref for ref in spec.entries}
-    entries = []
+    teams, baselines = [], []
     for ref in spec.entries:
         results = load_results(ref.results_dir, half, ref.label)
-        entries.append(Entry(folder=Path(ref.submission_id), meta=results.meta, results=results, label=ref.label))
-    board = rank_entries(entries, spec.version, bootstrap=spec.bootstrap, seed=spec.seed)
+        entry = Entry(folder=Path(ref.submission_id), meta=results.meta, results=results, label=ref.label)
+        (baselines if ref.baseline else teams).append(entry)
+    board = rank_entries(teams, spec.version, bootstrap=spec.bootstrap, seed=spec.seed)
+    if baselines:
+        _merge_baselines(board, rank_entries(baselines, spec.version, bootstrap=spec.bootstrap,
+                                             seed=spec.seed).standings)
     shown = f"{half} half ({spec.episodes.get(half, '?')} test episodes)"
     board.data = f"{spec.version}, {shown}" + (", final" if spec.revealed else "")
     board.stamp["ranked_on"] = shown
@@ -56,11 +91,14 @@ def build_board(spec: BoardSpec) -> tuple[bytes, bytes]:
     for standing in board.standings:
         ref = by_label[standing.entry.name]
         row: dict[str, Any] = {
-            "rank": standing.rank, "rank_shown": rank_label(standing), "shared_rank": standing.shared,
-            "team": ref.team, "model": ref.model, "submitted_at": ref.submitted_at, "public": ref.public,
+            "rank": standing.rank, "rank_shown": "baseline" if ref.baseline else rank_label(standing),
+            "shared_rank": standing.shared, "team": None if ref.baseline else ref.team, "model": ref.model,
+            "baseline": ref.baseline, "submitted_at": ref.submitted_at, "public": ref.public,
         }
         if spec.revealed:
             row["private"] = ref.private
+            if not ref.baseline:
+                row["chosen"] = ref.chosen
         rows.append(row)
     document = {
         "dataset_version": spec.version, "revealed": spec.revealed, "ranked_on": half,

@@ -28,7 +28,7 @@ from typing import Any
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session, sessionmaker
 
-from hint_eval.board.db import BoardRow, Submission, Team, now, transaction
+from hint_eval.board.db import BASELINE_KEY, BoardRow, Submission, Team, now, transaction
 from hint_eval.board.isolation import Isolator, JobLimits, Outcome
 from hint_eval.board.specs import BoardSpec, BundleInfo, EntryRef, Job
 from hint_eval.board.storage import Storage
@@ -302,24 +302,44 @@ class Dispatcher:
                       outcome.detail or f"{outcome.seconds:.0f} s, {outcome.peak_mb:.0f} MB")
 
     def board_spec(self) -> BoardSpec:
-        """Each team's best public submission, and whether the private half is revealed."""
+        """Each team's entry (its best public submission; after reveal its best final one if it marked any) and the
+        reference baselines, and whether the private half is revealed."""
         with self.factory() as session:
             revealed = session.scalar(select(BoardRow.revealed_at).where(BoardRow.id == 1)) is not None
             rows = session.execute(
-                select(Submission, Team.name).join(Team, Team.id == Submission.team_id)
+                select(Submission, Team.name, Team.key_id).join(Team, Team.id == Submission.team_id)
                 .where(Submission.status == "scored")
                 .order_by(Team.name, Submission.public_rank_score.desc().nulls_last(), Submission.created_at)
             ).all()
             total = session.scalar(select(func.count()).select_from(Submission)) or 0
         best: dict[str, EntryRef] = {}
-        for sub, team in rows:
-            if team in best:
-                continue
-            best[team] = EntryRef(team=team, submission_id=sub.id, model=sub.model,
-                                  submitted_at=sub.created_at.isoformat(timespec="seconds"),
-                                  results_dir=str(self.storage.results(sub.id)), public=sub.public_scores or {},
-                                  private=sub.private_scores)
-        return BoardSpec(version=self.info.version, revealed=revealed, entries=tuple(best.values()),
+        baselines: list[EntryRef] = []
+        marked: dict[str, list[Submission]] = {}
+        for sub, team, key_id in rows:
+            if key_id == BASELINE_KEY:
+                baselines.append(self._entry(sub, team, baseline=True))
+            elif team not in best:
+                best[team] = self._entry(sub, team)
+            if sub.final_at is not None:
+                marked.setdefault(team, []).append(sub)
+        if revealed:  # the private ranking: the better private score of a team's final marks, if it made any
+            for team, subs in marked.items():
+                if team in best:
+                    pick = max(subs, key=lambda s: (_rank_value(s.private_scores), -s.created_at.timestamp()))
+                    best[team] = self._entry(pick, team, chosen="final mark")
+        return BoardSpec(version=self.info.version, revealed=revealed, entries=(*best.values(), *baselines),
                          out_dir=str(self.storage.board), episodes=self.info.episodes,
                          bootstrap=self.settings.bootstrap, seed=self.settings.seed,
                          updated_at=f"{now().isoformat(timespec='seconds')} ({total} submissions)")
+
+    def _entry(self, sub: Submission, team: str, baseline: bool = False, chosen: str = "best public") -> EntryRef:
+        return EntryRef(team=team, submission_id=sub.id, model=sub.model,
+                        submitted_at=sub.created_at.isoformat(timespec="seconds"),
+                        results_dir=str(self.storage.results(sub.id)), public=sub.public_scores or {},
+                        private=sub.private_scores, baseline=baseline, chosen=chosen)
+
+
+def _rank_value(scores: dict[str, Any] | None) -> float:
+    """A half's ranking score from its stored scores (``-inf`` when it has none)."""
+    ranked = (scores or {}).get((scores or {}).get("ranked_by", ""))
+    return float(ranked["value"]) if isinstance(ranked, dict) and ranked.get("value") is not None else float("-inf")

@@ -1,4 +1,4 @@
-"""``hint-eval serve``, ``team add|list|revoke``, ``submit`` and ``board reveal``: argument parsing only.
+"""``hint-eval serve``, ``team add|list|revoke``, ``submit`` and ``board reveal|add-baselines``: argument parsing only.
 
 The work is in :mod:`hint_eval.board`; its dependencies (the ``board`` extra) load only when
 one of these commands runs.
@@ -125,7 +125,7 @@ def team_revoke(name: str, db: str) -> None:
 
 
 @click.command("submit")
-@click.argument("file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--server", required=True, help="The board's URL, e.g. http://127.0.0.1:8000.")
 @click.option("--token", required=True, envvar="HINT_BOARD_TOKEN", show_envvar=True, help="Your team's token.")
 @click.option("--meta", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
@@ -136,13 +136,26 @@ def team_revoke(name: str, db: str) -> None:
               help="With --wait: give up waiting after this many seconds.")
 @click.option("--retries", type=click.IntRange(min=0), default=5, show_default=True,
               help="Tries again after a dropped connection or a server error.")
+@click.option("--final", "final_id", metavar="ID", default=None,
+              help="Instead of uploading: mark submission ID final for the private ranking (at most two per team; "
+                   "with none marked, the team's best public submission counts).")
+@click.option("--unfinal", "unfinal_id", metavar="ID", default=None, help="Instead of uploading: unmark submission ID.")
 @reported
-def submit_command(file: Path, server: str, token: str, meta: Path | None, wait: bool, timeout_s: float,
-                   retries: int) -> None:
-    """Upload predictions FILE to a hidden-label board (progress bar; retries a dropped connection)."""
-    from hint_eval.board.client import submit
+def submit_command(file: Path | None, server: str, token: str, meta: Path | None, wait: bool, timeout_s: float,
+                   retries: int, final_id: str | None, unfinal_id: str | None) -> None:
+    """Upload predictions FILE to a hidden-label board (progress bar, retries), or mark a submission final."""
+    from hint_eval.board.client import mark_final, submit
 
-    code = submit(file, server, token, meta=meta, wait=wait, retries=retries, timeout_s=timeout_s, say=click.echo)
+    chosen = [x for x in (file, final_id, unfinal_id) if x is not None]
+    if len(chosen) != 1:
+        raise click.UsageError("give one of: FILE (upload it), --final ID (mark a submission final) or --unfinal ID "
+                               "(take the mark off), e.g. 'hint-eval submit preds.parquet --server URL --token T'.")
+    if file is None:
+        target = final_id if final_id is not None else unfinal_id
+        code = mark_final(str(target), server, token, final=final_id is not None, retries=retries, say=click.echo)
+    else:
+        code = submit(file, server, token, meta=meta, wait=wait, retries=retries, timeout_s=timeout_s,
+                      say=click.echo)
     if code:
         sys.exit(code)  # not ctx.exit: hint-eval runs click with standalone_mode=False, which would swallow it
 
@@ -166,3 +179,25 @@ def board_reveal(db: str) -> None:
     else:
         click.echo(f"already revealed at {when:%Y-%m-%d %H:%M:%S} UTC; nothing changed")
 
+
+@board_group.command("add-baselines")
+@click.argument("folder", required=False, type=click.Path(file_okay=False, path_type=Path))
+@_DB
+@click.option("--storage", type=click.Path(file_okay=False, path_type=Path), default=Path("board-storage"),
+              show_default=True, help="The board's storage folder (as given to 'hint-eval serve').")
+@reported
+def board_add_baselines(folder: Path | None, db: str, storage: Path) -> None:
+    """Queue the reference submissions in FOLDER (default: submissions/<board's version>) as marked baseline rows."""
+    from hint_eval.board.baselines import add_baselines, board_version
+    from hint_eval.board.storage import Storage
+
+    factory = _factory(db)
+    source = folder if folder is not None else Path("submissions") / board_version(factory)
+    added = add_baselines(factory, Storage(storage), source)
+    new = [a.model for a in added if a.new]
+    known = [a.model for a in added if not a.new]
+    if new:
+        click.echo(f"queued {len(new)} baseline(s) from {source}: {', '.join(new)}. The running board scores them "
+                   "and shows them as rows marked 'baseline', not ranked among the teams.")
+    if known:
+        click.echo(f"already on the board: {', '.join(known)}")

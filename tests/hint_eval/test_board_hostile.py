@@ -4,13 +4,14 @@ Bounded jobs (memory and time limits, a killed job fails only itself, attempts c
 restarts), uploads that cannot flood the disk (one per team in flight, the daily limit before the
 body, the storage quota, malformed bodies refused with 400 and nothing stored), hygiene (no
 server path in an answer, a private database file, nosniff and no server banner, --public for a
-non-loopback host). Data: the tiny fake release (tests/fakes.py).
+non-loopback host), final marks and the baseline rows. Data: the tiny fake release (tests/fakes.py).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import socket
 import threading
@@ -297,3 +298,74 @@ def test_a_host_other_machines_can_reach_needs_public(fake_release, tmp_path):
                         "0.0.0.0", "--port", "0")
     assert refused.returncode == 2 and "Traceback" not in refused.stderr
     assert "--public" in refused.stderr and "TLS" in refused.stderr and not (tmp_path / "b.sqlite3").exists()
+
+
+# ---- what counts: final marks and baselines --------------------------------------------------------------------------
+def test_final_marks_choose_the_private_entry(fake_release, entries, tmp_path, servers):
+    db = str(tmp_path / "board.sqlite3")
+    alpha, beta = add_team(db, "alpha"), add_team(db, "beta")
+    server = _server(servers, fake_release, tmp_path, db=db)
+    ids = {name: upload(server.url, alpha, {"file": _file(entries, name),
+                                            "meta": ("meta.json", (entries / name / "meta.json").read_bytes())})
+           .body["id"] for name in ("oracle", "random", "noisy")}
+    queued = upload(server.url, beta, {"file": _file(entries, "noisy-twin")}).body["id"]
+    for sid in ids.values():
+        server.wait_for(alpha, sid)
+
+    cli_mark = hint_eval("submit", "--final", ids["random"], "--server", server.url, "--token", alpha)
+    assert cli_mark.returncode == 0 and "marked final" in cli_mark.stdout, cli_mark.stdout + cli_mark.stderr
+    second = request(server.url, "POST", f"/api/submissions/{ids['noisy']}/final", alpha)
+    assert second.status == 200 and second.body["finals"] == [ids["random"], ids["noisy"]]
+    third = request(server.url, "POST", f"/api/submissions/{ids['oracle']}/final", alpha)
+    assert third.status == 409 and "at most 2" in third.body["detail"]
+    assert request(server.url, "POST", f"/api/submissions/{ids['oracle']}/final", beta).status == 404
+    unmark = hint_eval("submit", "--unfinal", ids["noisy"], "--server", server.url, "--token", alpha)
+    assert unmark.returncode == 0, unmark.stderr
+    listed = {s["id"]: s["final"] for s in request(server.url, path="/api/submissions", token=alpha)
+              .body["submissions"]}
+    assert listed == {ids["random"]: True, ids["noisy"]: False, ids["oracle"]: False}
+    server.wait_for(beta, queued)
+
+    # before reveal: public scores only, each team's best public submission
+    board = server.leaderboard()
+    alpha_row = next(e for e in board["entries"] if e["team"] == "alpha")
+    assert alpha_row["model"] == "oracle" and "private" not in json.dumps(board["entries"])
+    assert "private" not in request(server.url, path=f"/api/submissions/{ids['random']}", token=alpha).body["scores"]
+
+    assert CliRunner().invoke(cli, ["board", "reveal", "--db", db]).exit_code == 0
+    deadline = time.monotonic() + 60
+    while not (board := server.leaderboard())["revealed"] and time.monotonic() < deadline:
+        time.sleep(0.2)
+    rows = {e["team"]: e for e in board["entries"]}
+    assert rows["alpha"]["model"] == "random" and rows["alpha"]["chosen"] == "final mark"
+    assert rows["beta"]["chosen"] == "best public"
+    late = request(server.url, "POST", f"/api/submissions/{ids['oracle']}/final", alpha)
+    assert late.status == 409 and "fixed" in late.body["detail"]
+
+
+def test_baselines_are_marked_rows_not_ranked_among_teams(fake_release, entries, tmp_path, servers):
+    db = str(tmp_path / "board.sqlite3")
+    token = add_team(db, "alpha")
+    server = _server(servers, fake_release, tmp_path, db=db)
+    shipped = tmp_path / "shipped"
+    for name in ("oracle", "random"):
+        shutil.copytree(entries / name, shipped / name)
+    storage = str(server.storage)
+    added = CliRunner().invoke(cli, ["board", "add-baselines", str(shipped), "--db", db, "--storage", storage])
+    assert added.exit_code == 0 and "queued 2 baseline(s)" in added.output, added.output
+    again = CliRunner().invoke(cli, ["board", "add-baselines", str(shipped), "--db", db, "--storage", storage])
+    assert again.exit_code == 0 and "already on the board: oracle, random" in again.output
+    meta = ("meta.json", (entries / "noisy" / "meta.json").read_bytes())
+    server.wait_for(token, upload(server.url, token, {"file": _file(entries, "noisy"), "meta": meta}).body["id"])
+
+    deadline = time.monotonic() + 60
+    while len((board := server.leaderboard())["entries"]) < 3 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    shown = [(e["rank_shown"], e["team"], e["model"], e["baseline"]) for e in board["entries"]]
+    assert shown == [("baseline", None, "oracle", True), ("1", "alpha", "noisy", False),
+                     ("baseline", None, "random", True)], shown
+    assert "baseline: oracle" in request(server.url, path="/").body
+    teams = CliRunner().invoke(cli, ["team", "list", "--db", db]).output
+    assert "alpha" in teams and "baselines" not in teams
+    nowhere = CliRunner().invoke(cli, ["board", "add-baselines", str(tmp_path / "none"), "--db", db])
+    assert nowhere.exit_code == 1 and "holds no reference submissions" in nowhere.output

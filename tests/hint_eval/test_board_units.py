@@ -123,3 +123,18 @@ def test_a_job_ends_done_error_crashed_or_over_a_limit():
     stop = threading.Event()
     threading.Timer(0.3, stop.set).start()
     assert isolator.run("time:sleep", (30,), limits, cancel=stop).kind == "cancelled"
+
+
+def test_a_database_of_an_older_board_gets_the_new_columns(tmp_path):
+    import sqlite3
+
+    from hint_eval.board.db import make_engine
+
+    db = tmp_path / "old.sqlite3"
+    make_engine(str(db)).dispose()
+    with sqlite3.connect(db) as conn:  # as the board before final marks made it
+        conn.execute("ALTER TABLE submissions DROP COLUMN final_at")
+    make_engine(str(db)).dispose()
+    with sqlite3.connect(db) as conn:
+        columns = {row[1] for row in conn.execute("PRAGMA table_info(submissions)")}
+    assert "final_at" in columns
