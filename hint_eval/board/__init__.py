@@ -1,4 +1,4 @@
-"""The hidden-label board: ``hint-eval serve``, ``team``, ``submit`` and ``board`` (docs/design.md sections 12, 14).
+"""The hidden-label board: ``hint-eval serve``, ``team``, ``submit`` and ``board`` (docs/design.md section 12).
 
 Modules, one job each:
 

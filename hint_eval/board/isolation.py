@@ -43,6 +43,10 @@ from typing import Any, Literal
 
 SAMPLE_S = 0.02
 NICE = 5
+# A full-size 2.0 submission (540,000 rows) needed 250-275 MB and 3.5-10 s on the loaded 2-core VM
+# (docs/benchmarks.md): the defaults leave it about 4x the memory and 30x the time.
+DEFAULT_JOB_MEMORY_MB = 1024
+DEFAULT_JOB_TIMEOUT_S = 300.0
 _PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
 _PR_SET_PDEATHSIG = 1
 
@@ -53,8 +57,8 @@ Kind = Literal["done", "error", "memory", "timeout", "crashed", "cancelled"]
 class JobLimits:
     """What one job may use: resident memory in MB and wall-clock seconds."""
 
-    memory_mb: int = 2048
-    timeout_s: float = 600.0
+    memory_mb: int = DEFAULT_JOB_MEMORY_MB
+    timeout_s: float = DEFAULT_JOB_TIMEOUT_S
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hint_eval.board.errors import BoardError
+from hint_eval.board.isolation import DEFAULT_JOB_MEMORY_MB, DEFAULT_JOB_TIMEOUT_S, Isolator, JobLimits
 from hint_eval.errors import HANDLED_ERRORS
 
 if TYPE_CHECKING:
-    from hint_eval.board.isolation import Isolator, JobLimits
     from hint_eval.board.specs import BundleInfo
 
 
@@ -37,8 +37,8 @@ class ServeOptions:
     bootstrap: int = 1000
     seed: int = 0
     hold_s: float = 0.0
-    job_memory_mb: int = 2048
-    job_timeout_s: float = 600.0
+    job_memory_mb: int = DEFAULT_JOB_MEMORY_MB
+    job_timeout_s: float = DEFAULT_JOB_TIMEOUT_S
     storage_quota_mb: float = 10240.0
     public: bool = False
 
@@ -106,7 +106,6 @@ def serve(options: ServeOptions) -> None:
         from hint_eval.board.app import create_app
         from hint_eval.board.db import BoardRow, make_engine, sessions, shown_url, transaction
         from hint_eval.board.deps import Limits
-        from hint_eval.board.isolation import Isolator, JobLimits
         from hint_eval.board.storage import Storage
         from hint_eval.board.worker import PRELOAD, Dispatcher, QueueSettings
     except ImportError as exc:

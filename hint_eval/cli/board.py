@@ -11,6 +11,7 @@ from pathlib import Path
 
 import click
 
+from hint_eval.board.isolation import DEFAULT_JOB_MEMORY_MB, DEFAULT_JOB_TIMEOUT_S
 from hint_eval.errors import HANDLED_ERRORS
 from schemas.kit.clikit import reports_errors
 
@@ -53,10 +54,10 @@ def _factory(db: str):
 @click.option("--bootstrap", type=click.IntRange(min=0), default=1000, show_default=True,
               help="Bootstrap resamples over episodes for the 95% intervals.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap resamples.")
-@click.option("--job-memory-mb", type=click.IntRange(min=64), default=2048, show_default=True,
+@click.option("--job-memory-mb", type=click.IntRange(min=64), default=DEFAULT_JOB_MEMORY_MB, show_default=True,
               help="Most memory (resident, MB) one validation or scoring job may use; a job over it is stopped and "
                    "the submission marked invalid, naming the limit.")
-@click.option("--job-timeout-s", type=click.FloatRange(min=1), default=600.0, show_default=True,
+@click.option("--job-timeout-s", type=click.FloatRange(min=1), default=DEFAULT_JOB_TIMEOUT_S, show_default=True,
               help="Most wall-clock seconds one job may run; a job over it is stopped and the submission marked "
                    "invalid, naming the limit.")
 @click.option("--hold-s", type=click.FloatRange(min=0), default=0.0, hidden=True,

@@ -1,4 +1,4 @@
-"""The board under attack (docs/design.md section 14, issue 20): real ``hint-eval serve`` processes on 127.0.0.1.
+"""The board under attack (issue 20; docs/leaderboard.md): real ``hint-eval serve`` processes on 127.0.0.1.
 
 Bounded jobs (memory and time limits, a killed job fails only itself, attempts counted across
 restarts), uploads that cannot flood the disk (one per team in flight, the daily limit before the
