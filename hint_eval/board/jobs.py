@@ -1,10 +1,11 @@
-"""Validate and score one board submission; this runs in a worker process, never in the API's.
+"""Validate and score one board submission; this runs in a job process, never in the API's.
 
-The submission is checked by the toolkit's validator against the host's full release, then
-against the board's coverage rule (docs/design.md section 11: every frame of every test episode at
-each submitted noise level), then scored by the toolkit's scorer twice: on the public half of
-the test episodes and on the private half. Both results are written under the submission's
-``results/`` folder; the returned dict is what the database keeps.
+The submission is checked by the toolkit's public-only validation (:func:`validate_public`: size
+limits before a file is read whole, and the hidden-label rule of docs/design.md section 11, every
+frame of every test episode at each submitted noise level, with no problem that speaks of
+triggers or labels), then scored by the toolkit's scorer twice: on the public half of the test
+episodes and on the private half. Both results are written under the submission's ``results/``
+folder; the returned dict is what the database keeps.
 """
 
 from __future__ import annotations
@@ -22,12 +23,10 @@ from hint_data.errors import DataError
 from hint_eval.board.redact import redact, submission_paths
 from hint_eval.board.specs import BundleInfo, Job
 from hint_eval.board.split import HALVES, public_mask
-from hint_eval.errors import EvalError, Problem, SubmissionError
+from hint_eval.errors import EvalError, SubmissionError
 from hint_eval.submission.testset import TestSet, load_testset
-from hint_eval.submission.validation import DEFAULT_CAP, Columns, ValidationReport, validate
+from hint_eval.submission.validation import Columns, ValidationReport, validate_public
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
-
-COVERAGE_RULE = "board.coverage"
 
 
 @lru_cache(maxsize=2)
@@ -68,7 +67,6 @@ def run_job(job: Job) -> dict[str, Any]:
     try:
         testset = _testset(job.bundle)
         report = check_submission(job, testset)
-        check_complete(report)
         keep = _public(job.bundle, job.secret)
         out: dict[str, Any] = {"status": "scored", "model": str(report.meta.get("model") or "") or None}
         for half, mask in zip(HALVES, (keep, ~keep), strict=True):
@@ -84,38 +82,9 @@ def run_job(job: Job) -> dict[str, Any]:
 
 
 def check_submission(job: Job, testset: TestSet) -> ValidationReport:
-    """The toolkit's validator on the job's file and meta.json against the board's test set."""
-    # The validator's public-only mode with size limits (issue 20, the validation branch) replaces this call
-    # once it lands; until then the board calls today's validate, and the job limits bound what it may use.
-    return validate(job.predictions, data=testset, meta=job.meta)
-
-
-def check_complete(report: ValidationReport, cap: int = DEFAULT_CAP) -> None:
-    """Raise SubmissionError unless every frame of every test episode is there at each submitted noise level."""
-    testset, columns = report.testset, report.columns
-    assert testset is not None and columns is not None
-    width = int(testset.frames.max())
-    needed = np.arange(width)[None, :] < testset.frames[:, None]
-    problems: list[Problem] = []
-    total = 0
-    for level in report.noise_levels:
-        rows = columns.noise == testset.noise_levels.index(level)
-        if int(rows.sum()) == testset.complete_rows:  # keys are unique and in range, so the count decides
-            continue
-        present = np.zeros_like(needed)
-        present[columns.code[rows], columns.frame[rows]] = True
-        episode, frame = np.nonzero(needed & ~present)
-        total += episode.size
-        for e, f in zip(episode[: cap - len(problems)], frame[: cap - len(problems)], strict=True):
-            problems.append(Problem(
-                None, None, f"a row for episode {testset.episodes[e]!r}, frame {int(f)}, noise {level:g}",
-                "no such row",
-                f"a hidden-label board scores every frame of every test episode at each noise level submitted "
-                f"({testset.n_episodes} episodes, {testset.complete_rows:,} rows per noise level): predict every "
-                "frame, or leave the whole noise level out", COVERAGE_RULE,
-            ))
-    if total:
-        raise SubmissionError(report.source, problems, total=total, cap=cap, counts={COVERAGE_RULE: total})
+    """The toolkit's public-only validation of the job's file and meta.json (size limits checked before a file is
+    read whole; no problem speaks of triggers, labels or the private half), naming the file by its name only."""
+    return validate_public(job.predictions, testset, meta=job.meta, name=Path(job.predictions).name)
 
 
 def restrict(report: ValidationReport, keep: np.ndarray, half: str) -> ValidationReport:

@@ -77,7 +77,7 @@ def limit_problems(kind: str, outcome: Outcome, limits: JobLimits, file_name: st
     fix = ("send a plain predictions file: one row per test frame and noise level with only the columns "
            "'hint-eval describe' lists, as written by hint_eval.write_submission (no extra columns, no oversized or "
            "padded Parquet, no compressed file that inflates far beyond its rows); check it first with "
-           "'hint-eval validate FILE --data <public export>', which runs the same checks on your machine")
+           "'hint-eval validate FILE --data <public export> --public', which runs the same checks on your machine")
     problem = {"line": None, "column": None, "expected": expected, "found": found, "fix": fix,
                "rule": LIMIT_RULES[kind]}
     message = (f"{file_name}: the board stopped checking this submission: expected {expected}, but {found}. "

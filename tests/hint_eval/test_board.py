@@ -277,7 +277,7 @@ def test_bad_requests_get_json_4xx_and_bad_files_become_invalid(shared, fake_rel
     partial = full.merge(triggers.drop_duplicates(), on=["episode_id", "frame"])
     short = upload(url, token, {"file": ("p.csv", partial.to_csv(index=False).encode())})
     coverage = server.wait_for(token, short.body["id"])["problems"]
-    assert coverage["counts"] == {"board.coverage": len(full) - len(partial)}
+    assert coverage["counts"] == {"public.coverage": len(full) - len(partial)}  # validate_public's rule
     assert "every frame of every test episode" in coverage["items"][0]["fix"]
     assert "Traceback" not in server.log.read_text()  # nothing above reached the 500 handler
 
@@ -313,7 +313,7 @@ def test_team_commands_refuse_bad_input_with_one_paragraph(sqlite_db):
     again = runner.invoke(cli, ["team", "add", "alpha", "--db", sqlite_db])
     assert again.exit_code == 1 and "already exists" in again.output
     bad = runner.invoke(cli, ["team", "add", "../x", "--db", sqlite_db])
-    assert bad.exit_code == 1 and "not allowed" in bad.output
+    assert bad.exit_code == 1 and "must be a team name" in bad.output and "Got '../x'" in bad.output
     unknown = runner.invoke(cli, ["team", "revoke", "nobody", "--db", sqlite_db])
     assert unknown.exit_code == 1 and "teams: alpha" in unknown.output
     url = runner.invoke(cli, ["team", "list", "--db", "nosuchdriver://x"])

@@ -1,13 +1,13 @@
-"""Board pieces that need no server: the public/private split and the board's coverage rule."""
+"""Board pieces that need no server: the public/private split, restricting a report to one half, and issue 20's
+limits, checks and redaction."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from hint_eval.board.jobs import COVERAGE_RULE, check_complete, restrict
+from hint_eval.board.jobs import restrict
 from hint_eval.board.split import public_mask
-from hint_eval.errors import SubmissionError
 from tests.hint_eval.report_fixtures import _predictions
 
 
@@ -23,27 +23,17 @@ def test_halves_are_balanced_per_class_stable_and_depend_on_the_secret():
     assert odd.sum() == 4
 
 
-def test_check_complete_names_missing_frames_and_restrict_keeps_one_half(fake_release):
-    from hint_eval.submission.validation import validate
+def test_restrict_keeps_one_half(fake_release):
+    from hint_eval.submission.testset import load_testset
+    from hint_eval.submission.validation import validate_public
 
     full = _predictions(fake_release, 0.8, 0)
-    report = validate(full, data=fake_release)
-    check_complete(report)  # every frame present: no error
+    report = validate_public(full, data=load_testset(fake_release))  # the host's full test set, as a job has it
     keep = public_mask(report.testset.episodes, report.testset.labels, "s")
     half = restrict(report, keep, "public")
     assert half.testset.n_episodes == keep.sum() and half.rows == len(full) * keep.sum() // keep.size
     assert set(half.testset.triggers["episode_id"]) == set(report.testset.episodes[keep])
     assert half.columns.code.max() == keep.sum() - 1
-
-    trigger_frames = set(zip(report.testset.triggers["episode_id"], report.testset.triggers["frame"], strict=True))
-    free = [i for i, (e, f) in enumerate(zip(full["episode_id"], full["frame"], strict=True))
-            if (e, f) not in trigger_frames][:3]  # frames the validator itself does not require
-    gappy = validate(full.drop(index=free), data=fake_release)
-    with pytest.raises(SubmissionError) as err:
-        check_complete(gappy)
-    assert err.value.total == 3 and err.value.counts == {COVERAGE_RULE: 3}
-    first = full.iloc[free[0]]
-    assert f"episode {first['episode_id']!r}, frame {first['frame']}, noise 0" in str(err.value.problems[0])
 
 
 def test_a_bad_team_name_or_server_url_gets_the_house_message():
