@@ -61,6 +61,15 @@ class JobLimits:
     timeout_s: float = DEFAULT_JOB_TIMEOUT_S
 
 
+def host_limits(limits: JobLimits) -> JobLimits:
+    """The limits of the board's own jobs (opening the bundle, rendering the board): at least 4 GB and 15 minutes.
+
+    Their input is the host's release and the board's own results, not a team's file, so the
+    per-submission limits (which a host may set low) do not apply; these only stop a runaway.
+    """
+    return JobLimits(memory_mb=max(limits.memory_mb, 4096), timeout_s=max(limits.timeout_s, 900.0))
+
+
 @dataclass(frozen=True)
 class Outcome:
     """How a job ended.

@@ -15,7 +15,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hint_eval.board.errors import BoardError
-from hint_eval.board.isolation import DEFAULT_JOB_MEMORY_MB, DEFAULT_JOB_TIMEOUT_S, Isolator, JobLimits
+from hint_eval.board.isolation import (
+    DEFAULT_JOB_MEMORY_MB,
+    DEFAULT_JOB_TIMEOUT_S,
+    Isolator,
+    JobLimits,
+    host_limits,
+)
 from hint_eval.errors import HANDLED_ERRORS
 
 if TYPE_CHECKING:
@@ -124,7 +130,7 @@ def serve(options: ServeOptions) -> None:
         secret = session.get(BoardRow, 1).secret  # type: ignore[union-attr]
     job_limits = JobLimits(memory_mb=options.job_memory_mb, timeout_s=options.job_timeout_s)
     isolator = Isolator(PRELOAD)
-    info = open_bundle(isolator, options.data, secret, job_limits)
+    info = open_bundle(isolator, options.data, secret, host_limits(job_limits))
     with transaction(factory) as session:
         row = session.get(BoardRow, 1)
         assert row is not None

@@ -13,7 +13,8 @@ the old status, so two servers never claim the same row), runs its
   fails it if that was its last attempt.
 - A server that stops cleanly (SIGTERM, Ctrl-C) stops its running jobs and gives their attempts back.
 
-The board page is rendered the same way, in a process of its own after each scored submission.
+The board page is rendered the same way, in a process of its own after each scored submission
+(under :func:`~hint_eval.board.isolation.host_limits`: its input is the board's own results).
 The API process never imports pandas or the scorer.
 """
 
@@ -29,7 +30,7 @@ from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from hint_eval.board.db import BASELINE_KEY, BoardRow, Submission, Team, now, transaction
-from hint_eval.board.isolation import Isolator, JobLimits, Outcome
+from hint_eval.board.isolation import Isolator, JobLimits, Outcome, host_limits
 from hint_eval.board.specs import BoardSpec, BundleInfo, EntryRef, Job
 from hint_eval.board.storage import Storage
 
@@ -294,7 +295,8 @@ class Dispatcher:
                 log.exception("board: rendering the board failed; the last one stays up")
 
     def _render_now(self) -> None:
-        outcome = self.isolator.run(BUILD_BOARD, (self.board_spec(),), self.settings.limits, cancel=self._stop)
+        outcome = self.isolator.run(BUILD_BOARD, (self.board_spec(),), host_limits(self.settings.limits),
+                                    cancel=self._stop)
         if outcome.kind == "done":
             self.cache = BoardCache(*outcome.value)
         elif outcome.kind != "cancelled":

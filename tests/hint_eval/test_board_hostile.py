@@ -115,9 +115,22 @@ def test_bombs_end_invalid_naming_the_limit_while_a_good_submission_scores(fake_
     if rules["wide"] in LIMIT_RULES:
         message = server.wait_for(tokens["wide"], bombs["wide"])["problems"]["message"]
         assert rules["wide"] == "board.time_limit" and "20 s" in message and "--job-timeout-s" in message
-    log = server.log.read_text()
-    assert "Traceback" not in log
+    assert "Traceback" not in server.log.read_text()
     assert request(server.url, path="/healthz").status == 200  # the server itself stood
+
+    # the job limits themselves, whatever the validator catches first: a well-formed file under limits too small
+    server.stop()
+    server.start("--job-memory-mb", "100")  # a job starts at about 150 MB (the imported scorer)
+    body = server.wait_for(tokens["good"], upload(server.url, tokens["good"], {"file": _file(entries, "noisy")})
+                           .body["id"])
+    assert body["status"] == "invalid" and body["problems"]["counts"] == {"board.memory_limit": 1}
+    assert "100 MB" in body["problems"]["message"] and "--job-memory-mb" in body["problems"]["message"]
+    server.stop()
+    server.start("--job-timeout-s", "2", "--hold-s", "5")
+    body = server.wait_for(tokens["good"], upload(server.url, tokens["good"], {"file": _file(entries, "random")})
+                           .body["id"])
+    assert body["status"] == "invalid" and body["problems"]["counts"] == {"board.time_limit": 1}
+    assert "2 s" in body["problems"]["message"] and "--job-timeout-s" in body["problems"]["message"]
 
 
 def test_a_killed_job_fails_only_itself_and_is_never_tried_a_fourth_time(fake_release, entries, tmp_path, servers):
