@@ -17,8 +17,9 @@ The limits, enforced by the parent that waits for the job:
   enforces it.
 - **time**: the job is killed once it has run for the limit.
 
-The job is run at a lower priority (``nice`` +:data:`NICE`) so the API and this watch keep their
-CPU while jobs score. :func:`call` names the function as ``"module:function"``, so the parent
+Jobs run at the server's own priority, as the pool's workers did: at ``nice`` +5 they were
+starved on the shared machine (one measurement at load 10: 2.3-4.5 s for a full-size job against
+1.1-1.3 s). :func:`call` names the function as ``"module:function"``, so the parent
 never imports what the job needs.
 """
 
@@ -42,7 +43,6 @@ from multiprocessing.connection import Connection
 from typing import Any, Literal
 
 SAMPLE_S = 0.02
-NICE = 5
 # A full-size 2.0 submission (540,000 rows) needed 250-275 MB and 3.5-10 s on the loaded 2-core VM
 # (docs/benchmarks.md): the defaults leave it about 4x the memory and 30x the time.
 DEFAULT_JOB_MEMORY_MB = 1024
@@ -113,7 +113,7 @@ def _address_space() -> int:
 
 
 def _confine(memory_mb: int) -> None:
-    """In the job's process: die with the parent, no core files, lower priority, the address-space backstop.
+    """In the job's process: die with the parent, no core files, the address-space backstop.
 
     SIGTERM and SIGINT are ignored (the parent stops the job with SIGKILL), so that a signal to the
     server's process group reaches the server alone.
@@ -125,8 +125,6 @@ def _confine(memory_mb: int) -> None:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     with contextlib.suppress(ValueError, OSError):
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-    with contextlib.suppress(OSError):
-        os.nice(NICE)
     start = _address_space()
     if start:
         soft = start + 2 * memory_mb * 2**20

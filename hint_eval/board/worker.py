@@ -40,9 +40,11 @@ POLL_S = 1.0
 STOP_WAIT_S = 20.0
 RUN_JOB = "hint_eval.board.jobs:run_job"
 BUILD_BOARD = "hint_eval.board.standings:build_board"
-# Imported once by the fork server, so that each job process starts with the scorer loaded.
-PRELOAD = ("hint_eval.board.forkserver_init", "hint_eval.board.jobs", "hint_eval.board.standings",
-           "hint_eval.scoring.score", "hint_eval.leaderboard.ranking", "hint_eval.leaderboard.html")
+# Imported once by the fork server, so that each job process starts with the scorer (and what it imports lazily,
+# jsonschema and threadpoolctl: 0.2-0.3 s a job otherwise) loaded.
+PRELOAD = ("hint_eval.board.forkserver_init", "jsonschema", "threadpoolctl", "hint_eval.board.jobs",
+           "hint_eval.board.standings", "hint_eval.scoring.score", "hint_eval.leaderboard.ranking",
+           "hint_eval.leaderboard.html")
 LIMIT_RULES = {"memory": "board.memory_limit", "timeout": "board.time_limit"}
 
 
