@@ -58,10 +58,15 @@ class BoardState:
     insert_lock: threading.Lock = field(default_factory=threading.Lock)
 
 
-async def board_state(request: Request) -> BoardState:
-    """The app's :class:`BoardState` (async: FastAPI runs a plain ``def`` dependency in the thread pool, a thread
-    hop that tripled the p95 of the cached ``GET /api/leaderboard`` under 50 clients)."""
+def board_state_of(request: Request) -> BoardState:
+    """The app's :class:`BoardState`, read off a request."""
     return request.app.state.board
+
+
+async def board_state(request: Request) -> BoardState:
+    """The app's :class:`BoardState`, as a dependency (async: FastAPI runs a plain ``def`` dependency in the thread
+    pool, a thread hop that tripled the p95 of the cached ``GET /api/leaderboard`` under 50 clients)."""
+    return board_state_of(request)
 
 
 Board = Annotated[BoardState, Depends(board_state)]

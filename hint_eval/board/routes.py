@@ -20,7 +20,7 @@ from starlette.requests import ClientDisconnect
 
 from hint_eval.board import queries
 from hint_eval.board.db import Submission
-from hint_eval.board.deps import Board, BoardState, Caller, CallingTeam, Refused, iso
+from hint_eval.board.deps import Board, BoardState, Caller, CallingTeam, Refused, board_state_of, iso
 from hint_eval.board.redact import redact
 from hint_eval.board.upload import Upload, UploadRejected, read_upload, too_large, upload_ceiling
 
@@ -30,6 +30,37 @@ router = APIRouter()
 PAGE_POLICY = "default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inline'; img-src data:"
 ENDPOINTS = ("POST /api/submissions, GET /api/submissions/{id}, POST and DELETE /api/submissions/{id}/final, "
              "GET /api/leaderboard, GET / and GET /healthz")
+
+
+# ---- the board -----------------------------------------------------------------------------------------------------
+@router.get("/api/leaderboard")
+async def leaderboard(request: Request) -> Response:
+    """The standings as JSON, from memory (rendered by a worker after each scored submission).
+
+    The two cached endpoints read the state off the request instead of through a dependency: FastAPI's
+    dependency resolution made a request a third more Python calls (cProfile, 309 against 231).
+    """
+    cache = board_state_of(request).dispatcher.cache
+    return Response(cache.json, media_type="application/json", headers={"Cache-Control": "no-cache"})
+
+
+@router.get("/")
+async def page(request: Request) -> HTMLResponse:
+    """The HTML board, from memory, under a policy that lets it load nothing."""
+    return HTMLResponse(board_state_of(request).dispatcher.cache.html,
+                        headers={"Content-Security-Policy": PAGE_POLICY, "Cache-Control": "no-cache"})
+
+
+@router.get("/healthz")
+def healthz(board: Board) -> JSONResponse:
+    """200 with the release, the queue and the limits while the database answers; 503 otherwise."""
+    try:
+        pending = queries.pending_count(board.factory)
+    except Exception as exc:
+        log.error("board: health check cannot reach the database", exc_info=exc)
+        return JSONResponse({"status": "unavailable", "detail": "the database does not answer"}, status_code=503)
+    return JSONResponse({"status": "ok", "dataset_version": board.dispatcher.info.version, "pending": pending,
+                         "max_upload_bytes": board.limits.upload_bytes, "daily_limit": board.limits.daily})
 
 
 # ---- submissions ---------------------------------------------------------------------------------------------------
@@ -173,29 +204,3 @@ def mark_final(submission_id: str, board: Board, team: CallingTeam) -> dict[str,
 def unmark_final(submission_id: str, board: Board, team: CallingTeam) -> dict[str, Any]:
     """Take the final mark off one of the caller's submissions."""
     return _final(board, team, submission_id, False)
-
-
-# ---- the board -----------------------------------------------------------------------------------------------------
-@router.get("/api/leaderboard")
-async def leaderboard(board: Board) -> Response:
-    """The standings as JSON, from memory (rendered by a worker after each scored submission)."""
-    return Response(board.dispatcher.cache.json, media_type="application/json", headers={"Cache-Control": "no-cache"})
-
-
-@router.get("/")
-async def page(board: Board) -> HTMLResponse:
-    """The HTML board, from memory, under a policy that lets it load nothing."""
-    return HTMLResponse(board.dispatcher.cache.html, headers={"Content-Security-Policy": PAGE_POLICY,
-                                                              "Cache-Control": "no-cache"})
-
-
-@router.get("/healthz")
-def healthz(board: Board) -> JSONResponse:
-    """200 with the release, the queue and the limits while the database answers; 503 otherwise."""
-    try:
-        pending = queries.pending_count(board.factory)
-    except Exception as exc:
-        log.error("board: health check cannot reach the database", exc_info=exc)
-        return JSONResponse({"status": "unavailable", "detail": "the database does not answer"}, status_code=503)
-    return JSONResponse({"status": "ok", "dataset_version": board.dispatcher.info.version, "pending": pending,
-                         "max_upload_bytes": board.limits.upload_bytes, "daily_limit": board.limits.daily})
