@@ -42,7 +42,7 @@ def trigger_windows(episodes: Episodes) -> dict[str, Any]:
     ``reference`` (N,) bool, the reference condition's snapshots (spatial 3 m + temporal 5 s).
     """
     from generator.release.audit.features import cut_windows
-    from generator.release.audit.probes import REFERENCE
+    from generator.release.audit.scoring import REFERENCE
 
     audit, snaps = gate_snapshots(episodes)
     w = cut_windows(audit, snaps)

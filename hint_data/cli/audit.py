@@ -20,13 +20,15 @@ from hint_data.cli import reported
 @click.option("--json", "as_json", is_flag=True, help="Print audit.json instead of the table.")
 @reported
 def audit_command(data: str, split: str, out: Path | None, resamples: int | None, as_json: bool) -> None:
-    """Shortcut audit: presence, position, speed and metadata probes and a small-model ceiling.
+    """Audit: shortcut, summary and modality probes, the commitment probe and the latent ceiling.
 
     Fits each probe on the training split and scores it per trigger and at the reference
-    condition (spatial 3 m + temporal 5 s, sigma 0), with 95 % clustered bootstrap intervals.
-    Exits 3 when a probe exceeds its limit (shortcuts 50 %, ceiling 92 %).
+    condition (spatial 3 m + temporal 5 s, sigma 0), with 95 % clustered bootstrap intervals. In a
+    world with a commitment time (3.0) it also simulates ground-truth episodes for the commitment
+    probe and computes the latent ceiling. Exits 3 when a probe exceeds its world's limit (2.0:
+    shortcuts 50 %, summary 92 %; 3.0: shortcuts 45 %, summary 92 %, commitment 38 %).
     """
-    from hint_data.audit import audit_release, write_audit
+    from hint_data.audit import audit_release, failures_text, write_audit
 
     result = audit_release(data, split=split, resamples=resamples)
     folder = out if out is not None else Path("results") / f"audit-{result['version']}-{split}"
@@ -37,7 +39,5 @@ def audit_command(data: str, split: str, out: Path | None, resamples: int | None
         click.echo(card_path.read_text(encoding="utf-8"))
         click.echo(f"Wrote {json_path} and {card_path}.")
     if not result["gate"]["passed"]:
-        failed = ", ".join(f"{f['probe']} {100 * f['accuracy']:.1f} % > {100 * f['limit']:.0f} %"
-                           for f in result["gate"]["failures"])
-        click.echo(f"Shortcut found at the reference condition on the {split} snapshots: {failed}.", err=True)
+        click.echo(f"Shortcut found on the {split} snapshots: {failures_text(result)}.", err=True)
         raise SystemExit(3)

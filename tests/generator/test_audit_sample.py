@@ -34,9 +34,9 @@ def test_a_larger_release_reads_the_first_episodes_of_each_class(release, monkey
     expected = [e for lab in range(3) for e in sorted(e for e in by_id if by_id[e] == lab)[:2]]
     assert n_test == 21 and sorted(test_ids) == sorted(expected)
 
-    data, _ = audit_data.read_split(release, "train")
+    data = audit_data.read_split(release, "train").episodes
     assert data.lidar.shape[0] == 6 and sorted(data.label.tolist()) == [0, 0, 1, 1, 2, 2]
-    test, _ = audit_data.read_test(release)
+    test = audit_data.read_test(release).episodes
     assert test.lidar.shape[0] == 6
     note = audit_data.sample_note(release, ("val", "test"))
     assert "at most 2 episodes per class" in note

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import re
 
@@ -10,6 +11,7 @@ import pytest
 
 from generator.errors import ReleaseError
 from generator.release import ReleaseOptions, build_release
+from generator.release.audit.document import read_manifest_audit
 from generator.release.audit.gate import MIN_VAL_PER_CLASS, plan
 from generator.release.build import writer as writer_mod
 from generator.release.build.scripted import scripted_episodes
@@ -24,7 +26,7 @@ def test_the_gate_refuses_a_leaky_build_and_writes_no_manifest(tmp_path):
                                                        episodes_per_class=PER_CLASS, gate=True))
     text = str(err.value)
     assert "shortcut audit" in text and "validation split" in text and "No manifest was written" in text
-    named = re.findall(r"(presence|position|speed|metadata|ceiling) probe (\d+\.\d) % > (50|92) %", text)
+    named = re.findall(r"(presence|position|speed|metadata|summary) probe (\d+\.\d) % > (50|92) %", text)
     assert named and all(float(acc) > float(limit) for _, acc, limit in named)
     assert list(tmp_path.iterdir()) == []  # neither the release nor its partial folder
 
@@ -60,10 +62,20 @@ def test_an_ungated_build_carries_the_audit_and_hint_data_audit_reproduces_it(tm
     assert manifest["audit"]["passed"] is False  # the scripted classes are a shortcut, said, not hidden
     card = (root / "DATACARD.md").read_text()
     assert "## Shortcut audit" in card and "### Validation snapshots" in card and "### Test snapshots" in card
-    val = audit_release(root, split="val")
-    assert {p: e["reference"]["accuracy"] for p, e in val["probes"].items()} == manifest["audit"]["val"]
-    test = audit_release(root)
-    assert {p: e["reference"]["accuracy"] for p, e in test["probes"].items()} == manifest["audit"]["test"]
+    # the rename of the ceiling to the summary probe keeps a pre-3.0 build's bytes: this build's audit section and
+    # manifest entry are, byte for byte, those of the same build made before it (main at c3fea91)
+    section = card[card.index("## Shortcut audit"):].encode()
+    assert hashlib.sha256(section).hexdigest() == "1be0e63125dbcb5b45326408412e4177125c8127402db616779a5720bcf37db0"
+    entry = json.dumps(manifest["audit"], sort_keys=True).encode()
+    assert hashlib.sha256(entry).hexdigest() == "20adc18cb09057a1ab82daace51351b12cc30dae9a19e621e8b51be22f55650b"
+    # a pre-3.0 world's build writes 2.0's probes under 2.0's names (its bytes stay 2.0's); read under the new ones,
+    # they are what hint-data audit finds, which runs the modality probes too
+    assert set(manifest["audit"]["val"]) == {"presence", "position", "speed", "metadata", "trigger_table", "ceiling"}
+    written = read_manifest_audit(manifest["audit"])
+    for split in ("val", "test"):
+        audited = audit_release(root, split=split)
+        assert {p: audited["probes"][p]["reference"]["accuracy"] for p in written[split]} == written[split]
+        assert {"lidar", "skeleton", "both"} <= set(audited["probes"])
 
 
 def test_which_builds_are_gated():

@@ -35,11 +35,16 @@ def distinct(tmp_path_factory):
 def test_a_clean_release_passes_every_probe_near_chance(clean):
     result = audit_release(clean, resamples=200)
     assert result["gate"]["passed"], result["gate"]
-    for probe, entry in result["probes"].items():
+    fitted = {p: e for p, e in result["probes"].items() if e.get("applicable", True)}
+    for probe, entry in fitted.items():
         ref = entry["reference"]
         assert ref["n"] > 0 and ref["accuracy"] <= 0.5, (probe, ref)
         assert ref["low"] <= ref["accuracy"] <= ref["high"]
-    assert set(result["probes"]) == {"presence", "position", "speed", "metadata", "trigger_table", "ceiling"}
+    assert set(fitted) == {"presence", "position", "speed", "metadata", "trigger_table", "summary", "lidar",
+                           "skeleton", "both"}
+    for probe in ("commitment", "latent_ceiling"):  # the fake world has no commitment time
+        entry = result["probes"][probe]
+        assert not entry["applicable"] and "commitment time" in entry["reason"] and entry["reference"]["n"] == 0
     assert set(next(iter(result["probes"].values()))["triggers"]) == {
         *(f"spatial-{r}" for r in (1, 2, 3, 4, 5)), *(f"temporal-{t}" for t in (1, 3, 5, 7, 9))}
 
@@ -58,7 +63,7 @@ def test_behaviour_the_fakes_give_away_is_caught_on_the_val_split(distinct):
     assert result["split"] == "val" and result["scored_on"]["triggers"] == "tracked-state trigger rule"
     failed = {f["probe"] for f in result["gate"]["failures"]}
     assert "position" in failed  # the fakes' classes head for different places
-    assert result["probes"]["ceiling"]["reference"]["accuracy"] > 0.6
+    assert result["probes"]["summary"]["reference"]["accuracy"] > 0.6
 
 
 def test_the_same_release_gives_the_same_figures(clean):
@@ -71,7 +76,7 @@ def test_probes_fit_in_two_processes_give_the_figures_of_one(distinct):
     one = audit_folder(distinct, ("val", "test"), resamples=50, workers=1)
     two = audit_folder(distinct, ("val", "test"), resamples=50, workers=2)
     assert one == two
-    assert one["val"]["probes"]["ceiling"]["reference"]["accuracy"] > 0.6  # real fits, not empty documents
+    assert one["val"]["probes"]["summary"]["reference"]["accuracy"] > 0.6  # real fits, not empty documents
 
 
 @pytest.mark.parametrize("platform", ["darwin", "win32"])
@@ -138,11 +143,12 @@ def test_val_snapshots_follow_the_tracked_trigger_rule():
 
 def test_the_trigger_table_probe_is_reported_but_never_gated():
     """It reads future triggers, which only the private bundle holds (public exports withhold the table)."""
-    from generator.release.audit.probes import gate_failures
+    from generator.release.audit.document import gate_failures
+    from generator.release.audit.profile import LIMITS_2_0
 
     def entry(kind, acc):
         return {"kind": kind, "reference": {"accuracy": acc}}
 
-    result = {"probes": {"trigger_table": entry("withheld", 0.99), "metadata": entry("shortcut", 0.51),
-                         "ceiling": entry("ceiling", 0.92)}}
-    assert gate_failures(result) == [{"probe": "metadata", "accuracy": 0.51, "limit": 0.5}]
+    result = {"limits": LIMITS_2_0, "probes": {"trigger_table": entry("withheld", 0.99),
+                                               "metadata": entry("shortcut", 0.51), "summary": entry("summary", 0.92)}}
+    assert gate_failures(result) == [{"probe": "metadata", "accuracy": 0.51, "limit": 0.5, "figure": "reference"}]

@@ -6,9 +6,11 @@ accuracy names the shortcut: ``presence`` (is a person detected, is the track va
 ``position`` (where the person is at the trigger frame), ``speed`` (how fast they move),
 ``metadata`` (only the snapshot's own trigger and when it fired), ``trigger_table`` (the
 episode's whole trigger table, future triggers included: what 1.0's labels leaked through; the
-public export withholds it, so it is reported but not gated) and the ``ceiling`` (summaries of
-everything in the window). Missing values are NaN, which the
-gradient-boosted probes handle natively.
+public export withholds it, so it is reported but not gated) and the ``summary`` probe (summaries
+of everything in the window; 2.0 called it the "ceiling", but it is no bound). The modality probes
+say where the information is: ``lidar`` (summaries of the tracked state), ``skeleton`` (summaries
+of the head cues and the body the camera sees, :mod:`generator.release.audit.head_cues`) and
+``both``. Missing values are NaN, which the gradient-boosted probes handle natively.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import schemas
+from generator.release.audit import head_cues
 from generator.sensors.skeleton import VISIBLE
 
 LAYOUT = schemas.layout()
@@ -59,20 +62,21 @@ class Snapshots:
         return np.array([f"{t}-{v}" for t, v in zip(self.trigger_type, self.trigger_value, strict=True)])
 
 
-def tracked_snapshots(episodes: AuditEpisodes) -> Snapshots:
+def tracked_snapshots(episodes: AuditEpisodes, spatial: tuple[int, ...] = SPATIAL) -> Snapshots:
     """The trigger rules of docs/design.md section 5 applied to the episodes' own tracked state.
 
     The training tables carry no ground-truth distance, so a spatial trigger at ``r`` is the
     first frame with a valid track whose tracked distance to the (odometry) robot is <= ``r``;
     a temporal trigger at ``tau`` is frame ``rate * tau``. ``hint-data audit --split val`` and
-    the release build's gate cut the validation snapshots with this same rule.
+    the release build's gate cut the validation snapshots with this same rule. ``spatial``: the
+    release's spatial trigger distances (3.0 has no 1 m trigger).
     """
     lid = episodes.lidar
     dist = np.hypot(lid[..., X_H] - lid[..., X_R], lid[..., Y_H] - lid[..., Y_R])
     seen = episodes.track_valid & episodes.present
     rows: list[tuple[int, str, int, int]] = []
     for e in range(lid.shape[0]):
-        for r in SPATIAL:
+        for r in spatial:
             hit = np.flatnonzero(seen[e] & (dist[e] <= r))
             if hit.size:
                 rows.append((e, "spatial", r, int(hit[0])))
@@ -211,21 +215,101 @@ def skeleton_series(w: Windows) -> np.ndarray:
                          _landmark(w, 11, 0) - _landmark(w, 12, 0), mid[1] - wrists, hips - mid[1]], axis=-1)
 
 
-def ceiling_features(w: Windows) -> np.ndarray:
-    """Summaries of the whole window (mean, std, at the trigger, change): tracked motion, robot distance,
-    presence and the skeleton's geometry, head and body cues."""
+def _track_series(w: Windows) -> np.ndarray:
+    """(N, W, 9) per-frame tracked state: position, heading (cos, sin), velocity, turn rate, robot distance, speed."""
     lid = w.lidar.astype(np.float64)
     dist = np.hypot(lid[..., X_H] - lid[..., X_R], lid[..., Y_H] - lid[..., Y_R])
     yaw = lid[..., YAW_H]
-    series = np.stack([lid[..., X_H], lid[..., Y_H], np.cos(yaw), np.sin(yaw), lid[..., VX], lid[..., VY],
-                       lid[..., WZ], dist, _speed(w)], axis=-1)  # (N, W, 9)
+    return np.stack([lid[..., X_H], lid[..., Y_H], np.cos(yaw), np.sin(yaw), lid[..., VX], lid[..., VY],
+                     lid[..., WZ], dist, _speed(w)], axis=-1)
+
+
+def _track_summaries(w: Windows) -> np.ndarray:
+    """Mean, std, value at the trigger and change since the first tracked frame of :func:`_track_series`."""
+    series = _track_series(w)
     first_track = np.argmax(w.track, axis=1)
     first = series[np.arange(len(series)), first_track]
     first = np.where(w.track.any(axis=1)[:, None], first, np.nan)
+    return np.column_stack([_masked(series, w.track, "mean"), _masked(series, w.track, "std"),
+                            _last(series, w.track), _last(series, w.track) - first])
+
+
+def _skeleton_summaries(w: Windows) -> np.ndarray:
+    """Mean, std and value at the trigger of :func:`skeleton_series` over the frames with a person."""
     skel = skeleton_series(w)
-    return np.column_stack([presence_features(w), _masked(series, w.track, "mean"), _masked(series, w.track, "std"),
-                            _last(series, w.track), _last(series, w.track) - first,
-                            _masked(skel, w.person, "mean"), _masked(skel, w.person, "std"), _last(skel, w.person)])
+    return np.column_stack([_masked(skel, w.person, "mean"), _masked(skel, w.person, "std"), _last(skel, w.person)])
+
+
+def summary_features(w: Windows) -> np.ndarray:
+    """Summaries of the whole window (mean, std, at the trigger, change): tracked motion, robot distance,
+    presence and the skeleton's geometry, head and body cues (2.0's "ceiling" probe, unchanged)."""
+    return np.column_stack([presence_features(w), _track_summaries(w), _skeleton_summaries(w)])
+
+
+def _robot_frame(w: Windows) -> np.ndarray:
+    """(N, W, 4) the tracked person seen from the odometry robot: forward and lateral offset in the robot's
+    frame, the cosine between the walking direction and the way to the robot, and the closing speed."""
+    lid = w.lidar.astype(np.float64)
+    dx, dy = lid[..., X_H] - lid[..., X_R], lid[..., Y_H] - lid[..., Y_R]
+    yaw_r = lid[..., 2]
+    forward = np.cos(yaw_r) * dx + np.sin(yaw_r) * dy
+    lateral = -np.sin(yaw_r) * dx + np.cos(yaw_r) * dy
+    dist = np.maximum(np.hypot(dx, dy), 1e-6)
+    closing = -(lid[..., VX] * dx + lid[..., VY] * dy) / dist  # > 0 while walking toward the robot
+    speed = _speed(w)
+    with np.errstate(all="ignore"):
+        toward = np.where(speed > 0.1, closing / speed, np.nan)
+    return np.stack([forward, lateral, toward, closing], axis=-1)
+
+
+def lidar_features(w: Windows) -> np.ndarray:
+    """What the laser and its tracker give: the track's shares over the window, its state summaries and the
+    person's geometry relative to the robot (mean, at the trigger, least distance)."""
+    n = np.maximum(w.valid.sum(axis=1), 1)
+    n_tail = np.maximum(w.valid[:, -10:].sum(axis=1), 1)
+    shares = np.column_stack([w.track.sum(1) / n, w.track[:, -10:].sum(1) / n_tail, w.track[:, -1]])
+    rel = _robot_frame(w)
+    dist = _track_series(w)[..., 7]
+    return np.column_stack([shares, _track_summaries(w), _masked(rel, w.track, "mean"), _last(rel, w.track),
+                            _masked(rel[..., 3], w.track, "min"), _masked(dist, w.track, "min")])
+
+
+def _head_series(w: Windows) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(N, W) per frame: head to the robot's bearing (rad), head minus torso yaw (rad), looking at the robot,
+    face seen (NaN-free bools where the face is not seen: False)."""
+    to_robot = np.where(w.person, head_cues.head_to_robot(w.skeleton), np.nan)
+    turn = np.where(w.person, head_cues.head_minus_torso(w.skeleton), np.nan)
+    seen = np.isfinite(to_robot)
+    with np.errstate(invalid="ignore"):
+        looking = seen & (np.abs(to_robot) < np.radians(head_cues.LOOKING_DEG))
+    return to_robot, turn, looking, seen
+
+
+def skeleton_features(w: Windows) -> np.ndarray:
+    """What the camera gives: presence, the body's geometry (:func:`skeleton_series`) and the head cues of
+    docs/design.md section 13: head yaw to the robot's bearing, head minus torso yaw, the share of frames
+    looking at the robot and the glances begun in the window."""
+    n = np.maximum(w.valid.sum(axis=1), 1)
+    n_tail = np.maximum(w.valid[:, -10:].sum(axis=1), 1)
+    to_robot, turn, looking, seen = _head_series(w)
+    n_seen = seen.sum(axis=1)
+    with np.errstate(all="ignore"):
+        look_share = np.where(n_seen > 0, looking.sum(1) / n_seen, np.nan)
+    onsets = (looking[:, 1:] & ~looking[:, :-1]).sum(axis=1) + looking[:, 0]
+    gaze = np.abs(to_robot)
+    cues = np.column_stack([
+        w.person.sum(1) / n, w.person[:, -10:].sum(1) / n_tail, w.person[:, -1], seen.sum(1) / n,
+        look_share, looking.sum(1) / n, looking[:, -10:].sum(1) / n_tail, looking[:, -1], onsets,
+        _masked(gaze, seen, "mean"), _masked(gaze, seen, "min"), _last(gaze, seen),
+        _masked(np.cos(to_robot), seen, "mean"), _masked(turn, seen, "mean"), _masked(np.abs(turn), seen, "mean"),
+        _masked(turn, seen, "std"), _last(turn, seen),
+        _masked(head_cues.face_visibility(w.skeleton), w.person, "mean")])
+    return np.column_stack([cues, _skeleton_summaries(w)])
+
+
+def both_features(w: Windows) -> np.ndarray:
+    """:func:`lidar_features` and :func:`skeleton_features` side by side."""
+    return np.column_stack([lidar_features(w), skeleton_features(w)])
 
 
 PROBES: dict[str, str] = {
@@ -235,10 +319,29 @@ PROBES: dict[str, str] = {
     "metadata": "only the snapshot's own trigger: its type, value and frame (when it fired)",
     "trigger_table": "the episode's whole trigger table (every spatial trigger frame, future ones too); "
                      "withheld from public exports, so reported, not gated",
-    "ceiling": "window summaries: tracked motion, robot distance, presence, skeleton geometry, head and body cues",
+    "summary": "window summaries: tracked motion, robot distance, presence, skeleton geometry, head and body cues "
+               "(2.0's 'ceiling'; no bound)",
+    "lidar": "LiDAR window summaries: track shares, tracked motion, the person's offset, heading and closing speed "
+             "relative to the robot",
+    "skeleton": "skeleton window summaries: presence, head yaw to the robot's bearing, head minus torso yaw, share "
+                "of frames looking at the robot, glances begun, body geometry",
+    "both": "the LiDAR and the skeleton summaries together",
 }
+"""Every probe on the release's own windows, by name, with what it sees (audit.json's ``features``)."""
+LEGACY_PROBES: tuple[str, ...] = ("presence", "position", "speed", "metadata", "trigger_table", "summary")
+"""The probes of 2.0's audit: what a build of a pre-3.0 world runs and writes (its card and manifest)."""
 SHORTCUTS: tuple[str, ...] = ("presence", "position", "speed", "metadata")
 WITHHELD: tuple[str, ...] = ("trigger_table",)  # what only the private bundle holds: reported, never gated
+MODALITIES: tuple[str, ...] = ("lidar", "skeleton", "both")
+
+
+def probe_kind(probe: str) -> str:
+    """The probe's kind in audit.json: ``shortcut``, ``withheld``, ``summary`` or ``modality``."""
+    if probe in SHORTCUTS:
+        return "shortcut"
+    if probe in WITHHELD:
+        return "withheld"
+    return "modality" if probe in MODALITIES else "summary"
 
 
 def probe_features(probe: str, w: Windows, snaps: Snapshots) -> np.ndarray:
@@ -248,4 +351,5 @@ def probe_features(probe: str, w: Windows, snaps: Snapshots) -> np.ndarray:
     if probe == "trigger_table":
         return trigger_table_features(snaps)
     return {"presence": presence_features, "position": position_features, "speed": speed_features,
-            "ceiling": ceiling_features}[probe](w)
+            "summary": summary_features, "lidar": lidar_features, "skeleton": skeleton_features,
+            "both": both_features}[probe](w)

@@ -17,8 +17,12 @@ import pyarrow.parquet as pq
 
 import schemas
 from generator.errors import ReleaseError
-from generator.release.audit.features import AuditEpisodes, Snapshots, snapshots_from_rows, tracked_snapshots
-from generator.release.audit.probes import RESAMPLES, probe_pool, run_audits
+from generator.release.audit.features import PROBES, AuditEpisodes, snapshots_from_rows, tracked_snapshots
+from generator.release.audit.probes import probe_pool
+from generator.release.audit.profile import UNNAMED, AuditWorld
+from generator.release.audit.run import GroundTruth, SplitData, run_audits
+from generator.release.audit.scoring import RESAMPLES
+from generator.release.audit.truth import Simulator, TruthEpisodes, resimulated_truth
 from schemas.kit.params import Param, SomeOf
 
 LAYOUT = schemas.layout()
@@ -144,23 +148,59 @@ def sample_note(root: str | Path, splits: tuple[str, ...]) -> str:
     return sample_sentence(sample_facts(root, splits))
 
 
-def read_split(root: Path, split: str) -> tuple[AuditEpisodes, Snapshots]:
+def read_split(root: Path, split: str, spatial: tuple[int, ...] = UNNAMED.spatial, actions: bool = False
+               ) -> SplitData:
     """The ``split`` episodes of ``train/`` (the :func:`audit_sample` of them) and their snapshots by the
-    tracked-state trigger rule."""
+    tracked-state trigger rule at the release's ``spatial`` distances; with ``actions`` their recorded actions."""
     where: list[tuple] = [("split", "==", split)]
     chosen, _ = audit_sample(root, split)
     if chosen is not None:
         where.append(("episode_id", "in", chosen))
-    lidar = _read(root / FILES["train_lidar"], ["episode_id", "frame", "label", *STATE, "track_valid"], where)
+    extra = ["a1", "a2"] if actions else []
+    lidar = _read(root / FILES["train_lidar"], ["episode_id", "frame", "label", *STATE, "track_valid", *extra], where)
     skeleton = _read(root / FILES["train_skeleton"], ["episode_id", "frame", *SKELETON], where)
     if lidar.num_rows == 0:
         raise ReleaseError(f"{root / FILES['train_lidar']} has no {split!r} episodes; the audit needs the training "
                            f"split to fit its probes and the validation or test snapshots to score them.")
-    _, data = _episodes(lidar, skeleton)
-    return data, tracked_snapshots(data)
+    ids, data = _episodes(lidar, skeleton)
+    recorded = None
+    if actions:
+        rows, frames = _rows(lidar, ids)
+        recorded = _dense(lidar, extra, ids, rows, frames, data.present.shape[1])
+    return SplitData([str(e) for e in ids], data, tracked_snapshots(data, spatial), recorded)
 
 
-def read_test(root: Path) -> tuple[AuditEpisodes, Snapshots]:
+def _rows(table: pa.Table, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(row in ``ids``, frame) of every row of ``table``."""
+    position = {e: i for i, e in enumerate(ids)}
+    rows = np.fromiter((position[e] for e in table.column("episode_id").to_pylist()), np.int64)
+    return rows, table.column("frame").to_numpy().astype(np.int64)
+
+
+def read_test_truth(root: Path, ids: list[str]) -> TruthEpisodes:
+    """Ground truth of the test episodes ``ids`` (in that order) from ``test/truth.parquet``, with the commitment
+    frame of a world that has one (3.0)."""
+    path = root / FILES["test_truth"]
+    names = pq.read_schema(path).names if path.is_file() else []
+    if "commit_frame" not in names:
+        raise ReleaseError(f"{path} has no commit_frame column; the commitment probe and the latent ceiling need a "
+                           f"release of a world with a commitment time (3.0). Regenerate the release.")
+    table = _read(path, ["episode_id", "frame", "x_R", "y_R", "yaw_R", "x_H", "y_H", "yaw_H", "commit_frame"],
+                  [("episode_id", "in", ids)])
+    rows, frames = _rows(table, np.asarray(ids, dtype=object))
+    n_frames = int(frames.max()) + 1 if len(frames) else 0
+    cols = {c: table.column(c).to_numpy().astype(np.float64) for c in ("x_R", "y_R", "yaw_R", "x_H", "y_H", "yaw_H")}
+    xy = np.zeros((len(ids), n_frames, 2))
+    yaw = np.zeros((len(ids), n_frames))
+    xy[rows, frames, 0], xy[rows, frames, 1], yaw[rows, frames] = cols["x_H"], cols["y_H"], cols["yaw_H"]
+    robot = np.zeros((len(ids), 3))
+    robot[rows] = np.column_stack([cols["x_R"], cols["y_R"], cols["yaw_R"]])
+    commit = np.zeros(len(ids), np.int64)
+    commit[rows] = table.column("commit_frame").to_numpy().astype(np.int64)
+    return TruthEpisodes(xy=xy, yaw=yaw, robot=robot, commit=commit, label=np.zeros(len(ids), np.int64))
+
+
+def read_test(root: Path) -> SplitData:
     """The test inputs at the reference noise (the :func:`audit_sample` of them) with their labels, and the
     snapshots of the trigger table."""
     noise = float(LAYOUT["reference_noise"])
@@ -177,20 +217,54 @@ def read_test(root: Path) -> tuple[AuditEpisodes, Snapshots]:
     rows = [(row[e], kind, int(value), int(frame)) for e, kind, value, frame in zip(
         *(triggers.column(c).to_pylist() for c in ("episode_id", "trigger_type", "trigger_value", "frame")),
         strict=True) if e in row]
-    return data, snapshots_from_rows(rows)
+    return SplitData([str(e) for e in ids], data, snapshots_from_rows(rows))
+
+
+def _ground_truth(root: Path, simulator: Simulator | None, unavailable: str, evaluations: dict[str, SplitData],
+                  world: AuditWorld) -> GroundTruth:
+    """Where each evaluated split's ground truth comes from: the validation split re-simulated (and checked against
+    its recorded actions), the test split from its truth table."""
+    max_s = world.commitment.max_s if world.commitment is not None else 0.0
+
+    def reader(split: str, data: SplitData) -> Any:
+        if split == "test":
+            return lambda: _labelled(read_test_truth(root, data.ids), data)
+        assert simulator is not None and data.actions is not None
+        return lambda: _labelled(resimulated_truth(simulator, data.ids, data.actions, max_s), data)
+
+    readers = ({split: reader(split, data) for split, data in evaluations.items()}
+               if simulator is not None and world.commitment is not None else {})
+    return GroundTruth(simulator=simulator, readers=readers,
+                       unavailable=unavailable or "the release's world cannot be simulated here")
+
+
+def _labelled(truth: TruthEpisodes, data: SplitData) -> TruthEpisodes:
+    return TruthEpisodes(xy=truth.xy, yaw=truth.yaw, robot=truth.robot, commit=truth.commit, label=data.episodes.label)
 
 
 def audit_folder(root: str | Path, splits: tuple[str, ...] = ("test",), resamples: int = RESAMPLES,
-                 seed: int = 0, workers: int | None = None) -> dict[str, dict[str, Any]]:
-    """Audit the release folder ``root``: probes fit on its training split, scored on each of ``splits``;
-    ``workers`` processes fit the probes (None: one per core)."""
+                 seed: int = 0, workers: int | None = None, world: AuditWorld = UNNAMED,
+                 probes: tuple[str, ...] = tuple(PROBES), simulator: Simulator | None = None,
+                 unavailable: str = "", with_truth: bool = True) -> dict[str, dict[str, Any]]:
+    """Audit the release folder ``root``: probes fit on its training split, scored on each of ``splits``.
+
+    ``world``: the audit profile of the release's world (gate limits, trigger cells, cue models);
+    ``probes``: the probes on the release's windows to run; ``simulator``: how to simulate the world
+    again for the commitment probe and the latent ceiling (None: they are "not applicable", and
+    ``unavailable`` says why, unless the world has no commitment time); ``with_truth`` False leaves them
+    out (2.0's audit); ``workers`` processes fit the probes (None: one per core).
+    """
     root = Path(root)
     splits = tuple(AUDIT_SPLITS.check(splits, ReleaseError))
+    needs_truth = with_truth and world.commitment is not None and simulator is not None
     pool = probe_pool(workers)  # its processes import scikit-learn while the tables are read
     try:
-        train, train_snaps = read_split(root, "train")
-        evaluations = {s: read_test(root) if s == "test" else read_split(root, "val") for s in splits}
-        results = run_audits(train, train_snaps, evaluations, resamples=resamples, seed=seed, pool=pool)
+        train = read_split(root, "train", world.spatial)
+        evaluations = {s: read_test(root) if s == "test" else read_split(root, "val", world.spatial, needs_truth)
+                       for s in splits}
+        truth = _ground_truth(root, simulator, unavailable, evaluations, world)
+        results = run_audits(train, evaluations, world, probes=probes, truth=truth, with_truth=with_truth,
+                             resamples=resamples, seed=seed, pool=pool)
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)

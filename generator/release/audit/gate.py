@@ -4,8 +4,16 @@ A version that declares ``"gate": true`` in ``schemas/versions.json`` (2.0, and 
 build of it) is audited while it is built, after its tables are written and before its
 manifest: the probes are fit on the training split and scored on the **validation** split's
 trigger snapshots (so the world is never tuned on the test set) and on the test snapshots (for
-the data card). The build refuses, naming the probe and its figure, when a shortcut probe
-exceeds 50 % or the ceiling 92 % at the reference condition on the validation snapshots.
+the data card). The build refuses, naming the probe and its figure, when a probe exceeds its
+world's limit on the validation snapshots (:mod:`generator.release.audit.profile`): in a pre-3.0
+world a shortcut probe above 50 % or the summary probe above 92 % at the reference condition; from
+3.0 on a shortcut probe above 45 %, the summary probe above 92 %, or the commitment probe above 38 %
+over every window before commitment.
+
+A build of a pre-3.0 world (1.0, 2.0, ``mini``) runs 2.0's probes and writes them under 2.0's names
+into its data card and manifest, so a registered build keeps its bytes; a later world's build runs
+every probe, the commitment probe and the latent ceiling (on ground truth the audit simulates with
+the build's own recorder) included.
 
 The gate needs a validation split big enough to mean something: with fewer than
 :data:`MIN_VAL_PER_CLASS` validation episodes per class (``mini``, or ``2.0`` built with
@@ -21,9 +29,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from generator.release.audit.profile import LIMITS_2_0, AuditWorld
+from generator.release.audit.truth import Simulator
 from generator.release.versions import Preset, split_of
 
 MIN_VAL_PER_CLASS = 10
+LEGACY = AuditWorld(name="2.0", limits=LIMITS_2_0, legacy=True)
+"""2.0's audit, for a build that names no world (its data card and manifest are 2.0's)."""
 
 
 @dataclass(frozen=True)
@@ -54,27 +66,34 @@ def plan(p: Preset, gate: bool | None) -> GatePlan:
     return GatePlan(True, True, "enforced")
 
 
-def audit_build(root: Path, gate: GatePlan, progress: bool) -> tuple[str, dict[str, Any], str | None]:
-    """Audit the release being written in ``root``.
+def audit_build(root: Path, gate: GatePlan, progress: bool, world: AuditWorld | None = None,
+                simulator: Simulator | None = None) -> tuple[str, dict[str, Any], str | None]:
+    """Audit the release being written in ``root``; ``world``: its audit profile (default: 2.0's),
+    ``simulator``: how to simulate its world again (the build's recorder), for a world with a commitment time.
 
     Returns the data card's section, the manifest's ``audit`` entry and, when the gate refuses,
     the one-paragraph reason (the caller raises it before writing the manifest).
     """
+    from generator.release.audit.document import gate_message, manifest_entry
+    from generator.release.audit.features import LEGACY_PROBES, PROBES
     from generator.release.audit.folder import audit_folder, sample_note
-    from generator.release.audit.probes import audit_markdown, gate_message
+    from generator.release.audit.markdown import audit_markdown, legacy_markdown
 
+    world = world if world is not None else LEGACY
     if not gate.audit:
         note = f"## Shortcut audit\n\nNot run: gate {gate.state}.\n" if gate.state else ""
         return note, ({"gate": gate.state} if gate.state else {}), None
     if progress:
         print("auditing the release for shortcuts (validation and test snapshots) ...", file=sys.stderr)
-    results = audit_folder(root, ("val", "test"))
-    val, test = results["val"], results["test"]
-    section = audit_markdown(results) + sample_note(root, ("val", "test")) + (
+    results = audit_folder(root, ("val", "test"), world=world,
+                           probes=LEGACY_PROBES if world.legacy else tuple(PROBES), simulator=simulator,
+                           unavailable="the build gave no recorder to simulate its world again",
+                           with_truth=not world.legacy)
+    val = results["val"]
+    render = legacy_markdown if world.legacy else audit_markdown
+    section = render(results) + sample_note(root, ("val", "test")) + (
         f"\nGate: {gate.state}, on the validation snapshots.\n")
-    entry = {"gate": gate.state, "passed": val["gate"]["passed"],
-             **{split: {probe: r["probes"][probe]["reference"]["accuracy"] for probe in r["probes"]}
-                for split, r in (("val", val), ("test", test))}}
+    entry = manifest_entry(results, gate.state, world.legacy)
     refusal = gate_message(val) if gate.enforce and not val["gate"]["passed"] else None
     if refusal and progress:
         print(section, file=sys.stderr)

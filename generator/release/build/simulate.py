@@ -139,6 +139,18 @@ def check_shipped_policies(world: str = "default") -> None:
                           f"with 'hint-gen agents train --world {world}'.")
 
 
+def episode_source(recorder: Recorder | None, world: str = "default") -> Callable[..., EpisodeBatch]:
+    """``(labels, seeds, config) -> EpisodeBatch``: the episodes a release is made of (the shipped policies of
+    ``world``, or ``recorder``), sampled as data generation samples them. The audit simulates the world again
+    through it (its ground truth for the commitment probe, the validation episodes)."""
+    def source(labels: np.ndarray, seeds: np.ndarray, config: dict[str, Any]) -> EpisodeBatch:
+        if recorder is None:
+            return shipped_recorder(labels, seeds, config=config, world=world, deterministic=False, progress=False)
+        return recorder(labels, seeds, config=config, deterministic=False, progress=False)
+
+    return source
+
+
 def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any], world: str = "default"
               ) -> dict[str, Any]:
     """Record and observe one chunk; return plain arrays (picklable, compact dtypes)."""
@@ -146,10 +158,7 @@ def run_chunk(chunk: Chunk, recorder: Recorder | None, config: dict[str, Any], w
         sys.modules["torch"].set_num_threads(1)
     labels = np.array(chunk.labels, np.int8)
     seeds = np.array(chunk.seeds, np.int64)
-    if recorder is None:
-        batch = shipped_recorder(labels, seeds, config=config, world=world, deterministic=False, progress=False)
-    else:
-        batch = recorder(labels, seeds, config=config, deterministic=False, progress=False)
+    batch = episode_source(recorder, world)(labels, seeds, config)
     observations = observe(batch, config, chunk.sigmas)
     snapshots = _snapshots(chunk, batch, observations) if chunk.split == "test" else []
     return {

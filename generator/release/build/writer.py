@@ -27,6 +27,8 @@ from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
 from generator.release.audit.gate import GatePlan, audit_build
 from generator.release.audit.gate import plan as plan_gate
+from generator.release.audit.profile import audit_world
+from generator.release.audit.truth import Simulator
 from generator.release.build import tables
 from generator.release.build.executors import EXECUTOR, run_chunks
 from generator.release.build.files import FileLog
@@ -37,6 +39,7 @@ from generator.release.build.simulate import (
     Recorder,
     behaviour_source,
     check_shipped_policies,
+    episode_source,
     make_chunks,
     preload_policies,
 )
@@ -301,7 +304,11 @@ def _describe(build: _Build, root: Path, log: FileLog, train_card: dict[str, Any
                    "behaviour": build.identity["behaviour"],
                    "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
     card, summary = render_datacard(card_inputs)
-    audit_section, audit_entry, refusal = audit_build(root, build.gate, build.options.progress)
+    spatial = getattr(p, "spatial_triggers", None)  # a preset's own trigger distances (3.0: no 1 m trigger)
+    world = audit_world(p.config, build.config) if spatial is None else audit_world(p.config, build.config,
+                                                                                    tuple(spatial))
+    simulator = Simulator(episode_source(build.options.recorder, p.config), build.config, p.seed, p.train_per_class)
+    audit_section, audit_entry, refusal = audit_build(root, build.gate, build.options.progress, world, simulator)
     if refusal:
         raise ReleaseError(refusal)  # before the manifest: build_release removes the partial folder
     card += "\n" + audit_section if audit_section else ""
