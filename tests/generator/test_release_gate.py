@@ -62,6 +62,7 @@ def test_an_ungated_build_carries_the_audit_and_hint_data_audit_reproduces_it(tm
     assert manifest["audit"]["passed"] is False  # the scripted classes are a shortcut, said, not hidden
     card = (root / "DATACARD.md").read_text()
     assert "## Shortcut audit" in card and "### Validation snapshots" in card and "### Test snapshots" in card
+    assert not (root / "audit.json").exists()  # a pre-3.0 world's release holds the files it held
     # the rename of the ceiling to the summary probe keeps a pre-3.0 build's bytes: this build's audit section and
     # manifest entry are, byte for byte, those of the same build made before it (main at c3fea91)
     section = card[card.index("## Shortcut audit"):].encode()

@@ -87,14 +87,14 @@ def latent_entry(truth: TruthEpisodes, snaps: Snapshots, world: AuditWorld, resa
                  "median_s": world.lead.median_s, "log_sigma": world.lead.log_sigma, "min_s": world.lead.min_s,
                  "max_s": world.lead.max_s},
              "after_commitment": "known", "class_prior": "balanced"}
-    return {"kind": "bound", "applicable": True, "features": LATENT_FEATURES, "method": "exact", "model": model,
+    return {"kind": "ceiling", "applicable": True, "features": LATENT_FEATURES, "method": "exact", "model": model,
             **score_cells("latent_ceiling", q, snaps, world.cells, resamples, seed),
             "before_commitment": _shares(before_commitment(truth, snaps), snaps, world)}
 
 
 def not_applicable(probe: str, reason: str, world: AuditWorld) -> dict[str, Any]:
     """The entry of the commitment probe or the latent ceiling where it does not apply, with the reason."""
-    kind, features = (("fingerprint", COMMITMENT_FEATURES) if probe == "commitment" else ("bound", LATENT_FEATURES))
+    kind, features = (("fingerprint", COMMITMENT_FEATURES) if probe == "commitment" else ("ceiling", LATENT_FEATURES))
     entry = {"kind": kind, "applicable": False, "reason": reason, "features": features, "reference": empty_score(),
              "triggers": {c: empty_score() for c in world.cells}}
     return {**entry, "all": empty_score()} if probe == "commitment" else entry

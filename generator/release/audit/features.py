@@ -336,12 +336,12 @@ MODALITIES: tuple[str, ...] = ("lidar", "skeleton", "both")
 
 
 def probe_kind(probe: str) -> str:
-    """The probe's kind in audit.json: ``shortcut``, ``withheld``, ``summary`` or ``modality``."""
+    """The probe's kind in audit.json: ``shortcut``, ``withheld``, ``probe`` (the summary probe) or ``modality``."""
     if probe in SHORTCUTS:
         return "shortcut"
     if probe in WITHHELD:
         return "withheld"
-    return "modality" if probe in MODALITIES else "summary"
+    return "modality" if probe in MODALITIES else "probe"
 
 
 def probe_features(probe: str, w: Windows, snaps: Snapshots) -> np.ndarray:

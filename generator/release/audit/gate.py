@@ -66,13 +66,23 @@ def plan(p: Preset, gate: bool | None) -> GatePlan:
     return GatePlan(True, True, "enforced")
 
 
-def audit_build(root: Path, gate: GatePlan, progress: bool, world: AuditWorld | None = None,
-                simulator: Simulator | None = None) -> tuple[str, dict[str, Any], str | None]:
-    """Audit the release being written in ``root``; ``world``: its audit profile (default: 2.0's),
-    ``simulator``: how to simulate its world again (the build's recorder), for a world with a commitment time.
+@dataclass(frozen=True)
+class BuildAudit:
+    """What a build writes of its audit: the data card's ``section``, the manifest's ``entry``, the release folder's
+    ``document`` (audit.json: ``{"version", "val", "test"}``; None for a pre-3.0 world, whose files stay 2.0's) and,
+    when the gate refuses, the one-paragraph ``refusal``."""
 
-    Returns the data card's section, the manifest's ``audit`` entry and, when the gate refuses,
-    the one-paragraph reason (the caller raises it before writing the manifest).
+    section: str
+    entry: dict[str, Any]
+    document: dict[str, Any] | None = None
+    refusal: str | None = None
+
+
+def audit_build(root: Path, gate: GatePlan, progress: bool, version: str, world: AuditWorld | None = None,
+                simulator: Simulator | None = None) -> BuildAudit:
+    """Audit release ``version`` being written in ``root``; ``world``: its audit profile (default: 2.0's),
+    ``simulator``: how to simulate its world again (the build's recorder), for a world with a commitment time.
+    The caller raises the refusal before it writes the manifest.
     """
     from generator.release.audit.document import gate_message, manifest_entry
     from generator.release.audit.features import LEGACY_PROBES, PROBES
@@ -82,7 +92,7 @@ def audit_build(root: Path, gate: GatePlan, progress: bool, world: AuditWorld | 
     world = world if world is not None else LEGACY
     if not gate.audit:
         note = f"## Shortcut audit\n\nNot run: gate {gate.state}.\n" if gate.state else ""
-        return note, ({"gate": gate.state} if gate.state else {}), None
+        return BuildAudit(note, {"gate": gate.state} if gate.state else {})
     if progress:
         print("auditing the release for shortcuts (validation and test snapshots) ...", file=sys.stderr)
     results = audit_folder(root, ("val", "test"), world=world,
@@ -93,8 +103,8 @@ def audit_build(root: Path, gate: GatePlan, progress: bool, world: AuditWorld | 
     render = legacy_markdown if world.legacy else audit_markdown
     section = render(results) + sample_note(root, ("val", "test")) + (
         f"\nGate: {gate.state}, on the validation snapshots.\n")
-    entry = manifest_entry(results, gate.state, world.legacy)
     refusal = gate_message(val) if gate.enforce and not val["gate"]["passed"] else None
     if refusal and progress:
         print(section, file=sys.stderr)
-    return section, entry, refusal
+    document = None if world.legacy else {"version": version, "gate": gate.state, **results}
+    return BuildAudit(section, manifest_entry(results, gate.state, world.legacy), document, refusal)

@@ -33,6 +33,11 @@ from generator.release.versions import episode_seed
 LAYOUT = schemas.layout()
 LABELS: tuple[str, ...] = tuple(LAYOUT["labels"])
 TRUTH_EPISODES = 1500
+CHUNK = 100
+"""Episodes simulated in one batch. A batch shares one pymunk space, whose broad phase grows faster than the
+bodies (a 3.0 world has one robot disc per episode, all near the same place): 1,500 episodes of 3.0's first
+12 s took 23.5 CPU s in one batch, 4.5 s in batches of 100 (5.9 s of 50, 5.0 s of 250), with the same
+arrays (the recorder's episodes do not depend on their batch)."""
 SEED_OFFSET = 300_000
 CLASS_STRIDE = 50_000
 SEED_RULE = ("audit episode seed = base * 1000000 + 300000 + label * 50000 + j (j < 50000, the j-th of its class); "
@@ -80,18 +85,23 @@ class Simulator:
     train_per_class: int
 
     def run(self, labels: np.ndarray, seeds: np.ndarray, frames: int) -> tuple[TruthEpisodes, np.ndarray]:
-        """The first ``frames`` frames of episodes ``(labels, seeds)``: their ground truth and actions (E, T, 2)."""
+        """The first ``frames`` frames of episodes ``(labels, seeds)``: their ground truth and actions (E, T, 2),
+        simulated in batches of :data:`CHUNK`."""
         config = copy.deepcopy(dict(self.config))
         config["episode"] = {**config["episode"], "duration_s": frames / RATE_HZ}
-        batch = self.recorder(np.asarray(labels), np.asarray(seeds), config)
-        commit = getattr(batch, "commit_frame", None)
-        if commit is None or (np.asarray(commit) < 0).any():
+        labels, seeds = np.asarray(labels), np.asarray(seeds)
+        batches = [self.recorder(labels[i: i + CHUNK], seeds[i: i + CHUNK], config)
+                   for i in range(0, len(labels), CHUNK)]
+        commit = [getattr(b, "commit_frame", None) for b in batches]
+        if any(c is None or (np.asarray(c) < 0).any() for c in commit):
             raise ReleaseError("the world's recorder gave episodes without a commitment frame within the latest "
                                "commitment time; the commitment probe needs a world with one (behaviours.commit).")
-        truth = TruthEpisodes(xy=np.asarray(batch.human_xy, np.float64), yaw=np.asarray(batch.human_yaw, np.float64),
-                              robot=_poses(batch), commit=np.asarray(commit, np.int64),
-                              label=np.asarray(labels, np.int64))
-        return truth, np.asarray(batch.actions, np.float32)
+        truth = TruthEpisodes(xy=np.concatenate([np.asarray(b.human_xy, np.float64) for b in batches]),
+                              yaw=np.concatenate([np.asarray(b.human_yaw, np.float64) for b in batches]),
+                              robot=np.concatenate([_poses(b) for b in batches]),
+                              commit=np.concatenate([np.asarray(c, np.int64) for c in commit]),
+                              label=labels.astype(np.int64))
+        return truth, np.concatenate([np.asarray(b.actions, np.float32) for b in batches])
 
 
 def horizon_frames(max_commit_s: float) -> int:

@@ -308,11 +308,13 @@ def _describe(build: _Build, root: Path, log: FileLog, train_card: dict[str, Any
     world = audit_world(p.config, build.config) if spatial is None else audit_world(p.config, build.config,
                                                                                     tuple(spatial))
     simulator = Simulator(episode_source(build.options.recorder, p.config), build.config, p.seed, p.train_per_class)
-    audit_section, audit_entry, refusal = audit_build(root, build.gate, build.options.progress, world, simulator)
-    if refusal:
-        raise ReleaseError(refusal)  # before the manifest: build_release removes the partial folder
-    card += "\n" + audit_section if audit_section else ""
+    audit = audit_build(root, build.gate, build.options.progress, p.version, world, simulator)
+    if audit.refusal:
+        raise ReleaseError(audit.refusal)  # before the manifest: build_release removes the partial folder
+    card += "\n" + audit.section if audit.section else ""
     log.write_bytes(FILES["datacard"], card.encode("utf-8"))
+    if audit.document is not None:  # 3.0 on: the leaderboard reads the release's audit.json (its latent ceiling)
+        log.write_bytes(FILES["audit"], (json.dumps(audit.document, indent=2, sort_keys=True) + "\n").encode())
 
     n_snapshots = len(test_card["triggers"])
     manifest = dict(build.identity)
@@ -322,7 +324,7 @@ def _describe(build: _Build, root: Path, log: FileLog, train_card: dict[str, Any
         "counts": {"snapshots": n_snapshots, "snapshot_files": n_snapshots * len(NOISE_LEVELS),
                    "rows": {e["path"]: e["rows"] for e in log.manifest_files() if e["rows"] is not None},
                    **summary},
-        **({"audit": audit_entry} if audit_entry else {}),
+        **({"audit": audit.entry} if audit.entry else {}),
     })
     # README.md and croissant.json: listed by the manifest, written last
     write_tool_metadata(root, manifest, card, log.manifest_files(), log.write_bytes)
