@@ -7,8 +7,10 @@ snapshot), the full ``2.0`` release (same counts, the 2.0 world, its shortcut ga
 full ``3.0`` release (same counts, the 3.0 world: one shared controller, a layout per episode, gated)
 with all cores, each in a fresh temporary folder and in a child process so that peak memory (max RSS
 of the process and of its workers) is measured per build. After each full build the same child times
-``hint-data audit`` on it (test snapshots); 2.0's build time, memory and audit time are reported as
-ratios against the 1.0 build of the same run, 3.0's against the 2.0 build. Episodes come from the
+``hint-data audit`` on it (test snapshots: wall, the ground-truth episodes a 3.0 audit simulates for
+its commitment probe timed on their own, CPU with the probe processes, the load around it, and
+3.0's 90 s target); 2.0's build time, memory and audit time are reported as ratios against the 1.0
+build of the same run, 3.0's against the 2.0 build. Episodes come from the
 behaviour recorder with the shipped SAC policies when they exist; otherwise from the same recorder
 and physics driven by the scripted stand-in policies (``--episodes scripted-policies``), which the
 output says.
@@ -59,14 +61,27 @@ print(json.dumps({"gate": manifest.get("audit_gate"), "wall_s": wall, "cpu_s": c
 """
 
 AUDIT_CHILD = r"""
-import json, resource, sys, time
+import json, os, resource, sys, time
+from generator.release.audit import run
 from hint_data.audit import audit_release
+truth = [0.0]
+simulate = run.audit_truth
+def timed(*args, **kwargs):  # the ground-truth episodes a 3.0 audit simulates, timed on their own
+    t = time.perf_counter()
+    out = simulate(*args, **kwargs)
+    truth[0] += time.perf_counter() - t
+    return out
+run.audit_truth = timed
+load = os.getloadavg()[0]
 t0 = time.perf_counter()
 passed = audit_release(sys.argv[1])["gate"]["passed"]
-me = resource.getrusage(resource.RUSAGE_SELF)
-print(json.dumps({"audit_s": time.perf_counter() - t0, "audit_cpu_s": me.ru_utime + me.ru_stime, "audit_passed": passed,
+me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+print(json.dumps({"audit_s": time.perf_counter() - t0, "audit_truth_s": truth[0],
+                  "audit_load": [load, os.getloadavg()[0]], "audit_passed": passed,
+                  "audit_cpu_s": me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime,
                   "audit_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
+AUDIT_TARGET_S = {"3.0": 90.0}  # issue 19: hint-data audit on 3.0, its 1,500 ground-truth episodes included
 
 
 def _pss_bytes(pid: str) -> int | None:
@@ -149,6 +164,17 @@ def run(version: str, workers: int, source: str, audit: bool = False, per_class:
     return result
 
 
+def _audit_line(r: dict, reference_wall_s: float, version: str = "") -> str:
+    """One audit's figures: wall (and its share of the build's wall), the ground truth it simulated, CPU of
+    the audit and its probe processes, memory, the load around it, the target where there is one."""
+    target = AUDIT_TARGET_S.get(version)
+    return (f"{r['audit_s']:.1f} s wall ({r['audit_s'] / reference_wall_s:.2f} of its build; ground truth "
+            f"{r['audit_truth_s']:.1f} s), {r['audit_cpu_s']:.1f} CPU s with its probe processes, "
+            f"{r['audit_rss_mb']:.0f} MB peak, load {r['audit_load'][0]:.1f} -> {r['audit_load'][1]:.1f}, probes "
+            f"{'pass' if r['audit_passed'] else 'find a shortcut'}"
+            + ("" if target is None else f"; target {target:.0f} s: {'met' if r['audit_s'] <= target else 'missed'}"))
+
+
 def main() -> int:
     """Run the builds and print a markdown summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -193,9 +219,7 @@ def main() -> int:
             print(f"\n{new} / {old} (same run): build wall {b['wall_s'] / a['wall_s']:.2f}, peak memory "
                   f"{b['tree_rss_mb'] / a['tree_rss_mb']:.2f} ({new}'s build includes its shortcut gate: {b['gate']})")
     for version, r in full.items():
-        print(f"hint-data audit {version}: {r['audit_s']:.1f} s wall ({r['audit_s'] / r['wall_s']:.2f} of its "
-              f"build), {r['audit_cpu_s']:.1f} CPU s, {r['audit_rss_mb']:.0f} MB peak, probes "
-              f"{'pass' if r['audit_passed'] else 'find a shortcut'}")
+        print(f"hint-data audit {version}: {_audit_line(r, r['wall_s'], version)}")
     return 0
 
 
