@@ -152,3 +152,39 @@ def test_the_trigger_table_probe_is_reported_but_never_gated():
     result = {"limits": LIMITS_2_0, "probes": {"trigger_table": entry("withheld", 0.99),
                                                "metadata": entry("shortcut", 0.51), "summary": entry("summary", 0.92)}}
     assert gate_failures(result) == [{"probe": "metadata", "accuracy": 0.51, "limit": 0.5, "figure": "reference"}]
+
+
+def test_an_audit_json_of_2_0_is_read_under_the_new_names(clean, tmp_path):
+    from hint_data.audit import read_audit, write_audit
+
+    result = audit_release(clean, resamples=0)
+    json_path, card_path = write_audit(result, tmp_path / "new")
+    assert read_audit(json_path) == json.loads(json.dumps(result))  # round trip
+    assert "| summary |" in card_path.read_text() and "Commitment probe: not applicable" in card_path.read_text()
+    old = json.loads(json_path.read_text())
+    old["probes"] = {("ceiling" if p == "summary" else p): e for p, e in old["probes"].items()}
+    old["gate"]["failures"] = [{"probe": "ceiling", "accuracy": 0.95, "limit": 0.92}]
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    read = read_audit(tmp_path / "old.json")
+    assert "summary" in read["probes"] and "ceiling" not in read["probes"]
+    assert read["gate"]["failures"][0]["probe"] == "summary"
+
+
+def test_a_broken_audit_json_is_one_paragraph(tmp_path):
+    from hint_data.audit import read_audit
+
+    (tmp_path / "a.json").write_text("{not json")
+    with pytest.raises(DataError, match="cannot read the audit"):
+        read_audit(tmp_path / "a.json")
+    (tmp_path / "b.json").write_text("[1, 2]")
+    with pytest.raises(DataError, match="not an audit document"):
+        read_audit(tmp_path / "b.json")
+
+
+def test_an_unregistered_release_gets_2_0s_gate_and_says_why_there_is_no_ground_truth(clean):
+    from hint_data.audit import release_world
+    from hint_data.release import open_release
+
+    world, simulator, why = release_world(open_release(clean))
+    assert world.limits["presence"] == 0.5 and world.commitment is None and simulator is None
+    assert "not registered" in why
