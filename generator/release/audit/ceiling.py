@@ -87,6 +87,11 @@ def glance_accuracy(frames: int, glances: GlanceModel | None, prior: np.ndarray 
     return float(joint.max(axis=0).sum())
 
 
+@lru_cache(maxsize=4096)
+def _balanced_accuracy(frames: int, glances: GlanceModel | None) -> float:
+    return glance_accuracy(frames, glances)  # the validation and the test split share most exposures
+
+
 def known_probability(frames_to_commit: np.ndarray, lead: LeadModel | None, rate_hz: int) -> np.ndarray:
     """(N,) probability that the class is known ``frames_to_commit`` frames before the commitment frame.
 
@@ -112,6 +117,6 @@ def latent_correctness(frame: np.ndarray, commit_frame: np.ndarray, glances: Gla
     ``frame`` (N,) its trigger frame, ``commit_frame`` (N,) its episode's commitment frame."""
     frame = np.asarray(frame, np.int64)
     known = known_probability(np.asarray(commit_frame, np.int64) - frame, lead, rate_hz)
-    accuracy = {int(f): glance_accuracy(int(f) + 1, glances) for f in np.unique(frame[known < 1.0])}
+    accuracy = {int(f): _balanced_accuracy(int(f) + 1, glances) for f in np.unique(frame[known < 1.0])}
     glance = np.array([accuracy.get(int(f), 1.0) for f in frame], np.float64)
     return known + (1.0 - known) * glance

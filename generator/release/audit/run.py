@@ -74,12 +74,19 @@ def _table_entries(train: SplitData, evaluations: dict[str, SplitData], probes: 
     return entries
 
 
+def _unavailable(world: AuditWorld, truth: GroundTruth | None) -> str:
+    """Why the commitment probe and the latent ceiling cannot be computed ("" when they can)."""
+    if world.commitment is None:
+        return NO_COMMITMENT
+    if truth is None:
+        return "no ground truth was given to the audit"
+    return truth.unavailable if truth.simulator is None else ""
+
+
 def _truth_entries(evaluations: dict[str, SplitData], world: AuditWorld, truth: GroundTruth | None, resamples: int,
                    seed: int) -> dict[str, dict[str, Any]]:
     """The ``commitment`` and ``latent_ceiling`` entries of each split (or why they do not apply)."""
-    reason = (NO_COMMITMENT if world.commitment is None
-              else (truth.unavailable if truth is not None and truth.simulator is None
-                    else ("" if truth is not None else "no ground truth was given to the audit")))
+    reason = _unavailable(world, truth)
     if reason:
         return {split: {"commitment": not_applicable("commitment", reason, world),
                         "latent_ceiling": not_applicable("latent_ceiling", reason, world)} for split in evaluations}
@@ -90,7 +97,8 @@ def _truth_entries(evaluations: dict[str, SplitData], world: AuditWorld, truth: 
                                 seed)
     if len(np.unique(job[1])) < 2:
         raise ReleaseError(f"the audit's {truth.episodes} ground-truth episodes gave {job[1].size} windows before "
-                           f"commitment, not of every class; the commitment probe needs more.")
+                           f"commitment, of fewer than two classes; the commitment probe needs windows of every "
+                           f"class. Check the world's commitment times (behaviours.commit).")
     predicted = fit_predict(*job)
     return {split: {"commitment": commitment_entry(predicted[split], eval_truth[split], data.snaps, world, facts,
                                                    resamples, seed),
