@@ -54,8 +54,7 @@ def release_world(release: Release) -> tuple[Any, Any, str]:
         config = load_world(p.config)
     except GeneratorError:
         return UNNAMED, None, f"version {release.version!r} is not registered, so its world is unknown"
-    spatial = getattr(p, "spatial_triggers", None)
-    world = audit_world(p.config, config) if spatial is None else audit_world(p.config, config, tuple(spatial))
+    world = audit_world(p.config, config, p.spatial_triggers)
     if manifest.get("config_digest") != config_digest(config):
         return world, None, (f"the release's config digest is not this generator's world {p.config!r} (regenerate "
                              f"the release with this toolkit to simulate it again)")

@@ -304,9 +304,7 @@ def _describe(build: _Build, root: Path, log: FileLog, train_card: dict[str, Any
                    "behaviour": build.identity["behaviour"],
                    "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
     card, summary = render_datacard(card_inputs)
-    spatial = getattr(p, "spatial_triggers", None)  # a preset's own trigger distances (3.0: no 1 m trigger)
-    world = audit_world(p.config, build.config) if spatial is None else audit_world(p.config, build.config,
-                                                                                    tuple(spatial))
+    world = audit_world(p.config, build.config, p.spatial_triggers)  # 3.0 has no 1 m trigger
     simulator = Simulator(episode_source(build.options.recorder, p.config), build.config, p.seed, p.train_per_class)
     audit = audit_build(root, build.gate, build.options.progress, p.version, world, simulator)
     if audit.refusal:
