@@ -114,3 +114,39 @@ def test_without_a_simulator_the_two_entries_say_why(release):
         entry = result["test"]["probes"][probe]
         assert not entry["applicable"] and entry["reason"] == "the release was made by a stand-in"
     assert "commitment" not in {f["probe"] for f in result["test"]["gate"]["failures"]}
+
+
+@pytest.mark.slow
+def test_a_3_0_build_audits_itself_on_its_own_ground_truth(tmp_path):
+    """The real 3.0 world (its scripted controller, 10 episodes a class): the build simulates its ground truth,
+    writes audit.json into the release, and hint-data audit reproduces it given the same recorder."""
+    import functools
+
+    from generator.agents.scripted import ScriptedPolicy
+    from generator.policy_io import CONTROLLER
+    from generator.recorder import record_episodes
+    from generator.release.audit.profile import audit_world
+    from hint_data.audit import audit_release
+
+    world3 = load_world("3.0")
+    recorder = functools.partial(record_episodes, policies={CONTROLLER: ScriptedPolicy(CONTROLLER, world3)})
+    root = build_release("3.0", tmp_path, ReleaseOptions(recorder=recorder, progress=False, workers=1,
+                                                         episodes_per_class=PER_CLASS, gate=False))
+    document = json.loads((root / "audit.json").read_text())
+    assert document["version"] == "3.0" and document["gate"] == "skipped (--no-gate)"
+    for split in ("val", "test"):
+        probes = document[split]["probes"]
+        assert probes["commitment"]["applicable"] and probes["commitment"]["fit_on"]["episodes"] == 1500
+        assert probes["commitment"]["all"]["n"] > 0
+        assert set(probes["latent_ceiling"]["triggers"]) == {f"spatial-{r}" for r in (2, 3, 4, 5)} | {
+            f"temporal-{t}" for t in (1, 3, 5, 7, 9)}
+        assert 1 / 3 < probes["latent_ceiling"]["reference"]["accuracy"] <= 1.0
+    card = (root / "DATACARD.md").read_text()
+    assert "## Audit: shortcuts, modalities, fingerprint and latent ceiling" in card and "| ceiling |" not in card
+    # its own world and recorder: the same figures; the release's own (a stand-in recorder): not simulated again
+    p = versions.preset("3.0", PER_CLASS)
+    simulator = Simulator(episode_source(recorder), world3, p.seed, p.train_per_class)
+    val = audit_release(root, split="val", world=audit_world("3.0", world3, p.spatial_triggers), simulator=simulator)
+    assert val["probes"] == document["val"]["probes"]
+    own = audit_release(root, split="val", resamples=0)
+    assert not own["probes"]["commitment"]["applicable"] and "recorder" in own["probes"]["commitment"]["reason"]
