@@ -35,11 +35,16 @@ def distinct(tmp_path_factory):
 def test_a_clean_release_passes_every_probe_near_chance(clean):
     result = audit_release(clean, resamples=200)
     assert result["gate"]["passed"], result["gate"]
-    for probe, entry in result["probes"].items():
+    fitted = {p: e for p, e in result["probes"].items() if e.get("applicable", True)}
+    for probe, entry in fitted.items():
         ref = entry["reference"]
         assert ref["n"] > 0 and ref["accuracy"] <= 0.5, (probe, ref)
         assert ref["low"] <= ref["accuracy"] <= ref["high"]
-    assert set(result["probes"]) == {"presence", "position", "speed", "metadata", "trigger_table", "ceiling"}
+    assert set(fitted) == {"presence", "position", "speed", "metadata", "trigger_table", "summary", "lidar",
+                           "skeleton", "both"}
+    for probe in ("commitment", "latent_ceiling"):  # the fake world has no commitment time
+        entry = result["probes"][probe]
+        assert not entry["applicable"] and "commitment time" in entry["reason"] and entry["reference"]["n"] == 0
     assert set(next(iter(result["probes"].values()))["triggers"]) == {
         *(f"spatial-{r}" for r in (1, 2, 3, 4, 5)), *(f"temporal-{t}" for t in (1, 3, 5, 7, 9))}
 
@@ -58,7 +63,7 @@ def test_behaviour_the_fakes_give_away_is_caught_on_the_val_split(distinct):
     assert result["split"] == "val" and result["scored_on"]["triggers"] == "tracked-state trigger rule"
     failed = {f["probe"] for f in result["gate"]["failures"]}
     assert "position" in failed  # the fakes' classes head for different places
-    assert result["probes"]["ceiling"]["reference"]["accuracy"] > 0.6
+    assert result["probes"]["summary"]["reference"]["accuracy"] > 0.6
 
 
 def test_the_same_release_gives_the_same_figures(clean):
@@ -71,7 +76,7 @@ def test_probes_fit_in_two_processes_give_the_figures_of_one(distinct):
     one = audit_folder(distinct, ("val", "test"), resamples=50, workers=1)
     two = audit_folder(distinct, ("val", "test"), resamples=50, workers=2)
     assert one == two
-    assert one["val"]["probes"]["ceiling"]["reference"]["accuracy"] > 0.6  # real fits, not empty documents
+    assert one["val"]["probes"]["summary"]["reference"]["accuracy"] > 0.6  # real fits, not empty documents
 
 
 @pytest.mark.parametrize("platform", ["darwin", "win32"])
@@ -138,11 +143,48 @@ def test_val_snapshots_follow_the_tracked_trigger_rule():
 
 def test_the_trigger_table_probe_is_reported_but_never_gated():
     """It reads future triggers, which only the private bundle holds (public exports withhold the table)."""
-    from generator.release.audit.probes import gate_failures
+    from generator.release.audit.document import gate_failures
+    from generator.release.audit.profile import LIMITS_2_0
 
     def entry(kind, acc):
         return {"kind": kind, "reference": {"accuracy": acc}}
 
-    result = {"probes": {"trigger_table": entry("withheld", 0.99), "metadata": entry("shortcut", 0.51),
-                         "ceiling": entry("ceiling", 0.92)}}
-    assert gate_failures(result) == [{"probe": "metadata", "accuracy": 0.51, "limit": 0.5}]
+    result = {"limits": LIMITS_2_0, "probes": {"trigger_table": entry("withheld", 0.99),
+                                               "metadata": entry("shortcut", 0.51), "summary": entry("summary", 0.92)}}
+    assert gate_failures(result) == [{"probe": "metadata", "accuracy": 0.51, "limit": 0.5, "figure": "reference"}]
+
+
+def test_an_audit_json_of_2_0_is_read_under_the_new_names(clean, tmp_path):
+    from hint_data.audit import read_audit, write_audit
+
+    result = audit_release(clean, resamples=0)
+    json_path, card_path = write_audit(result, tmp_path / "new")
+    assert read_audit(json_path) == json.loads(json.dumps(result))  # round trip
+    assert "| summary |" in card_path.read_text() and "Commitment probe: not applicable" in card_path.read_text()
+    old = json.loads(json_path.read_text())
+    old["probes"] = {("ceiling" if p == "summary" else p): e for p, e in old["probes"].items()}
+    old["gate"]["failures"] = [{"probe": "ceiling", "accuracy": 0.95, "limit": 0.92}]
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    read = read_audit(tmp_path / "old.json")
+    assert "summary" in read["probes"] and "ceiling" not in read["probes"]
+    assert read["gate"]["failures"][0]["probe"] == "summary"
+
+
+def test_a_broken_audit_json_is_one_paragraph(tmp_path):
+    from hint_data.audit import read_audit
+
+    (tmp_path / "a.json").write_text("{not json")
+    with pytest.raises(DataError, match="cannot read the audit"):
+        read_audit(tmp_path / "a.json")
+    (tmp_path / "b.json").write_text("[1, 2]")
+    with pytest.raises(DataError, match="not an audit document"):
+        read_audit(tmp_path / "b.json")
+
+
+def test_an_unregistered_release_gets_2_0s_gate_and_says_why_there_is_no_ground_truth(clean):
+    from hint_data.audit import release_world
+    from hint_data.release import open_release
+
+    world, simulator, why = release_world(open_release(clean))
+    assert world.limits["presence"] == 0.5 and world.commitment is None and simulator is None
+    assert "not registered" in why

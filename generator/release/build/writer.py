@@ -27,6 +27,8 @@ from generator.config import config_digest, load_world
 from generator.errors import ConfigError, ReleaseError
 from generator.release.audit.gate import GatePlan, audit_build
 from generator.release.audit.gate import plan as plan_gate
+from generator.release.audit.profile import audit_world
+from generator.release.audit.truth import Simulator
 from generator.release.build import tables
 from generator.release.build.executors import EXECUTOR, run_chunks
 from generator.release.build.files import FileLog
@@ -37,6 +39,7 @@ from generator.release.build.simulate import (
     Recorder,
     behaviour_source,
     check_shipped_policies,
+    episode_source,
     make_chunks,
     preload_policies,
 )
@@ -301,11 +304,15 @@ def _describe(build: _Build, root: Path, log: FileLog, train_card: dict[str, Any
                    "behaviour": build.identity["behaviour"],
                    "train": train_card, "test": test_card, "triggers": test_card["triggers"]}
     card, summary = render_datacard(card_inputs)
-    audit_section, audit_entry, refusal = audit_build(root, build.gate, build.options.progress)
-    if refusal:
-        raise ReleaseError(refusal)  # before the manifest: build_release removes the partial folder
-    card += "\n" + audit_section if audit_section else ""
+    world = audit_world(p.config, build.config, p.spatial_triggers)  # 3.0 has no 1 m trigger
+    simulator = Simulator(episode_source(build.options.recorder, p.config), build.config, p.seed, p.train_per_class)
+    audit = audit_build(root, build.gate, build.options.progress, p.version, world, simulator)
+    if audit.refusal:
+        raise ReleaseError(audit.refusal)  # before the manifest: build_release removes the partial folder
+    card += "\n" + audit.section if audit.section else ""
     log.write_bytes(FILES["datacard"], card.encode("utf-8"))
+    if audit.document is not None:  # 3.0 on: the leaderboard reads the release's audit.json (its latent ceiling)
+        log.write_bytes(FILES["audit"], (json.dumps(audit.document, indent=2, sort_keys=True) + "\n").encode())
 
     n_snapshots = len(test_card["triggers"])
     manifest = dict(build.identity)
@@ -315,7 +322,7 @@ def _describe(build: _Build, root: Path, log: FileLog, train_card: dict[str, Any
         "counts": {"snapshots": n_snapshots, "snapshot_files": n_snapshots * len(NOISE_LEVELS),
                    "rows": {e["path"]: e["rows"] for e in log.manifest_files() if e["rows"] is not None},
                    **summary},
-        **({"audit": audit_entry} if audit_entry else {}),
+        **({"audit": audit.entry} if audit.entry else {}),
     })
     # README.md and croissant.json: listed by the manifest, written last
     write_tool_metadata(root, manifest, card, log.manifest_files(), log.write_bytes)
