@@ -1,7 +1,7 @@
 """Benchmark submission validation and scoring at the 1.0 test-set size.
 
 Builds (once, cached under ``--cache``) a synthetic release in the exact layout with 100 test
-episodes per class x 600 frames (tests/fakes.py), writes a complete random submission CSV
+episodes per class x 600 frames (hint_data.synthetic.make_release), writes a complete random submission CSV
 (300 episodes x 600 frames x 3 noise levels = 540,000 rows), and measures in child processes
 (so peak memory is that of the job alone):
 
@@ -72,12 +72,12 @@ def build(cache: Path, per_class: int, frames: int) -> Path:
     import numpy as np
     import pandas as pd
 
-    from tests.fakes import build_fake_release
+    from hint_data.synthetic import make_release
 
     release = cache / "hint-bench-eval"
     if not (release / "manifest.json").is_file():
         print(f"building a release with {per_class} test episodes per class x {frames} frames ...", flush=True)
-        build_fake_release(cache, version="bench-eval", train_per_class=1, test_per_class=per_class, frames=frames)
+        make_release(cache, version="bench-eval", train_per_class=1, test_per_class=per_class, frames=frames)
     submission = cache / "complete.csv"
     if not submission.is_file():
         from hint_eval.submission.testset import load_testset

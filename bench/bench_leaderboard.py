@@ -30,7 +30,7 @@ from hint_eval.leaderboard.ranking import (
     bootstrap_weights,
     rank_entries,
 )
-from tests.hint_eval.report_fixtures import synthetic_rows
+from hint_eval.report.synthetic import synthetic_rows
 
 EPISODES = 300
 RESAMPLES = 1000

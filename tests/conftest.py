@@ -15,13 +15,13 @@ def hint_data_home(tmp_path_factory, monkeypatch):
 
 @pytest.fixture(scope="session")
 def fake_release(tmp_path_factory):
-    """A small synthetic release ``hint-fake`` (see tests/fakes.py); returns its folder.
+    """A small synthetic release ``hint-fake`` (hint_data.synthetic.make_release); returns its folder.
 
     Tests that need it installed in the data root copy or symlink it under HINT_DATA_HOME.
     """
-    from tests.fakes import build_fake_release
+    from hint_data.synthetic import make_release
 
-    return build_fake_release(tmp_path_factory.mktemp("fake-release"))
+    return make_release(tmp_path_factory.mktemp("fake-release"), version="fake")
 
 
 @pytest.fixture

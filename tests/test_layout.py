@@ -46,7 +46,7 @@ ORDER: dict[str, list[str]] = {
     "generator.cli": ["agents dataset render"],
     "hint_data": [
         "errors paths",
-        "archive download params registry",
+        "archive download params registry synthetic",
         "release",
         "audit integrity loaders snapshots windows",
         "acquire metadata torch_data triggers",
@@ -127,6 +127,30 @@ def test_no_import_cycles_even_behind_function_level_imports():
         if module not in index:
             visit(module)
     assert not cycles, f"import cycles: {cycles}"
+
+
+def _imports_of_tests(root: Path, folders: tuple[str, ...]) -> list[str]:
+    """``module line N imports tests.X`` for every import of the test suite from ``folders`` under ``root``."""
+    graph = ImportGraph.read(root, [*folders, "tests"]).edges
+    return [f"{m} line {line} imports {t}" for m, targets in sorted(graph.items()) if not m.startswith("tests")
+            for t, (line, _) in sorted(targets.items()) if t == "tests" or t.startswith("tests.")]
+
+
+def test_bench_imports_nothing_of_the_test_suite():
+    # the benchmarks and the tests share their builders through the library (hint_data.synthetic,
+    # hint_eval.report.synthetic), so a benchmark runs without the test suite and a test module can change freely
+    wrong = _imports_of_tests(ROOT, ("bench",))
+    assert not wrong, "\n".join(wrong) + "\nmove what they share out of tests/ (a library module, not a fixture)"
+
+
+def test_the_tests_import_check_finds_one_planted_in_a_bench_script(tmp_path):
+    shutil.copytree(ROOT / "bench", tmp_path / "bench", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "tests", tmp_path / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+    script = tmp_path / "bench" / "bench_eval.py"
+    source = script.read_text(encoding="utf-8")
+    script.write_text(source + "\n\ndef _planted():\n    from tests.stubs import UniformModel\n", encoding="utf-8")
+    assert _imports_of_tests(tmp_path, ("bench",)) == [
+        f"bench.bench_eval line {source.count(chr(10)) + 4} imports tests.stubs"]
 
 
 CLI_KIT = "schemas.kit.clikit"

@@ -6,14 +6,14 @@ import pyarrow.parquet as pq
 import pytest
 
 from generator.release.audit import folder as audit_data
-from tests.fakes import build_fake_release
+from hint_data.synthetic import make_release
 
 SIZE = {"train_per_class": 10, "test_per_class": 7, "frames": 60}
 
 
 @pytest.fixture(scope="module")
 def release(tmp_path_factory):
-    return build_fake_release(tmp_path_factory.mktemp("sample"), version="sample", behaviour="distinct", **SIZE)
+    return make_release(tmp_path_factory.mktemp("sample"), version="sample", behaviour="distinct", **SIZE)
 
 
 def test_a_release_within_the_cap_is_audited_whole(release):

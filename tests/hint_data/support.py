@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from generator.release.options import ReleaseOptions
-from tests.fakes import build_fake_release
+from hint_data.synthetic import make_release
 
 SMALL = {"train_per_class": 2, "test_per_class": 2, "frames": 60}
 
@@ -28,7 +28,7 @@ SMALL = {"train_per_class": 2, "test_per_class": 2, "frames": 60}
 @pytest.fixture(scope="session")
 def mini_source(tmp_path_factory) -> Path:
     """A tiny release whose manifest says version 'mini' (outside the data root; copy before changing)."""
-    return build_fake_release(tmp_path_factory.mktemp("mini-src"), version="mini", **SMALL)
+    return make_release(tmp_path_factory.mktemp("mini-src"), version="mini", **SMALL)
 
 
 def install(source: Path, root: Path, version: str = "mini") -> Path:
@@ -59,7 +59,7 @@ class FakeGenerator:
             partial.mkdir(parents=True, exist_ok=True)
             (partial / "half-written.parquet").write_bytes(b"PAR1")
             raise self.fail_with
-        return build_fake_release(Path(out_dir), version=version, **SMALL)
+        return make_release(Path(out_dir), version=version, **SMALL)
 
 
 @pytest.fixture

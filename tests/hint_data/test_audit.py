@@ -12,24 +12,24 @@ from click.testing import CliRunner
 from hint_data.audit import audit_release
 from hint_data.cli import cli
 from hint_data.errors import DataError
-from tests.fakes import build_fake_release
+from hint_data.synthetic import make_release
 
 SIZE = {"train_per_class": 20, "test_per_class": 12, "frames": 100}
 
 
 @pytest.fixture(scope="module")
 def clean(tmp_path_factory):
-    return build_fake_release(tmp_path_factory.mktemp("clean"), version="clean", behaviour="identical", **SIZE)
+    return make_release(tmp_path_factory.mktemp("clean"), version="clean", behaviour="identical", **SIZE)
 
 
 @pytest.fixture(scope="module")
 def presence_leak(tmp_path_factory):
-    return build_fake_release(tmp_path_factory.mktemp("leak"), version="leak", behaviour="presence", **SIZE)
+    return make_release(tmp_path_factory.mktemp("leak"), version="leak", behaviour="presence", **SIZE)
 
 
 @pytest.fixture(scope="module")
 def distinct(tmp_path_factory):
-    return build_fake_release(tmp_path_factory.mktemp("distinct"), version="distinct", **SIZE)
+    return make_release(tmp_path_factory.mktemp("distinct"), version="distinct", **SIZE)
 
 
 def test_a_clean_release_passes_every_probe_near_chance(clean):

@@ -89,10 +89,10 @@ def test_failed_replacement_keeps_the_old_copy(fake_generator, mini_source, hint
 
 
 def test_generator_output_that_does_not_verify_is_not_installed(monkeypatch, hint_data_home):
-    from tests.fakes import build_fake_release
+    from hint_data.synthetic import make_release
 
     def broken_build(version, out_dir, options):
-        root = build_fake_release(out_dir, version=version, train_per_class=2, test_per_class=2, frames=60)
+        root = make_release(out_dir, version=version, train_per_class=2, test_per_class=2, frames=60)
         (root / "DATACARD.md").write_text("changed after the manifest was written\n")
         return root
 
@@ -105,10 +105,10 @@ def test_generator_output_that_does_not_verify_is_not_installed(monkeypatch, hin
 
 
 def test_wrong_version_from_the_generator_is_refused(monkeypatch, hint_data_home):
-    from tests.fakes import build_fake_release
+    from hint_data.synthetic import make_release
 
     def other_version(version, out_dir, options):
-        root = build_fake_release(out_dir, version="other", train_per_class=2, test_per_class=2, frames=60)
+        root = make_release(out_dir, version="other", train_per_class=2, test_per_class=2, frames=60)
         return root
 
     module = types.ModuleType("generator.release")

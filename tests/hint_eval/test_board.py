@@ -4,7 +4,8 @@ Covers the contract of docs/design.md section 12 and issue 12: tokens (401), oth
 (404), the upload limit refused while streaming (413), the daily limit (429), malformed and
 foreign files (invalid with the validator's problems, or 4xx; never 500), server-chosen file
 names, eight teams at once, SIGKILL mid-scoring and restart, reveal, and that labels, truth
-and private scores are never served before reveal. Data: the tiny fake release (tests/fakes.py).
+and private scores are never served before reveal. Data: the tiny fake release (the fake_release
+fixture, hint_data.synthetic).
 """
 
 from __future__ import annotations
@@ -349,18 +350,18 @@ def test_submit_reports_an_unreachable_board(tmp_path, entries):
 
 # ---- the page in a browser -----------------------------------------------------------------------------------------
 def test_the_served_board_opens_in_headless_chromium(shared, entries, tmp_path):
-    from tests.hint_eval.test_html_chromium import _chromium, _rows
+    from tests.hint_eval.chromium import entry_rows, run_chromium
 
     token = add_team(shared.db, "epsilon")
     server = shared
     server.wait_for(token, _submit(server, token, entries, "oracle"))
     board = _wait_board(server, lambda b: any(e["team"] == "epsilon" for e in b["entries"]))
-    result = _chromium(tmp_path, "--dump-dom", server.url + "/")
+    result = run_chromium(tmp_path, "--dump-dom", server.url + "/")
     assert result.returncode == 0, result.stderr[-2000:]
     dom = result.stdout
     assert 'data-state="interactive"' in dom  # the page's own script ran under the served CSP
-    assert _rows(dom) == [f"{e['team']} / {e['model']}" if e["model"] else e["team"] for e in board["entries"]]
-    assert "epsilon / oracle" in _rows(dom) and "public half" in dom
+    assert entry_rows(dom) == [f"{e['team']} / {e['model']}" if e["model"] else e["team"] for e in board["entries"]]
+    assert "epsilon / oracle" in entry_rows(dom) and "public half" in dom
     assert "No figures on the hidden-label board" in dom
 
 

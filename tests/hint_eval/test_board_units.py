@@ -8,7 +8,7 @@ import pytest
 
 from hint_eval.board.jobs import restrict
 from hint_eval.board.split import public_mask
-from tests.hint_eval.report_fixtures import _predictions
+from tests.hint_eval.report_fixtures import entry_predictions
 
 
 def test_halves_are_balanced_per_class_stable_and_depend_on_the_secret():
@@ -27,7 +27,7 @@ def test_restrict_keeps_one_half(fake_release):
     from hint_eval.submission.testset import load_testset
     from hint_eval.submission.validation import validate_public
 
-    full = _predictions(fake_release, 0.8, 0)
+    full = entry_predictions(fake_release, 0.8, 0)
     report = validate_public(full, data=load_testset(fake_release))  # the host's full test set, as a job has it
     keep = public_mask(report.testset.episodes, report.testset.labels, "s")
     half = restrict(report, keep, "public")

@@ -1,9 +1,9 @@
 """The leaderboard page in a real browser: headless Chromium runs its script, shows one row per entry, sorts.
 
-Chromium comes from the system's packages: ``tests/system_setup.sh`` installs it (``make test``
-runs that first). Without it these tests fail with that instruction; they never skip quietly.
-Set ``HINT_SCREENSHOT_OUT=path.png`` to keep the screenshot (docs/images/leaderboard.png is
-made that way).
+Chromium comes from the system's packages (tests/hint_eval/chromium.py): without it these tests
+fail with the instruction to install it; they never skip quietly. Set
+``HINT_SCREENSHOT_OUT=path.png`` to keep the screenshot (docs/images/leaderboard.png is made that
+way).
 """
 
 from __future__ import annotations
@@ -11,32 +11,19 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 
 from hint_eval.leaderboard.output import write_leaderboard
 from hint_eval.leaderboard.ranking import build_leaderboard
+from tests.hint_eval import chromium
+from tests.hint_eval.chromium import entry_rows, run_chromium
 from tests.hint_eval.report_fixtures import make_entries
 
-CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-extensions", "--hide-scrollbars"]
 PNG = b"\x89PNG\r\n\x1a\n"
 
 pytestmark = pytest.mark.slow
-
-
-def _chromium(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
-    if not CHROMIUM.is_file():
-        pytest.fail(f"{CHROMIUM} is missing: run 'bash tests/system_setup.sh' (installs Debian's chromium with "
-                    "apt-get) before the test suite; 'make test' does it.")
-    profile = tmp_path / f"chromium-profile-{len(list(tmp_path.glob('chromium-profile-*')))}"
-    cmd = [str(CHROMIUM), *FLAGS, f"--user-data-dir={profile}", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False,
-                          env={**os.environ, "HOME": str(tmp_path)})
 
 
 @pytest.fixture(scope="module")
@@ -47,36 +34,32 @@ def page(fake_release, tmp_path_factory) -> tuple[Path, int]:
     return out.out_dir / "index.html", len(board.standings)
 
 
-def _rows(dom: str) -> list[str]:
-    return re.findall(r'<tr class="entry[^"]*" data-model="([^"]*)"', dom)
-
-
 def test_page_runs_its_script_and_has_one_row_per_entry(page, tmp_path):
     index, n_entries = page
-    result = _chromium(tmp_path, "--dump-dom", index.as_uri())
+    result = run_chromium(tmp_path, "--dump-dom", index.as_uri())
     assert result.returncode == 0, result.stderr[-2000:]
     dom = result.stdout
     assert 'data-state="interactive"' in dom  # the inline script ran to its end
-    assert len(_rows(dom)) == n_entries == 4
+    assert len(entry_rows(dom)) == n_entries == 4
     assert f'data-count="{n_entries}"' in dom
-    assert _rows(dom) == ["oracle", "noisy", "noisy-twin", "random"]  # ranked order
+    assert entry_rows(dom) == ["oracle", "noisy", "noisy-twin", "random"]  # ranked order
 
 
 def test_page_sorts_by_a_column(page, tmp_path):
     index, _ = page
-    by_name = _chromium(tmp_path, "--dump-dom", index.as_uri() + "#sort=model")
-    assert _rows(by_name.stdout) == ["noisy", "noisy-twin", "oracle", "random"]
+    by_name = run_chromium(tmp_path, "--dump-dom", index.as_uri() + "#sort=model")
+    assert entry_rows(by_name.stdout) == ["noisy", "noisy-twin", "oracle", "random"]
     assert 'data-sorted-by="model"' in by_name.stdout
-    worst_first = _chromium(tmp_path, "--dump-dom", index.as_uri() + "#sort=accuracy:asc")
-    assert _rows(worst_first.stdout)[0] == "random"
-    mtcp = _chromium(tmp_path, "--dump-dom", index.as_uri() + "#sort=mtcp_3m")  # lower is better: best first
-    assert _rows(mtcp.stdout)[0] == "oracle" and _rows(mtcp.stdout)[-1] == "random"
+    worst_first = run_chromium(tmp_path, "--dump-dom", index.as_uri() + "#sort=accuracy:asc")
+    assert entry_rows(worst_first.stdout)[0] == "random"
+    mtcp = run_chromium(tmp_path, "--dump-dom", index.as_uri() + "#sort=mtcp_3m")  # lower is better: best first
+    assert entry_rows(mtcp.stdout)[0] == "oracle" and entry_rows(mtcp.stdout)[-1] == "random"
 
 
 def test_page_screenshot(page, tmp_path):
     index, _ = page
     shot = tmp_path / "leaderboard.png"
-    result = _chromium(tmp_path, "--window-size=1400,900", f"--screenshot={shot}", index.as_uri())
+    result = run_chromium(tmp_path, "--window-size=1400,900", f"--screenshot={shot}", index.as_uri())
     assert result.returncode == 0, result.stderr[-2000:]
     data = shot.read_bytes()
     assert data.startswith(PNG) and len(data) > 20_000  # a rendered page, not a blank one
@@ -87,7 +70,7 @@ def test_page_screenshot(page, tmp_path):
 
 def test_page_says_what_it_ranks_by_and_its_table_fits_a_1400_px_window(page, tmp_path):
     index, _ = page
-    result = _chromium(tmp_path, "--window-size=1400,900", "--dump-dom", index.as_uri())
+    result = run_chromium(tmp_path, "--window-size=1400,900", "--dump-dom", index.as_uri())
     assert result.returncode == 0, result.stderr[-2000:]
     dom = result.stdout
     intro = " ".join(re.findall(r'<p class="lede">(.*?)</p>', dom, flags=re.S))
@@ -99,6 +82,6 @@ def test_page_says_what_it_ranks_by_and_its_table_fits_a_1400_px_window(page, tm
 
 
 def test_missing_chromium_fails_with_the_setup_instruction(tmp_path, monkeypatch):
-    monkeypatch.setattr(f"{__name__}.CHROMIUM", tmp_path / "no-chromium")
+    monkeypatch.setattr(chromium, "CHROMIUM", tmp_path / "no-chromium")
     with pytest.raises(pytest.fail.Exception, match=r"tests/system_setup\.sh"):
-        _chromium(tmp_path, "--version")
+        run_chromium(tmp_path, "--version")

@@ -8,7 +8,6 @@ import importlib.util
 import io
 import json
 import re
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -20,7 +19,6 @@ from hint_eval.errors import ReportError
 from hint_eval.leaderboard.output import leaderboard_csv, leaderboard_markdown, write_leaderboard
 from hint_eval.leaderboard.ranking import (
     METRICS,
-    Entry,
     bootstrap_weights,
     build_leaderboard,
     discover_entries,
@@ -28,18 +26,9 @@ from hint_eval.leaderboard.ranking import (
     rank_entries,
     reference_correct,
 )
-from tests.hint_eval.report_fixtures import make_entries
+from tests.hint_eval.report_fixtures import FakeResults, entry, make_entries
 
 # ---- small synthetic results (no release needed) ----------------------------------------------------------------
-
-
-@dataclass
-class FakeResults:
-    summary: pd.DataFrame
-    snapshot_predictions: pd.DataFrame
-
-    def confusion(self, trigger_type, trigger_value=None, noise=0.0):
-        return np.eye(3)
 
 
 def _fake_results(model: str, correct: np.ndarray, noise_levels=(0.0,)) -> FakeResults:
@@ -55,12 +44,6 @@ def _fake_results(model: str, correct: np.ndarray, noise_levels=(0.0,)) -> FakeR
                      "device": "", "metric": "accuracy", "value": acc, "ci_low": acc - 0.05, "ci_high": acc + 0.05,
                      "n": correct.size})
     return FakeResults(pd.DataFrame(rows), pd.DataFrame(snaps))
-
-
-def _entry(tmp_path, name, results) -> Entry:
-    folder = tmp_path / name
-    folder.mkdir(exist_ok=True)
-    return Entry(folder, meta={"model": name, "modality": "lidar"}, results=results)
 
 
 def _outcomes(p: float, seed: int, episodes: int = 60) -> np.ndarray:
@@ -107,11 +90,11 @@ def test_rank_shares_rank_for_inseparable_neighbours_and_lists_unranked(tmp_path
     twin[:2, 0] = ~twin[:2, 0]  # two snapshots apart: not separable
     low = _outcomes(0.35, 12)
     entries = [
-        _entry(tmp_path, "twin", _fake_results("twin", twin)),
-        _entry(tmp_path, "low", _fake_results("low", low)),
-        _entry(tmp_path, "top", _fake_results("top", top)),
-        _entry(tmp_path, "no-sigma0", _fake_results("no-sigma0", top, noise_levels=(0.05,))),
-        _entry(tmp_path, "rejected", None).reject("because"),
+        entry(tmp_path, "twin", _fake_results("twin", twin)),
+        entry(tmp_path, "low", _fake_results("low", low)),
+        entry(tmp_path, "top", _fake_results("top", top)),
+        entry(tmp_path, "no-sigma0", _fake_results("no-sigma0", top, noise_levels=(0.05,))),
+        entry(tmp_path, "rejected", None).reject("because"),
     ]
     board = rank_entries(entries, "1.0", bootstrap=300, seed=0)
     order = [(s.entry.name, s.rank, s.shared) for s in board.standings]
@@ -233,12 +216,12 @@ def test_page_makes_no_external_requests(site):
 
 
 def test_submission_text_is_escaped_in_the_page(tmp_path):
-    entry = _entry(tmp_path, "x", _fake_results("<script>alert(1)</script>@ROWS@", _outcomes(0.8, 0)))
-    entry.meta["model"] = "<script>alert(1)</script>@ROWS@"
-    entry.meta["code_url"] = "javascript:alert(1)"
+    hostile = entry(tmp_path, "x", _fake_results("<script>alert(1)</script>@ROWS@", _outcomes(0.8, 0)))
+    hostile.meta["model"] = "<script>alert(1)</script>@ROWS@"
+    hostile.meta["code_url"] = "javascript:alert(1)"
     from hint_eval.leaderboard.html import render_page
 
-    page = render_page(rank_entries([entry], "1.0", bootstrap=50))
+    page = render_page(rank_entries([hostile], "1.0", bootstrap=50))
     assert "<script>alert(1)" not in page and "&lt;script&gt;" in page
     assert "javascript:" not in page
     assert page.count('<tr class="entry') == 1
@@ -302,7 +285,7 @@ def test_entries_naming_the_same_model_are_told_apart_by_folder(tmp_path):
 
 
 def test_board_with_only_rejected_entries_still_explains_itself(tmp_path):
-    board = rank_entries([_entry(tmp_path, "bad", None).reject("no meta.json: ...")], "1.0")
+    board = rank_entries([entry(tmp_path, "bad", None).reject("no meta.json: ...")], "1.0")
     out = write_leaderboard(board, tmp_path / "lb")
     names = {p.name for p in out.files}
     assert names == {"leaderboard.md", "leaderboard.csv", "index.html"}

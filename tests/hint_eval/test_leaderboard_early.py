@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 
 from hint_eval.leaderboard.output import leaderboard_csv, leaderboard_markdown, write_leaderboard
-from hint_eval.leaderboard.ranking import EARLY_RANKING, PAPER_RANKING, Entry, rank_entries, ranking_for
+from hint_eval.leaderboard.ranking import EARLY_RANKING, PAPER_RANKING, rank_entries, ranking_for
 from hint_eval.scoring.metrics import accuracy_auc
 from hint_eval.scoring.results import STAMP_COLUMNS
-from tests.hint_eval.test_leaderboard import FakeResults
+from tests.hint_eval.report_fixtures import FakeResults, entry
 
 SPATIAL, TEMPORAL = (1, 2, 3, 4, 5), (1, 3, 5, 7, 9)
 
@@ -50,12 +50,6 @@ def _early_riser() -> dict[tuple[str, int], float]:
     return p
 
 
-def _entry(tmp_path, name, results) -> Entry:
-    folder = tmp_path / name
-    folder.mkdir(exist_ok=True)
-    return Entry(folder, meta={"model": name, "modality": "lidar"}, results=results)
-
-
 def test_only_version_1_0_keeps_the_papers_ranking():
     assert ranking_for("1.0") is PAPER_RANKING
     for version in ("2.0", "2.1", "3.0", "mini", "fake"):
@@ -67,7 +61,7 @@ def test_only_version_1_0_keeps_the_papers_ranking():
 def test_early_score_ranks_differently_from_reference_accuracy(tmp_path):
     riser = _curve_results("riser", _early_riser(), seed=1)
     steady = _curve_results("steady", _flat(0.7), seed=2)
-    entries = [_entry(tmp_path, "riser", riser), _entry(tmp_path, "steady", steady)]
+    entries = [entry(tmp_path, "riser", riser), entry(tmp_path, "steady", steady)]
     early = rank_entries(entries, "2.0", bootstrap=300, seed=0)
     assert [s.entry.name for s in early.standings] == ["riser", "steady"]
     assert early.standings[1].vs_above.separable and early.standings[1].rank == 2
@@ -88,7 +82,7 @@ def test_inseparable_early_scores_share_a_rank_and_missing_sigma0_is_unranked(tm
     b.snapshot_predictions.loc[0, "correct"] = not b.snapshot_predictions.loc[0, "correct"]  # one snapshot apart
     low = _curve_results("low", _flat(0.4), seed=4)
     no0 = _curve_results("no0", _flat(0.9), seed=5, noise_levels=(0.05,))
-    board = rank_entries([_entry(tmp_path, n, r) for n, r in (("a", a), ("b", b), ("low", low), ("no0", no0))],
+    board = rank_entries([entry(tmp_path, n, r) for n, r in (("a", a), ("b", b), ("low", low), ("no0", no0))],
                          "2.0", bootstrap=300, seed=0)
     got = [(s.entry.name, s.rank, s.shared) for s in board.standings]
     assert {got[0][0], got[1][0]} == {"a", "b"} and got[0][1:] == (1, True) and got[1][1:] == (1, True)

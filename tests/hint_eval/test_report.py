@@ -18,8 +18,8 @@ from hint_eval.report.build import NO_CONFUSION_NOTE, NO_FIGURES_NOTE, NO_RELIAB
 from hint_eval.report.data import SUMMARY_COLUMNS, Estimate, Summary, check_summary, read_summary
 from hint_eval.report.meta import latency_source, merge_meta, meta_from_json, registry_meta
 from hint_eval.report.paper import comparisons, paper_model, paper_results, ranking_checks
+from hint_eval.report.synthetic import synthetic_rows, synthetic_summary
 from hint_eval.report.tables import ColumnSpec, ModelMeta, format_cell, table1, table2, table3
-from tests.hint_eval.report_fixtures import synthetic_rows, synthetic_summary
 from tests.stubs import UniformModel, registered
 
 PNG = b"\x89PNG\r\n\x1a\n"
