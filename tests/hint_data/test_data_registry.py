@@ -16,16 +16,35 @@ from tests.hint_data.support import install
 pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
 
 
-def test_registry_knows_the_three_releases():
+def test_the_registry_serves_every_entry_of_versions_json_as_written():
+    document = schemas.load("versions.json")
     table = hint_data.versions()
-    assert list(table) == ["1.0", "2.0", "3.0", "mini"]
-    paper = table["1.0"]
-    assert paper.episodes_per_class == {"train": 100, "test": 100}
-    assert table["2.0"].episodes_per_class == paper.episodes_per_class and table["2.0"].seed != paper.seed
-    assert table["2.0"].config == table["mini"].config == "2.0" and paper.config == "default"
+    assert list(table) == [name for name in document if not name.startswith("$")]
+    for name, info in table.items():
+        entry = document[name]
+        assert dict(info.episodes_per_class) == entry["episodes_per_class"] and info.seed == entry["seed"], name
+        assert info.config == entry["config"] and info.mirrors == tuple(entry["mirrors"]), name
+        assert info.archive_sha256 == entry["archive_sha256"] and info.archive_name == f"hint-{name}.tar.gz", name
+    assert document["$default"] == registry.DEFAULT_VERSION
+
+
+def test_a_new_entry_of_versions_json_is_served_without_code(versions_document):
+    document = json.loads(json.dumps(schemas.load("versions.json")))
+    document["9.9"] = {**document["mini"], "seed": 99, "episodes_per_class": {"train": 7, "test": 1}}
+    versions_document(document)
+    assert list(hint_data.versions())[-1] == "9.9"
+    assert (hint_data.get_version("9.9").seed, hint_data.get_version("9.9").train_per_class) == (99, 7)
+
+
+def test_the_registered_versions_keep_the_protocol_of_the_design():
+    # docs/design.md sections 5 and 11: 1.0 is the paper's scale with recipe ids, the default 2.0 has its counts
+    # (another seed, the 2.0 world) and mini is a small 2.0
+    paper, bench, mini = (hint_data.get_version(v) for v in ("1.0", "2.0", "mini"))
+    assert paper.episodes_per_class == {"train": 100, "test": 100} and paper.ids == "recipe"
+    assert bench.episodes_per_class == paper.episodes_per_class and bench.seed != paper.seed
+    assert bench.config == mini.config == "2.0" and paper.config == "default"
+    assert mini.train_per_class < bench.train_per_class and mini.test_per_class < bench.test_per_class
     assert registry.DEFAULT_VERSION == "2.0"
-    assert paper.archive_name == "hint-1.0.tar.gz"
-    assert paper.mirrors == () and paper.archive_sha256 is None, "no public hosting yet"
 
 
 @pytest.mark.parametrize(("name", "suggestion"), [("mnii", "mini"), ("1", "1.0"), ("v1.0", "1.0"), ("v2.0", "2.0")])
@@ -33,7 +52,7 @@ def test_unknown_version_says_did_you_mean_and_lists_known(name, suggestion):
     with pytest.raises(UnknownVersionError) as err:
         registry.get_version(name)
     text = str(err.value)
-    assert f"Did you mean {suggestion!r}?" in text and "Known versions: 1.0, 2.0, 3.0, mini" in text
+    assert f"Did you mean {suggestion!r}?" in text and f"Known versions: {', '.join(hint_data.versions())}." in text
     assert isinstance(err.value, KeyError) and isinstance(err.value, DataError)
 
 

@@ -17,6 +17,7 @@ from click.testing import CliRunner
 
 from hint_eval.api import Model
 from hint_eval.cli import cli
+from hint_eval.models.checks import CHECKS
 from hint_eval.models.latency import gpu_available
 from hint_eval.models.train import train_models
 from hint_eval.run.runner import round_probabilities, run
@@ -163,7 +164,7 @@ def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tm
     check = subprocess.run([*hint_eval, "check-model", "approach"], capture_output=True, text=True, env=env,
                            timeout=240)
     assert check.returncode == 0, check.stdout + check.stderr
-    assert "all 10 checks passed" in check.stdout and "check_frame_path" in check.stdout
+    assert f"all {len(CHECKS)} checks passed" in check.stdout and "check_frame_path" in check.stdout
     out = tmp_path / "summary.csv"
     ran = subprocess.run([*hint_eval, "run", "--models", "approach", "--data", str(fake_release), "--out", str(out),
                           "--submissions", str(tmp_path / "subs"), "--latency-runs", "20", "--bootstrap", "10"],
