@@ -23,7 +23,7 @@ from hint_eval.report.ceiling import (
     summary_audit,
 )
 from hint_eval.report.data import SPATIAL, TEMPORAL, Estimate, Summary
-from tests.hint_eval.report_fixtures import synthetic_summary
+from hint_eval.report.synthetic import synthetic_summary
 
 CELLS = [f"spatial-{v}" for v in SPATIAL] + [f"temporal-{v}" for v in TEMPORAL]
 

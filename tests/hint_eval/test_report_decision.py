@@ -63,7 +63,7 @@ def test_pareto_front_keeps_the_non_dominated_rules():
 def test_pareto_figure_is_drawn_from_the_summary_and_skipped_without_commitment(scored, tmp_path):
     png = commitment_pareto(Summary.from_csv(scored))
     assert png is not None and png.startswith(PNG)
-    from tests.hint_eval.report_fixtures import synthetic_summary
+    from hint_eval.report.synthetic import synthetic_summary
 
     assert commitment_pareto(Summary.from_csv(synthetic_summary(tmp_path / "s.csv"))) is None
 
