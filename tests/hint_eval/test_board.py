@@ -23,15 +23,14 @@ from click.testing import CliRunner
 
 from hint_eval.cli import cli
 from tests.board_servers import BoardServer, Postgres, hint_eval, request, upload
-from tests.hint_eval.report_fixtures import make_entries
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def entries(fake_release, tmp_path_factory) -> Path:
+@pytest.fixture
+def entries(fake_entries) -> Path:
     """Complete submissions for the fake release (oracle, noisy, noisy-twin, random, invalid, other-version)."""
-    return make_entries(fake_release, tmp_path_factory.mktemp("board-entries"))
+    return fake_entries
 
 
 @pytest.fixture(scope="module")

@@ -15,23 +15,18 @@ from pathlib import Path
 
 import pytest
 
-from hint_eval.leaderboard.output import write_leaderboard
-from hint_eval.leaderboard.ranking import build_leaderboard
 from tests.hint_eval import chromium
 from tests.hint_eval.chromium import entry_rows, run_chromium
-from tests.hint_eval.report_fixtures import make_entries
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def page(fake_release, tmp_path_factory) -> tuple[Path, int]:
-    root = make_entries(fake_release, tmp_path_factory.mktemp("entries"))
-    board = build_leaderboard(root, data=fake_release, bootstrap=200, seed=0)
-    out = write_leaderboard(board, tmp_path_factory.mktemp("site"))
-    return out.out_dir / "index.html", len(board.standings)
+@pytest.fixture
+def page(fake_board, fake_site) -> tuple[Path, int]:
+    """The page of the shared board of the fake entries (tests/hint_eval/conftest.py) and its number of entries."""
+    return fake_site.out_dir / "index.html", len(fake_board.standings)
 
 
 def test_page_runs_its_script_and_has_one_row_per_entry(page, tmp_path):

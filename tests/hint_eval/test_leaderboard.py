@@ -26,7 +26,7 @@ from hint_eval.leaderboard.ranking import (
     rank_entries,
     reference_correct,
 )
-from tests.hint_eval.report_fixtures import FakeResults, entry, make_entries
+from tests.hint_eval.report_fixtures import FakeResults, entry
 
 # ---- small synthetic results (no release needed) ----------------------------------------------------------------
 
@@ -143,15 +143,15 @@ def test_missing_or_empty_submissions_folder_is_an_error(tmp_path):
 # ---- end to end on the fake release ------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def board_and_release(fake_release, tmp_path_factory):
-    root = make_entries(fake_release, tmp_path_factory.mktemp("entries"))
-    return build_leaderboard(root, data=fake_release, bootstrap=300, seed=0), fake_release, root
+@pytest.fixture
+def board_and_release(fake_board, fake_release, fake_entries):
+    """The shared board of the fake entries (tests/hint_eval/conftest.py), its release and entries folder."""
+    return fake_board, fake_release, fake_entries
 
 
-@pytest.fixture(scope="module")
-def site(board_and_release, tmp_path_factory):
-    return write_leaderboard(board_and_release[0], tmp_path_factory.mktemp("site"))
+@pytest.fixture
+def site(fake_site):
+    return fake_site
 
 
 def test_end_to_end_ranks_valid_entries_and_rejects_invalid_ones(board_and_release):

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hint_eval.leaderboard.output import leaderboard_csv, leaderboard_markdown, write_leaderboard
+from hint_eval.leaderboard.output import leaderboard_csv, leaderboard_markdown
 from hint_eval.leaderboard.ranking import EARLY_RANKING, PAPER_RANKING, rank_entries, ranking_for
 from hint_eval.scoring.metrics import accuracy_auc
 from hint_eval.scoring.results import STAMP_COLUMNS
@@ -93,12 +93,8 @@ def test_inseparable_early_scores_share_a_rank_and_missing_sigma0_is_unranked(tm
     assert md.count("| =1 |") == 2
 
 
-def test_end_to_end_board_on_a_non_paper_version(fake_release, tmp_path):
-    from hint_eval.leaderboard.ranking import build_leaderboard
-    from tests.hint_eval.report_fixtures import make_entries
-
-    root = make_entries(fake_release, tmp_path / "entries")
-    board = build_leaderboard(root, data=fake_release, bootstrap=100, seed=0)
+def test_end_to_end_board_on_a_non_paper_version(fake_board, fake_site):
+    board = fake_board
     assert board.ranking is EARLY_RANKING  # the fake release's version is "fake"
     for s in board.standings:
         res = s.entry.results
@@ -108,7 +104,7 @@ def test_end_to_end_board_on_a_non_paper_version(fake_release, tmp_path):
             res.value("commit_hm_tau_area", "episode", None, 0.0))
     scores = [s.scores["early_score"].value for s in board.standings if s.rank is not None]
     assert scores == sorted(scores, reverse=True)
-    out = write_leaderboard(board, tmp_path / "site")
+    out = fake_site
     rows = list(csv.DictReader(io.StringIO(leaderboard_csv(board))))
     assert {r["ranked_by"] for r in rows} == {"early_score"}
     for column in STAMP_COLUMNS:
