@@ -1,6 +1,6 @@
-"""Shared helpers of the hint_data tests: a small 'mini' release, a fake generator, a real HTTP server.
+"""Shared helpers of the hint_data tests: installing a release, a fake generator, a real HTTP server.
 
-This module holds no tests; the test_data_* modules import its fixtures and helpers.
+This module holds no tests and no fixtures (those are in tests/hint_data/conftest.py).
 """
 
 from __future__ import annotations
@@ -9,15 +9,10 @@ import contextlib
 import shutil
 import socket
 import ssl
-import subprocess
-import sys
 import threading
-import types
 from collections.abc import Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
-
-import pytest
 
 from generator.release.options import ReleaseOptions
 from hint_data.synthetic import make_release
@@ -25,23 +20,11 @@ from hint_data.synthetic import make_release
 SMALL = {"train_per_class": 2, "test_per_class": 2, "frames": 60}
 
 
-@pytest.fixture(scope="session")
-def mini_source(tmp_path_factory) -> Path:
-    """A tiny release whose manifest says version 'mini' (outside the data root; copy before changing)."""
-    return make_release(tmp_path_factory.mktemp("mini-src"), version="mini", **SMALL)
-
-
 def install(source: Path, root: Path, version: str = "mini") -> Path:
     """Copy a release folder into the data root ``root`` as ``hint-<version>``; return the copy."""
     target = root / f"hint-{version}"
     shutil.copytree(source, target)
     return target
-
-
-@pytest.fixture
-def mini_installed(mini_source, hint_data_home) -> Path:
-    """The 'mini' release copied into this test's data root."""
-    return install(mini_source, hint_data_home)
 
 
 class FakeGenerator:
@@ -60,16 +43,6 @@ class FakeGenerator:
             (partial / "half-written.parquet").write_bytes(b"PAR1")
             raise self.fail_with
         return make_release(Path(out_dir), version=version, **SMALL)
-
-
-@pytest.fixture
-def fake_generator(monkeypatch) -> FakeGenerator:
-    """Replace ``generator.release`` (imported lazily by the regenerate path) with :class:`FakeGenerator`."""
-    fake = FakeGenerator()
-    module = types.ModuleType("generator.release")
-    module.ReleaseOptions, module.build_release = ReleaseOptions, fake.build_release
-    monkeypatch.setitem(sys.modules, "generator.release", module)
-    return fake
 
 
 class _Server(ThreadingHTTPServer):
@@ -144,21 +117,6 @@ def serve(root: Path, *, ranges: bool = True, cuts: int = 0, tls: tuple[Path, Pa
         server.shutdown()
         server.server_close()
         thread.join(timeout=5)
-
-
-@pytest.fixture(scope="session")
-def self_signed_cert(tmp_path_factory) -> tuple[Path, Path]:
-    """A throw-away certificate for 127.0.0.1 made with the openssl command (skips where it is missing)."""
-    if shutil.which("openssl") is None:
-        pytest.skip("the openssl command is not installed")
-    folder = tmp_path_factory.mktemp("tls")
-    cert, key = folder / "cert.pem", folder / "key.pem"
-    subprocess.run(
-        ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
-         "-days", "2", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
-        check=True, capture_output=True, timeout=60,
-    )
-    return cert, key
 
 
 def closed_port_url(name: str = "hint-mini.tar.gz") -> str:

@@ -19,8 +19,6 @@ from hint_data.integrity import verify_release
 from hint_data.public import export_public, pack
 from tests.hint_data.support import install
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
-
 
 def test_packing_twice_gives_the_same_bytes(mini_source, tmp_path):
     first = pack(mini_source, tmp_path / "a")

@@ -12,8 +12,6 @@ from click.testing import CliRunner
 from hint_data.cli import cli
 from tests.hint_data.support import leftovers
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
-
 
 def run(*args: str):
     return CliRunner().invoke(cli, list(args))

@@ -16,8 +16,6 @@ from hint_data.errors import ChecksumError, DownloadError, UnsafeFileError
 from hint_data.public import pack
 from tests.hint_data.support import closed_port_url, leftovers, serve
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
-
 PAYLOAD = bytes(range(256)) * 4096  # 1 MiB
 
 

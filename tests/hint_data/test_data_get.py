@@ -16,8 +16,6 @@ from hint_data.errors import ChecksumError, DownloadError, RegenerateError, Unkn
 from hint_data.integrity import verify_release
 from tests.hint_data.support import install, leftovers
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
-
 
 def test_regenerate_builds_verifies_and_installs(fake_generator, hint_data_home):
     result = acquire.obtain("mini", source="regenerate", progress=False)

@@ -11,8 +11,6 @@ from hint_data.errors import CorruptFileError, InvalidParameterError, ReleaseNot
 from hint_data.release import SKELETON_COLUMNS, STATE_COLUMNS, open_release
 from tests.hint_data.support import install
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
-
 
 def test_load_train_lidar_split(mini_installed):
     df = hint_data.load_train("mini", modality="lidar", split="train")

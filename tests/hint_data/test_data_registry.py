@@ -13,8 +13,6 @@ from hint_data.errors import DataError, ReleaseNotFoundError, UnknownVersionErro
 from hint_data.integrity import verify_release
 from tests.hint_data.support import install
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
-
 
 def test_the_registry_serves_every_entry_of_versions_json_as_written():
     document = schemas.load("versions.json")

@@ -16,8 +16,6 @@ from hint_data.errors import ChecksumError, CorruptFileError, InvalidParameterEr
 from hint_data.snapshots import decode_snapshot, safe_loads
 from tests.hint_data.support import install
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source, mini_installed, fake_generator
-
 
 def _first_snapshot(root):
     return sorted((root / "test/noise-0.00/triggers/spatial").glob("*.pkl"))[0]

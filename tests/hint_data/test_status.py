@@ -8,8 +8,6 @@ from hint_data.errors import UnknownVersionError
 from hint_data.status import cache_presence, release_status
 from tests.hint_data.support import install
 
-pytest_plugins = ["tests.hint_data.support"]  # its fixtures: mini_source
-
 
 def test_cache_presence_tells_absent_incomplete_and_complete_apart(mini_source, hint_data_home):
     assert cache_presence("mini") == "absent"
