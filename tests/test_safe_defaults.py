@@ -79,10 +79,11 @@ def test_run_train_and_agents_train_leave_shipped_files_alone(clone, fake_releas
 @pytest.mark.slow
 def test_out_names_the_shipped_folder_on_purpose(clone, fake_release, tmp_path):
     """Naming a shipped folder with --submissions still writes there (the user asked for it)."""
+    from hint_eval.models.train import train_models
+
     home = tmp_path / "home"
-    trained = _run(clone, "hint_eval.cli", "train", "--models", "geo", "--data", str(fake_release), "--quick",
-                   "--out", str(tmp_path / "weights"), home=home)
-    assert trained.returncode == 0, trained.stdout + trained.stderr
+    # weights from a quick fit here (the command-line train is the test above's)
+    train_models(["geo"], data=fake_release, out=tmp_path / "weights", quick=True, progress=False, echo=lambda s: None)
     done = _run(clone, "hint_eval.cli", "run", "--models", "geo", "--data", str(fake_release), "--latency-runs", "5",
                 "--latency-warmup", "0", "--bootstrap", "5", "--noise", "0.0", "--submissions",
                 str(clone / "submissions"), "--out", str(tmp_path / "s.csv"), "--weights",
