@@ -42,20 +42,30 @@ def wheel(tmp_path_factory) -> Path:
     return next((tmp / "dist").glob("hint_bench-*.whl"))
 
 
+def _outside_env() -> dict[str, str]:
+    """This environment without the run's PYTHONPATH and venv: neither the checkout nor its metadata leak in."""
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+
+
 @pytest.fixture(scope="module")
 def core_venv(tmp_path_factory, wheel) -> Path:
-    """A virtual environment with the core install only; returns its bin folder."""
+    """A virtual environment with the core install only; returns its bin folder.
+
+    This interpreter's pip installs into it (``pip --python``): the venv needs no pip of its own, and
+    ``--no-compile`` leaves byte-compiling to the first import (together a fifth of the CPU time).
+    """
     tmp = tmp_path_factory.mktemp("core-venv")
-    venv.create(tmp / "venv", with_pip=True)
+    venv.create(tmp / "venv", with_pip=False)
     bin_dir = tmp / "venv" / "bin"
-    done = subprocess.run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "-c",
-                           str(ROOT / "constraints.txt"), str(wheel)], capture_output=True, text=True, timeout=900)
+    done = subprocess.run([sys.executable, "-m", "pip", "--python", str(bin_dir / "python"), "install", "--quiet",
+                           "--no-compile", "-c", str(ROOT / "constraints.txt"), str(wheel)],
+                          capture_output=True, text=True, timeout=900, env=_outside_env())
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return bin_dir
 
 
 def _cli(bin_dir: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env = _outside_env()
     env["HINT_DATA_HOME"] = str(cwd / "home")
     return subprocess.run([str(bin_dir / args[0]), *args[1:]], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=300)
