@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -155,8 +156,11 @@ def test_run_options_take_every_value_up_to_the_next_option(args, models, noise)
 def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tmp_path):
     """The walk of docs/adding-a-model.md: own package, entry point, check-model, run."""
     target = tmp_path / "site"
+    # built from a copy: setuptools writes build/ and *.egg-info beside the sources, which must not land in the
+    # working tree (another test process may be copying it: tests/test_safe_defaults.py)
+    source = shutil.copytree(ROOT / "tests" / "example_plugin", tmp_path / "example_plugin")
     pip = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                          "--target", str(target), str(ROOT / "tests" / "example_plugin")],
+                          "--target", str(target), str(source)],
                          capture_output=True, text=True, timeout=240)
     assert pip.returncode == 0, pip.stderr
     env = {**os.environ, "PYTHONPATH": str(target)}
