@@ -16,14 +16,20 @@ RESULTS ?= results
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[all,dev]"
+	# --no-compile: modules are byte-compiled when first imported, not all of site-packages now (a fresh
+	# install's CPU time 65 s -> 22 s, docs/benchmarks.md "Test suite")
+	$(BIN)/python -m pip install --quiet --no-compile -c constraints.txt -e ".[all,dev]"
 	touch $(STAMP)
 
 venv: $(STAMP)
 
+# The suite in TEST_WORKERS processes (pytest-xdist); a file's tests run in one process, with its module fixtures,
+# in the order tests/conftest.py gives (longest files first). TEST_WORKERS=0: one process, no xdist.
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
 	bash tests/system_setup.sh
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -4,6 +4,28 @@ from __future__ import annotations
 
 import pytest
 
+# The files that take longest (docs/benchmarks.md, "Test suite"), longest first. They start first, so
+# that the two processes of `make test` (pytest-xdist, --dist loadfile: a file's tests share one
+# process and its module fixtures) finish together instead of one of them starting a long file last;
+# the other files follow in collection order. Only the order changes; a name not found changes nothing
+# (tests/test_layout.py checks they exist).
+LONGEST_FIRST: tuple[str, ...] = (
+    "tests/test_install.py",
+    "tests/hint_eval/test_runner.py",
+    "tests/generator/test_agents.py",
+    "tests/baselines/test_baselines.py",
+    "tests/hint_data/test_audit.py",
+    "tests/hint_eval/test_board.py",
+    "tests/test_safe_defaults.py",
+    "tests/generator/test_release_gate.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Run the files of :data:`LONGEST_FIRST` first, keeping every file's tests together and in order."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))  # a stable sort
+
 
 @pytest.fixture(autouse=True)
 def hint_data_home(tmp_path_factory, monkeypatch):

@@ -153,6 +153,12 @@ def test_the_tests_import_check_finds_one_planted_in_a_bench_script(tmp_path):
         f"bench.bench_eval line {source.count(chr(10)) + 4} imports tests.stubs"]
 
 
+def test_the_files_run_first_exist():
+    from tests.conftest import LONGEST_FIRST
+
+    assert [name for name in LONGEST_FIRST if not (ROOT / name).is_file()] == [], "renamed? update tests/conftest.py"
+
+
 CLI_KIT = "schemas.kit.clikit"
 
 
