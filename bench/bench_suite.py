@@ -65,9 +65,9 @@ def outcome(junit: Path) -> str:
     return f"{tests - failed - skipped} passed, {failed} failed" + (f", {skipped} skipped" if skipped else "")
 
 
-def suite(options: list[str], tmp: Path, name: str) -> dict:
-    """The whole suite with pytest ``options``, from this checkout."""
-    junit = tmp / f"{name}.xml"
+def suite(options: list[str], reports: Path, name: str) -> dict:
+    """The whole suite with pytest ``options``, from this checkout; its JUnit report goes to ``reports``."""
+    junit = reports / f"{name}.xml"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     result = timed([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={junit}",
                     *options], ROOT, env)
@@ -93,6 +93,7 @@ def row(label: str, r: dict) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fresh", action="store_true", help="time 'make test' in a fresh clone instead")
+    parser.add_argument("--reports", type=Path, default=None, help="keep the runs' JUnit XML reports in this folder")
     args = parser.parse_args()
     print(f"## Test suite (bench/bench_suite.py)\n\nMachine: {machine()}; {time.strftime('%Y-%m-%d %H:%M %Z')}.\n")
     print("| run | wall | CPU (user + sys) | tests | load before / after |")
@@ -102,9 +103,11 @@ def main() -> int:
         if args.fresh:
             print(row("`make test` in a fresh clone (venv, install, suite)", fresh(tmp)), flush=True)
             return 0
-        one = suite(["-p", "no:xdist"], tmp, "one")
+        reports = args.reports or tmp
+        reports.mkdir(parents=True, exist_ok=True)
+        one = suite(["-p", "no:xdist"], reports, "one")
         print(row("one process (reference)", one), flush=True)
-        two = suite(PARALLEL, tmp, "two")
+        two = suite(PARALLEL, reports, "two")
         print(row("`make test`'s " + " ".join(PARALLEL), two), flush=True)
     print(f"\nOne process / two: {one['wall'] / two['wall']:.2f}x in wall time, "
           f"{one['cpu'] / two['cpu']:.2f}x in CPU time.")

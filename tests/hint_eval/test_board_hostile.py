@@ -4,7 +4,8 @@ Bounded jobs (memory and time limits, a killed job fails only itself, attempts c
 restarts), uploads that cannot flood the disk (one per team in flight, the daily limit before the
 body, the storage quota, malformed bodies refused with 400 and nothing stored), hygiene (no
 server path in an answer, a private database file, nosniff and no server banner, --public for a
-non-loopback host), final marks and the baseline rows. Data: the tiny fake release (tests/fakes.py).
+non-loopback host), final marks and the baseline rows. Data: the tiny fake release and its shared
+entries (tests/hint_eval/conftest.py).
 """
 
 from __future__ import annotations
@@ -33,15 +34,14 @@ from tests.board_servers import (
     upload,
     wide_csv,
 )
-from tests.hint_eval.report_fixtures import make_entries
 
 pytestmark = pytest.mark.slow
 LIMIT_RULES = {"board.memory_limit", "board.time_limit"}
 
 
-@pytest.fixture(scope="module")
-def entries(fake_release, tmp_path_factory) -> Path:
-    return make_entries(fake_release, tmp_path_factory.mktemp("hostile-entries"))
+@pytest.fixture
+def entries(fake_entries) -> Path:
+    return fake_entries
 
 
 @pytest.fixture(scope="module")
