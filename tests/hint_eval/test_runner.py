@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +18,7 @@ from click.testing import CliRunner
 
 from hint_eval.api import Model
 from hint_eval.cli import cli
+from hint_eval.models.checks import CHECKS
 from hint_eval.models.latency import gpu_available
 from hint_eval.models.train import train_models
 from hint_eval.run.runner import round_probabilities, run
@@ -154,8 +156,11 @@ def test_run_options_take_every_value_up_to_the_next_option(args, models, noise)
 def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tmp_path):
     """The walk of docs/adding-a-model.md: own package, entry point, check-model, run."""
     target = tmp_path / "site"
+    # built from a copy: setuptools writes build/ and *.egg-info beside the sources, which must not land in the
+    # working tree (another test process may be copying it: tests/test_safe_defaults.py)
+    source = shutil.copytree(ROOT / "tests" / "example_plugin", tmp_path / "example_plugin")
     pip = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                          "--target", str(target), str(ROOT / "tests" / "example_plugin")],
+                          "--target", str(target), str(source)],
                          capture_output=True, text=True, timeout=240)
     assert pip.returncode == 0, pip.stderr
     env = {**os.environ, "PYTHONPATH": str(target)}
@@ -163,7 +168,7 @@ def test_a_separately_installed_plugin_is_found_checked_and_run(fake_release, tm
     check = subprocess.run([*hint_eval, "check-model", "approach"], capture_output=True, text=True, env=env,
                            timeout=240)
     assert check.returncode == 0, check.stdout + check.stderr
-    assert "all 10 checks passed" in check.stdout and "check_frame_path" in check.stdout
+    assert f"all {len(CHECKS)} checks passed" in check.stdout and "check_frame_path" in check.stdout
     out = tmp_path / "summary.csv"
     ran = subprocess.run([*hint_eval, "run", "--models", "approach", "--data", str(fake_release), "--out", str(out),
                           "--submissions", str(tmp_path / "subs"), "--latency-runs", "20", "--bootstrap", "10"],
