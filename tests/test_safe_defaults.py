@@ -92,3 +92,11 @@ def test_out_names_the_shipped_folder_on_purpose(clone, fake_release, tmp_path):
     assert "submissions/geo" in _git(clone, "status", "--porcelain", "--untracked-files=all")
     _git(clone, "checkout", "--quiet", "--", ".")
     _git(clone, "clean", "--quiet", "-fd", "submissions")
+
+
+def test_the_repository_tracks_no_symbolic_link():
+    """A tracked link (a worktree's ``.venv -> /work/main/.venv`` was committed once) replaces what a clone has
+    at that path: here it overwrote the checkout's virtual environment with a link to itself."""
+    listing = subprocess.run(["git", "ls-files", "-s"], cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    links = [line.split("\t", 1)[1] for line in listing.splitlines() if line.startswith("120000 ")]
+    assert links == [], f"tracked symbolic links: {links}; git rm --cached them and ignore them"
