@@ -173,8 +173,8 @@ def _refused(answer: Answer, what: str) -> BoardError:
 
 # How the board's score keys read in a terminal: label, scale, unit (the page uses hint_eval.leaderboard.METRICS).
 SHOWN = {"early_score": ("early recognition", 100, " %"), "accuracy": ("accuracy", 100, " %"),
-         "f1": ("F1", 100, " %"), "commit_hm": ("commit HM", 100, " %"), "mtcp_3m": ("MTCP 3 m", 1, " s"),
-         "noise_drop": ("noise drop 0.1", 100, " pp")}
+         "f1": ("F1", 100, " %"), "commit_hm_tau_area": ("confident commit HM", 100, " %"),
+         "mtcp_3m": ("MTCP 3 m", 1, " s"), "noise_drop": ("noise drop 0.1", 100, " pp")}
 
 
 def format_scores(scores: dict[str, Any]) -> list[str]:

@@ -128,3 +128,12 @@ def test_a_database_of_an_older_board_gets_the_new_columns(tmp_path):
     with sqlite3.connect(db) as conn:
         columns = {row[1] for row in conn.execute("PRAGMA table_info(submissions)")}
     assert "final_at" in columns
+
+
+def test_submit_prints_every_score_a_board_ranks_with():
+    from hint_eval.board.client import SHOWN
+    from hint_eval.leaderboard.ranking import ranking_for
+
+    for version in ("1.0", "2.0", "3.0"):
+        missing = {m.key for m in ranking_for(version).metrics} - {"latency_cpu_ms"} - set(SHOWN)
+        assert not missing, f"hint-eval submit --wait would not print {missing} of the {version} board"
