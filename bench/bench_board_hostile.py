@@ -42,7 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_board import Server, add_team, build_bundle, rss_mb, upload_body, write_submission
 
-from tests.board_servers import csv_gz_bomb, parquet_bomb, wide_csv
+from hint_eval.submission.hostile import csv_gz_bomb, parquet_bomb, wide_csv
 
 FINAL = ("scored", "invalid", "failed")
 FLOOD = 10

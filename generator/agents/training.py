@@ -58,12 +58,8 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
     """
     check_policy_name(intent, caller="train_agent")
     import pandas as pd
-    import stable_baselines3
     import torch
-    from stable_baselines3 import SAC
-    from stable_baselines3.common.callbacks import BaseCallback
 
-    from generator.agents.demos import collect_demonstrations
     from generator.policy_io import save_policy
 
     torch.set_num_threads(1)
@@ -71,29 +67,58 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
     steps = int(steps if steps is not None else DEFAULT_STEPS[intent])
     n_demo = demo_count(steps)
     started = time.perf_counter()
-    env = LabEnv(None if intent == CONTROLLER else intent, config=config, mode="train", duration_s=TRAIN_EPISODE_S)
-    model = SAC("MlpPolicy", env, learning_starts=0, buffer_size=steps + n_demo + 10, batch_size=256,
-                policy_kwargs={"net_arch": list(net_arch)}, seed=seed, device="cpu", verbose=0,
-                ent_coef=ent_coef)
-    warm_start = None
-    if init_from is not None:
-        from generator.policy_io import load_policy, policy_paths
-        from schemas.kit.sha256 import sha256_file
+    model = _make_model(intent, steps, n_demo, seed, config, net_arch, ent_coef)
+    warm_start = _warm_start(model, intent, init_from) if init_from is not None else None
+    _seed_demonstrations(model, intent, n_demo, seed, config)
+    demo_s = time.perf_counter() - started
+    rows: list[dict[str, float]] = []
+    model.learn(total_timesteps=steps, callback=_curves_callback(rows, steps, intent, progress))
+    meta = _training_meta(model, steps, seed, n_demo, time.perf_counter() - started, demo_s, config, net_arch,
+                          ent_coef, warm_start)
+    save_policy(model, intent, meta, pd.DataFrame(rows), out_dir)
+    return meta
 
-        previous = load_policy(intent, init_from)
-        model.policy.load_state_dict(previous.policy.state_dict())
-        if getattr(previous, "log_ent_coef", None) is not None and getattr(model, "log_ent_coef", None) is not None:
-            with torch.no_grad():
-                model.log_ent_coef.copy_(previous.log_ent_coef.detach())
-        warm_start = {"zip_sha256": sha256_file(policy_paths(intent, init_from)["zip"])}
+
+def _make_model(intent: str, steps: int, n_demo: int, seed: int, config: dict[str, Any], net_arch: tuple[int, ...],
+                ent_coef: str | float) -> Any:
+    """The SAC model on the intent's training env, with room in its buffer for the demonstrations."""
+    from stable_baselines3 import SAC
+
+    env = LabEnv(None if intent == CONTROLLER else intent, config=config, mode="train", duration_s=TRAIN_EPISODE_S)
+    return SAC("MlpPolicy", env, learning_starts=0, buffer_size=steps + n_demo + 10, batch_size=256,
+               policy_kwargs={"net_arch": list(net_arch)}, seed=seed, device="cpu", verbose=0, ent_coef=ent_coef)
+
+
+def _warm_start(model: Any, intent: str, init_from: str | Path) -> dict[str, str]:
+    """Copy the ``intent`` policy of folder ``init_from`` into ``model``; return what the sidecar records of it."""
+    import torch
+
+    from generator.policy_io import load_policy, policy_paths
+    from schemas.kit.sha256 import sha256_file
+
+    previous = load_policy(intent, init_from)
+    model.policy.load_state_dict(previous.policy.state_dict())
+    if getattr(previous, "log_ent_coef", None) is not None and getattr(model, "log_ent_coef", None) is not None:
+        with torch.no_grad():
+            model.log_ent_coef.copy_(previous.log_ent_coef.detach())
+    return {"zip_sha256": sha256_file(policy_paths(intent, init_from)["zip"])}
+
+
+def _seed_demonstrations(model: Any, intent: str, n_demo: int, seed: int, config: dict[str, Any]) -> None:
+    """Add ``n_demo`` scripted demonstration transitions to the model's replay buffer."""
+    from generator.agents.demos import collect_demonstrations
+
     demos = collect_demonstrations(intent, n_demo, seed, config, TRAIN_EPISODE_S)
     buffer = model.replay_buffer
     for k in range(n_demo):
         buffer.add(demos["obs"][k][None], demos["next_obs"][k][None], demos["action"][k][None],
                    np.array([demos["reward"][k]]), np.array([demos["done"][k]]), [{}])
-    demo_s = time.perf_counter() - started
 
-    rows: list[dict[str, float]] = []
+
+def _curves_callback(rows: list[dict[str, float]], steps: int, intent: str, progress: bool) -> Any:
+    """An SB3 callback that appends a training-curve row to ``rows`` every CURVE_EVERY steps (and shows a bar)."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
 
     class Curves(BaseCallback):
         def __init__(self) -> None:
@@ -131,9 +156,17 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
             if self.bar is not None:
                 self.bar.close()
 
-    model.learn(total_timesteps=steps, callback=Curves())
-    elapsed = time.perf_counter() - started
-    meta = {
+    return Curves()
+
+
+def _training_meta(model: Any, steps: int, seed: int, n_demo: int, elapsed: float, demo_s: float,
+                   config: dict[str, Any], net_arch: tuple[int, ...], ent_coef: str | float,
+                   warm_start: dict[str, str] | None) -> dict[str, Any]:
+    """The sidecar meta of a trained policy: budget, SAC settings, digests, library versions and machine."""
+    import stable_baselines3
+    import torch
+
+    return {
         "steps": steps, "seed": seed, "demonstrations": n_demo, "demo_fraction": DEMO_FRACTION,
         "training_s": round(elapsed, 1), "demo_collection_s": round(demo_s, 1),
         "sac": {"policy": "MlpPolicy", "net_arch": list(net_arch), "ent_coef": ent_coef, "learning_starts": 0,
@@ -146,5 +179,3 @@ def train_agent(intent: str, steps: int | None = None, seed: int = 0, config: di
                      "numpy": np.__version__, "python": platform.python_version()},
         "machine": {"platform": platform.platform(), "torch_threads": torch.get_num_threads()},
     }
-    save_policy(model, intent, meta, pd.DataFrame(rows), out_dir)
-    return meta

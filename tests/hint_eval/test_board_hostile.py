@@ -24,16 +24,8 @@ import pytest
 from click.testing import CliRunner
 
 from hint_eval.cli import cli
-from tests.board_servers import (
-    BoardServer,
-    csv_gz_bomb,
-    hint_eval,
-    multipart,
-    parquet_bomb,
-    request,
-    upload,
-    wide_csv,
-)
+from hint_eval.submission.hostile import csv_gz_bomb, parquet_bomb, wide_csv
+from tests.board_servers import BoardServer, hint_eval, multipart, request, upload
 
 pytestmark = pytest.mark.slow
 LIMIT_RULES = {"board.memory_limit", "board.time_limit"}
