@@ -47,8 +47,8 @@ sensors:
       enabled: true
       jitter_per_m: 0.001          # per-landmark jitter: 1.15 cm at 1.5 m, 1.5 cm at 5 m
       offset_per_m2: 0.0015        # whole-skeleton offset: 0.3 cm at 1.5 m, 3.75 cm at 5 m
-      head_yaw_deg_per_m: 2.0      # face yaw error: 3 deg at 1.5 m, 10 deg at 5 m (plus the jitter's share)
-      head_yaw_corr_s: 1.0
+      head_yaw_deg_per_m: 1.5      # face turned by 2.3 deg at 1.5 m, 7.5 deg at 5 m: with the jitter, the yaw read
+      head_yaw_corr_s: 0.3         #   from the face errs 7 deg at 1.5 m, 11 deg at 5 m (RMS; test_sensors_3_0.py)
       occluded_noise: 0.15         # a guessed (hidden or out-of-view) landmark is off by about 15 cm
       occluded_visibility: 0.15
       visibility_noise: 0.05

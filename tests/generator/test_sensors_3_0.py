@@ -187,8 +187,8 @@ def test_landmark_noise_grows_with_distance_as_the_config_says():
     assert 0.02 < stds[5.0] < 0.06  # a few cm at 5 m
 
 
-def test_head_yaw_read_from_the_face_errs_10_to_15_degrees_at_4_5_m():
-    batch = standing(4.5, episodes=8, frames=600)
+def test_head_yaw_read_from_the_face_errs_10_to_15_degrees_at_5_m():
+    batch = standing(5.0, episodes=8, frames=600)
     sk = observe(batch, WORLD)[0].skeleton
     exact = observe(batch, EXACT)[0].skeleton
     err = np.degrees(np.angle(np.exp(1j * (head_to_robot(sk) - head_to_robot(exact)))))
