@@ -18,7 +18,7 @@ independent of the episode's label and trajectory, and the probes predict that c
 accuracy of the gaze channel alone, free of the policies' fingerprint in the trajectories.
 
 Until the 3.0 recorder draws them, the per-person glance rates (``glance_rate_per_s``) are drawn
-here as docs/design.md section 13 says: Gamma with shape ``--shape`` and the class means
+here as docs/design.md's release-3.0 section says: Gamma with shape ``--shape`` and the class means
 ``--means`` (adversarial, collaborative, neutral).
 
     PYTHONPATH=$PWD .venv/bin/python bench/cue_channels.py --world 3.0 --policies 2.0 --per-class 150 60

@@ -1,4 +1,4 @@
-# World of release 3.0 (docs/design.md section 13): overrides on top of sim_params.yaml, validated by the
+# World of release 3.0 (docs/design.md's release-3.0 section): overrides on top of sim_params.yaml, validated by the
 # same loader. docs/dataset.md, "The 3.0 world", explains every choice.
 #
 # Behaviour: until the one-controller world of branch world3 lands, the behaviour keys below are 2.0's

@@ -300,7 +300,7 @@ def test_new_sensor_keys_are_validated():
 
 def record_3_0(labels, seeds, config=None, **kwargs) -> EpisodeBatch:
     """A stand-in for the 3.0 recorder: scripted walkers, with the glance rates the behaviour side draws
-    (Gamma, shape 3, class means 0.15 / 0.8 / 0.3 per second, docs/design.md section 13)."""
+    (Gamma, shape 3, class means 0.15 / 0.8 / 0.3 per second, docs/design.md's release-3.0 section)."""
     from generator.agents.scripted import scripted_policies
     from generator.recorder import record_episodes
 

@@ -6,7 +6,7 @@ yaw is the rotation that best fits the face landmarks seen (visibility above ``g
 the face template (a weighted 2-D Procrustes fit in the camera's x-z plane: the nose ahead of the
 eyes, the eyes and ears either side); the torso faces perpendicular to the shoulder line. Angles
 in the x-z plane are measured from +z toward +x. These are the per-frame series behind the
-skeleton summaries of the 3.0 audit (docs/design.md section 13: head yaw to the robot's bearing,
+skeleton summaries of the 3.0 audit (docs/design.md's release-3.0 section: head yaw to the robot's bearing,
 head minus torso yaw, share of frames looking at the robot) and of ``bench/cue_channels.py``.
 """
 
