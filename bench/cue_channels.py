@@ -17,16 +17,18 @@ With ``--gaze-only`` every person's glance rate is drawn from a class picked at 
 independent of the episode's label and trajectory, and the probes predict that class: the
 accuracy of the gaze channel alone, free of the policies' fingerprint in the trajectories.
 
-Until the 3.0 recorder draws them, the per-person glance rates (``glance_rate_per_s``) are drawn
+The per-person glance rates are the ones the world drew (``EpisodeBatch.glance_rate_per_s``, 3.0);
+where the episodes have none (2.0's policies), or with ``--means`` or ``--gaze-only``, they are drawn
 here as docs/design.md's release-3.0 section says: Gamma with shape ``--shape`` and the class means
-``--means`` (adversarial, collaborative, neutral).
+(adversarial, collaborative, neutral; default 0.15 0.8 0.3).
 
-    PYTHONPATH=$PWD .venv/bin/python bench/cue_channels.py --world 3.0 --policies 2.0 --per-class 150 60
+    PYTHONPATH=$PWD .venv/bin/python bench/cue_channels.py --world 3.0 --policies 3.0 --per-class 150 150
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 import warnings
@@ -45,6 +47,7 @@ from generator.sensors import noise
 from generator.sensors.gaze import glance_frames
 from generator.sensors.pipeline import observe
 
+DEFAULT_MEANS = (0.15, 0.8, 0.3)  # docs/design.md's release-3.0 section
 CELLS = ("spatial-5", "spatial-4", "spatial-3", "temporal-1", "temporal-3", "temporal-5")
 REFERENCE = ("spatial-3", "temporal-5")
 
@@ -52,11 +55,10 @@ REFERENCE = ("spatial-3", "temporal-5")
 def record(policies_world: str, config: dict, split: str, per_class: int, base: int, cache: Path) -> EpisodeBatch:
     """The episodes of ``split`` (training seeds: 'train' k < per_class, 'val' the next ones), cached as npz."""
     path = cache / f"{policies_world}-{split}-{per_class}-{base}.npz"
-    fields = ("labels", "seeds", "human_xy", "human_yaw", "human_speed", "human_omega", "actions", "target_xy",
-              "phase")
+    fields = [f.name for f in dataclasses.fields(EpisodeBatch) if f.name != "rate_hz"]
     if path.is_file():
         data = np.load(path)
-        return EpisodeBatch(**{k: data[k] for k in fields}, robot_pose=data["robot_pose"], rate_hz=10)
+        return EpisodeBatch(**{k: data[k] for k in fields if k in data.files}, rate_hz=10)
     from generator.release.build.simulate import shipped_recorder
 
     offset = 0 if split == "train" else 5000  # validation episodes: training seeds beyond the training ones
@@ -66,7 +68,7 @@ def record(policies_world: str, config: dict, split: str, per_class: int, base: 
              for i in range(0, len(labels), 50)]
     batch = EpisodeBatch.concatenate(parts)
     cache.mkdir(parents=True, exist_ok=True)
-    np.savez(path, **{k: getattr(batch, k) for k in fields}, robot_pose=batch.robot_pose)
+    np.savez(path, **{k: getattr(batch, k) for k in fields if getattr(batch, k, None) is not None})
     return batch
 
 
@@ -168,10 +170,11 @@ def probe(train, val, y_train: np.ndarray, y_val: np.ndarray) -> dict[str, dict[
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="3.0", help="world config of the sensors")
-    ap.add_argument("--policies", default="2.0", help="world whose shipped policies and behaviour record the episodes")
+    ap.add_argument("--policies", default="3.0", help="world whose shipped policies and behaviour record the episodes")
     ap.add_argument("--per-class", type=int, nargs=2, default=(150, 60), metavar=("TRAIN", "VAL"))
     ap.add_argument("--base", type=int, default=3, help="base seed (training seeds of this base)")
-    ap.add_argument("--means", type=float, nargs=3, default=(0.15, 0.8, 0.3), help="glance-rate means per class")
+    ap.add_argument("--means", type=float, nargs=3, default=None,
+                    help="glance-rate means per class (default: the rates the world drew, else 0.15 0.8 0.3)")
     ap.add_argument("--shape", type=float, default=3.0)
     ap.add_argument("--gaze-only", action="store_true", help="rates from a random class; predict that class")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -195,7 +198,11 @@ def main() -> int:
         batch = record(args.policies, record_config, split, n, args.base, args.cache)
         rng = np.random.default_rng(11 if split == "train" else 12)
         classes = rng.integers(0, 3, batch.n_episodes) if args.gaze_only else batch.labels.astype(int)
-        rates = draw_rates(classes, batch.seeds, tuple(args.means), args.shape)
+        own = getattr(batch, "glance_rate_per_s", None)
+        if args.means is None and own is not None and np.any(own > 0) and not args.gaze_only:
+            rates = own  # the rates the world drew (3.0)
+        else:
+            rates = draw_rates(classes, batch.seeds, tuple(args.means or DEFAULT_MEANS), args.shape)
         results.append((windows(batch, config, rates), classes))
     (train, y_tr), (val, y_va) = results
     scores = probe(train, val, y_tr, y_va)
