@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 import schemas
 from hint_data.errors import CorruptFileError, ReleaseNotFoundError, UnsupportedFormatError
 from hint_data.paths import release_dir
-from hint_data.registry import is_registered, unknown_version_error
+from hint_data.registry import get_version, is_registered, unknown_version_error
 from schemas.kit.params import Param, Satisfies
 
 LAYOUT: dict[str, Any] = schemas.layout()
@@ -67,6 +67,16 @@ class Release:
     @property
     def version(self) -> str:
         return str(self.manifest["version"])
+
+    @property
+    def spatial_triggers(self) -> tuple[int, ...]:
+        """The spatial trigger distances (m) of this release: its registry entry's (3.0 has no 1 m trigger).
+
+        A release of an unregistered version has the layout's (1-5 m).
+        """
+        if is_registered(self.version):
+            return tuple(get_version(self.version).spatial_triggers)
+        return tuple(int(r) for r in LAYOUT["triggers"]["spatial"])
 
     @property
     def public(self) -> bool:

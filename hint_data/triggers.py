@@ -1,14 +1,18 @@
 """Trigger snapshots of labelled episodes by the release gate's rule, for training and model selection.
 
-The triggers (spatial first crossings of 5..1 m, temporal 1..9 s) are located on the episodes' own
-tracked LiDAR state with the code the shortcut gate uses (:mod:`generator.release.audit.features`,
-imported lazily: the generator may import nothing of ``hint_data``), so model selection on the
-validation split reads the validation split only, never the test set. numpy only; the baselines
-turn the windows into tensors themselves.
+The triggers (spatial first crossings of the release's distances, 5..1 m or 5..2 m on 3.0, temporal
+1..9 s) are located on the episodes' own tracked LiDAR state with the code the shortcut gate uses
+(:mod:`generator.release.audit.features`, imported lazily: the generator may import nothing of
+``hint_data``), so model selection on the validation split reads the validation split only, never
+the test set. The spatial distances are the episodes' ``spatial_triggers`` (set by
+:func:`hint_data.windows.load_split` from the release): a cell the release does not score (3.0's
+1 m, which adversaries never reach) is neither selected on nor part of the approach phase. numpy
+only; the baselines turn the windows into tensors themselves.
 """
 
 from __future__ import annotations
 
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -17,14 +21,24 @@ from hint_data.windows import Episodes
 
 
 def gate_snapshots(episodes: Episodes) -> tuple[Any, Any]:
-    """``(audit episodes, snapshots)`` of ``episodes`` by the release gate's rule."""
+    """``(audit episodes, snapshots)`` of ``episodes`` by the release gate's rule, at their spatial triggers."""
     from generator.release.audit.features import AuditEpisodes, tracked_snapshots
 
     skeleton = episodes.skeleton if episodes.skeleton is not None else np.zeros((*episodes.present.shape, 135),
                                                                                  np.float32)
     track = episodes.track_valid if episodes.track_valid is not None else episodes.present
     audit = AuditEpisodes(episodes.lidar, track, skeleton, episodes.present, episodes.label)
-    return audit, tracked_snapshots(audit)
+    return audit, _at_spatial(tracked_snapshots(audit), episodes.spatial_triggers)
+
+
+def _at_spatial(snaps: Any, spatial: tuple[int, ...] | None) -> Any:
+    """``snaps`` without the spatial snapshots at distances outside ``spatial`` (None keeps them all)."""
+    if spatial is None:
+        return snaps
+    keep = (snaps.trigger_type != "spatial") | np.isin(snaps.trigger_value, np.asarray(spatial, np.int64))
+    if keep.all():
+        return snaps
+    return replace(snaps, **{f.name: getattr(snaps, f.name)[keep] for f in fields(snaps)})
 
 
 def approach_frames(episodes: Episodes) -> np.ndarray:

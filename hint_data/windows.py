@@ -9,7 +9,7 @@ tricks, so only the windows of one batch are ever materialised.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -32,6 +32,8 @@ class Episodes:
         present: (E, T) bool, True where the frame exists in the episode.
         label: (E,) int64 labels, or None for unlabelled test inputs.
         track_valid: (E, T) bool, the tracker's flag (False where the person was not tracked).
+        spatial_triggers: the release's spatial trigger distances in m (3.0 has no 1 m trigger), which
+            :mod:`hint_data.triggers` cuts the trigger snapshots at; None: the layout's (1-5 m).
     """
 
     episode_id: np.ndarray
@@ -40,6 +42,7 @@ class Episodes:
     present: np.ndarray
     label: np.ndarray | None = None
     track_valid: np.ndarray | None = None
+    spatial_triggers: tuple[int, ...] | None = None
 
     @property
     def n_episodes(self) -> int:
@@ -63,6 +66,7 @@ class Episodes:
         return Episodes(
             episode_id=self.episode_id[index], lidar=pick(self.lidar), skeleton=pick(self.skeleton),
             present=self.present[index], label=pick(self.label), track_valid=pick(self.track_valid),
+            spatial_triggers=self.spatial_triggers,
         )
 
 
@@ -118,7 +122,7 @@ def episodes_from_tables(lidar: pd.DataFrame | None, skeleton: pd.DataFrame | No
 
 
 def load_split(release: Release, split: str, modalities: tuple[str, ...] = ("lidar", "skeleton")) -> Episodes:
-    """The ``split`` (train | val | test) episodes of the release's ``train/`` tables."""
+    """The ``split`` (train | val | test) episodes of the release's ``train/`` tables, with its spatial triggers."""
     check(SPLIT, split, "load_split")
     filt = [("split", "==", split)]
     lidar = skeleton = None
@@ -126,7 +130,7 @@ def load_split(release: Release, split: str, modalities: tuple[str, ...] = ("lid
         lidar = _read(release, "train_lidar", filt)
     if "skeleton" in modalities:
         skeleton = _read(release, "train_skeleton", filt)
-    return episodes_from_tables(lidar, skeleton)
+    return replace(episodes_from_tables(lidar, skeleton), spatial_triggers=release.spatial_triggers)
 
 
 def load_test_inputs(release: Release, noise: float, modalities: tuple[str, ...] = ("lidar", "skeleton")) -> Episodes:
