@@ -33,6 +33,7 @@ class FusionModel(Model):
     def __init__(self, lidar: Model | None = None, skeleton: Model | None = None) -> None:
         self.lidar_model = lidar if lidar is not None else LSTMModel()
         self.skeleton_model = skeleton if skeleton is not None else STGCNNModel()
+        self.window = max(self.lidar_model.window, self.skeleton_model.window)  # the components' own windows
         self.training_info: dict[str, Any] = {}
 
     @property

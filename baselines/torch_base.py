@@ -21,11 +21,12 @@ import numpy as np
 import torch
 from torch import nn
 
+import schemas
 from baselines.shipped import CODE_URL, shipped_weights
 from baselines.training import TRAIN_DEFAULTS
 from hint_eval.api import Batch, Model, ModelLoadError, last_frames
 from schemas.kit.atomic import write_atomically, write_bytes_atomically
-from schemas.kit.params import OneOf, Param
+from schemas.kit.params import Interval, OneOf, Param
 from schemas.kit.version import package_version
 
 FORMAT_VERSION = 1
@@ -35,9 +36,21 @@ BACKEND = Param("backend", OneOf(BACKENDS),  # the caller names the model class
 DEVICE = Param("device", OneOf(("cpu", "gpu")), fix="'gpu' runs on CUDA.")
 
 
+# The frames of history a network sees is a hyper-parameter too ("window"): the class's ``window`` is
+# that of weights whose config names none (every 1.0 and 2.0 weight file), ``defaults`` may train
+# another, and the saved config records it. At most the 30 frames of a trigger snapshot.
+WINDOW = Param("window", Interval(int, 1, int(schemas.layout()["window"])),
+               fix="It is the frames of history the network sees, the current frame included (at most the 30 of "
+                   "a trigger snapshot).")
+
+
 class TorchBaseline(Model):
     """Base of the five learned baselines. Subclasses set ``name``, ``modality``, ``window``,
-    ``defaults`` (hyper-parameters) and implement :meth:`build_net` and :meth:`loss`."""
+    ``defaults`` (hyper-parameters) and implement :meth:`build_net` and :meth:`loss`.
+
+    An instance's :attr:`window` is its config's ``window`` when it has one (``defaults`` or the
+    caller's), else the class's.
+    """
 
     defaults: ClassVar[dict[str, Any]] = {}
     backend: ClassVar[str] = "onnx"
@@ -46,11 +59,15 @@ class TorchBaseline(Model):
     devices: ClassVar[tuple[str, ...]] = ("cpu", "gpu")
 
     def __init__(self, **config: Any) -> None:
-        unknown = sorted(set(config) - set(self.defaults) - set(TRAIN_DEFAULTS))
+        known = self.hyper_parameters()
+        unknown = sorted(set(config) - known)
         if unknown:
             raise ValueError(f"unknown hyper-parameter(s) for {self.name}: {', '.join(unknown)}; "
-                             f"known: {', '.join(sorted({*self.defaults, *TRAIN_DEFAULTS}))}")
+                             f"known: {', '.join(sorted(known))}")
         self.cfg: dict[str, Any] = {**self.defaults, **config}
+        if "window" in self.cfg:
+            self.cfg["window"] = WINDOW.check(self.cfg["window"], ValueError, caller=type(self).__name__)
+            self.window = self.cfg["window"]
         torch.manual_seed(int(self.cfg.get("init_seed", 0)))
         self.net: nn.Module = self.build_net().eval()
         self.fitted = False
@@ -58,6 +75,11 @@ class TorchBaseline(Model):
         self.device = "cpu"
         self._backend = self.backend
         self._compiled: dict[Any, Any] = {}
+
+    @classmethod
+    def hyper_parameters(cls) -> set[str]:
+        """The config keys this model takes: its ``defaults``, the training loop's and ``window``."""
+        return {*cls.defaults, *TRAIN_DEFAULTS, "window"}
 
     # ---- subclass hooks ---------------------------------------------------------------------
     def build_net(self) -> nn.Module:
@@ -269,8 +291,11 @@ class TorchBaseline(Model):
                 f"{file} holds format {payload.get('format_version')!r} of model {payload.get('name')!r}; expected "
                 f"format {FORMAT_VERSION} of {cls.name!r}. Retrain with 'hint-eval train --models {cls.name}'."
             )
-        known = {*cls.defaults, *TRAIN_DEFAULTS}
-        model = cls(**{k: v for k, v in payload["config"].items() if k in known})
+        saved = {k: v for k, v in payload["config"].items() if k in cls.hyper_parameters()}
+        # weights whose config names no window (the 1.0 and 2.0 ones) were trained with the class's
+        model = cls(**{"window": cls.window, **saved})
+        if "window" not in saved:
+            model.cfg.pop("window")  # the config stays what the weights recorded
         model.net.load_state_dict(payload["state_dict"])
         model.net.eval()
         info = Path(path) / "training.json"

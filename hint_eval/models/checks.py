@@ -64,10 +64,15 @@ class CheckContext:
     tmpdir: Path
     notes: list[str] = field(default_factory=list)
 
+    @property
+    def window(self) -> int:
+        """The model's window: its instance's (weights may record their own), else its class's."""
+        return int(getattr(self.model, "window", self.cls.window))
+
     def windows(self, episodes: Episodes, window: int | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
         """All causal windows of ``episodes`` (one batch) for this model's modality."""
         keys = tuple(k for k in batch_keys(self.cls.modality) if k != "valid")
-        e, f, batch = next(causal_windows(episodes, window or self.cls.window, keys, batch_size=10**9))
+        e, f, batch = next(causal_windows(episodes, window or self.window, keys, batch_size=10**9))
         return e, f, batch
 
 
@@ -101,8 +106,8 @@ def check_output_shape(ctx: CheckContext) -> None:
 
 def check_snapshot_window(ctx: CheckContext) -> None:
     """A 30-frame snapshot window and a window of exactly ``window`` frames give the same prediction."""
-    _, _, long = ctx.windows(ctx.probe, max(30, ctx.cls.window))
-    _, _, exact = ctx.windows(ctx.probe, ctx.cls.window)
+    _, _, long = ctx.windows(ctx.probe, max(30, ctx.window))
+    _, _, exact = ctx.windows(ctx.probe, ctx.window)
     a, b = ctx.model.predict_proba(long), ctx.model.predict_proba(exact)
     if not np.allclose(a, b, atol=1e-5):
         _fail("check_snapshot_window", "the same output for a longer window (only the last `window` frames count)",
@@ -157,7 +162,7 @@ def check_causality(ctx: CheckContext) -> None:
 def check_front_padding(ctx: CheckContext) -> None:
     """Values on front padding (valid False) are ignored, and the first frames still get valid probabilities."""
     _, f, batch = ctx.windows(ctx.probe)
-    early = f < ctx.cls.window - 1
+    early = f < ctx.window - 1
     if not early.any():
         return
     sub = {k: v[early].copy() for k, v in batch.items()}

@@ -204,3 +204,47 @@ def test_shipped_weights_are_found_by_dataset_version(tmp_path, monkeypatch):
 
     with pytest.raises(ModelLoadError, match="geo"):
         GeoModel.pretrained("1.0")  # the folder is there, its thresholds file is not
+
+
+@pytest.mark.parametrize("name", ["trans", "lstm", "stgcnn", "simlpe"])
+def test_a_window_of_its_own_is_trained_used_saved_and_loaded(name, tmp_path, one_torch_thread):
+    """The ``window`` hyper-parameter: the network sees that many frames, and its weights remember it."""
+    from hint_data.windows import causal_windows
+    from hint_eval.models.checks import check_causality, check_front_padding, check_snapshot_window
+
+    cls = model_class(name)
+    model = cls(window=24, max_epochs=1, samples_per_epoch=256, max_seconds=30.0, batch_size=128)
+    model.fit(synthetic_episodes(2, 80, seed=0), synthetic_episodes(1, 80, seed=1))
+    assert model.window == 24 != cls.window and model.config()["window"] == 24
+    ctx = make_context(cls, model, tmpdir=tmp_path)
+    for check in (check_snapshot_window, check_causality, check_front_padding):
+        check(ctx)
+    keys = ("skeleton",) if cls.modality == "skeleton" else ("lidar",)
+    probe = synthetic_episodes(1, 40, seed=2)
+    _, _, batch = next(causal_windows(probe, 30, keys, batch_size=10**6))
+    older = {k: v.copy() for k, v in batch.items()}
+    for k in keys:
+        older[k][:, -24] += 5.0  # the oldest frame the model sees
+    assert np.abs(model.predict_proba(older) - model.predict_proba(batch)).max() > 0
+    model.save(tmp_path / "w")
+    loaded = cls.load(tmp_path / "w")
+    assert loaded.window == 24
+    np.testing.assert_allclose(loaded.predict_proba(batch), model.predict_proba(batch), atol=1e-5)
+    frames = loaded.predict_frames(probe)  # the whole-episode path of stgcnn and simlpe uses it too
+    if frames is not None:
+        _, _, every = next(causal_windows(probe, 24, keys, batch_size=10**6))
+        np.testing.assert_allclose(frames, loaded.predict_proba(every), atol=1e-5)
+
+
+def test_weights_that_record_no_window_use_the_class_window():
+    """The 1.0 and 2.0 weights name no window: they load with the class's, and their config stays as saved."""
+    from hint_eval.models.registry import create
+
+    for name in ("trans", "simlpe"):
+        model = create(name, data_version="2.0")
+        assert model.window == model_class(name).window and "window" not in model.config()
+
+
+def test_a_window_longer_than_a_snapshot_is_refused():
+    with pytest.raises(ValueError, match="'window' parameter of TransModel must be an integer in \\[1, 30\\]"):
+        model_class("trans")(window=31)
