@@ -37,7 +37,8 @@ def trigger_frames(episodes: Any) -> np.ndarray:
     """(E, T) mask of the frames the test protocol probes, found on ``episodes``' own tracked state.
 
     Temporal: frames 10, 30, 50, 70, 90 (1-9 s). Spatial: the first frame at which the tracked
-    distance to the robot is <= 1, 2, 3, 4, 5 m. On the validation split, never the test set.
+    distance to the robot is <= each of the release's spatial trigger distances (``episodes.spatial_triggers``:
+    1-5 m, on 3.0 2-5 m). On the validation split, never the test set.
     """
     import schemas
 
@@ -52,7 +53,8 @@ def trigger_frames(episodes: Any) -> np.ndarray:
     ok = episodes.present & (d > 0)
     if episodes.track_valid is not None:
         ok &= episodes.track_valid
-    for radius in layout["triggers"]["spatial"]:
+    spatial = episodes.spatial_triggers
+    for radius in layout["triggers"]["spatial"] if spatial is None else spatial:
         hit = ok & (d <= radius)
         first = hit.argmax(axis=1)
         rows = np.flatnonzero(hit.any(axis=1))

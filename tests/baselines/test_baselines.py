@@ -103,6 +103,20 @@ def test_geo_thresholds_are_chosen_on_val():
     assert geo.c_low < geo.c_high
 
 
+def test_geo_chooses_on_the_releases_own_spatial_triggers():
+    from dataclasses import replace
+
+    from baselines.geo import trigger_frames
+
+    eps = synthetic_episodes(2, 150, 0)  # the collaborative people reach 1 m
+    every, three = trigger_frames(eps), trigger_frames(replace(eps, spatial_triggers=(2, 3, 4, 5)))
+    d = np.hypot(eps.lidar[..., 3] - eps.lidar[..., 0], eps.lidar[..., 4] - eps.lidar[..., 1])
+    first_1m = [(e, int(np.argmax(d[e] <= 1))) for e in range(eps.n_episodes) if (d[e] <= 1).any()]
+    assert first_1m and all(every[e, f] for e, f in first_1m)
+    assert any(not three[e, f] for e, f in first_1m)  # a 1 m crossing that is no other trigger is left out
+    assert (three <= every).all() and three.sum() < every.sum()
+
+
 @pytest.mark.parametrize("name", ["trans", "lstm", "stgcnn", "simlpe"])
 def test_fast_backends_agree_with_eager(name):
     from hint_data.windows import causal_windows
