@@ -7,17 +7,17 @@ from dataclasses import replace
 import numpy as np
 
 from hint_data.release import LAYOUT, open_release
+from hint_data.synthetic import make_release
 from hint_data.triggers import approach_frames, gate_snapshots, trigger_windows
 from hint_data.windows import load_split
 from hint_eval.models.checks import synthetic_episodes
-from tests.fakes import build_fake_release
 
 ALL = tuple(int(r) for r in LAYOUT["triggers"]["spatial"])
 
 
 def test_a_release_reads_its_spatial_triggers_from_its_registry_entry(tmp_path):
-    three = open_release(build_fake_release(tmp_path / "a", version="3.0", train_per_class=5, frames=120))
-    other = open_release(build_fake_release(tmp_path / "b", version="fake", train_per_class=5, frames=120))
+    three = open_release(make_release(tmp_path / "a", version="3.0", train_per_class=5, frames=120))
+    other = open_release(make_release(tmp_path / "b", version="fake", train_per_class=5, frames=120))
     assert three.spatial_triggers == (2, 3, 4, 5)  # schemas/versions.json: 3.0 has no 1 m trigger
     assert other.spatial_triggers == ALL  # unregistered: the layout's
     val = load_split(three, "val")
